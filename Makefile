@@ -1,0 +1,36 @@
+# TrajBooster: `make demo` and `make test` do all the set-up on a fresh machine.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+UV := $(PYTHON) -m uv
+PLUGINS := $(sort $(wildcard plugins/*/pyproject.toml))
+EDITABLES := -e ".[dev,ray]" $(foreach p,$(PLUGINS),-e $(dir $(p)))
+export HF_HUB_OFFLINE := 1
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+.PHONY: install demo test lint bench clean
+
+$(VENV)/.installed: pyproject.toml $(PLUGINS)
+	@$(UV) --version >/dev/null 2>&1 || $(PYTHON) -m pip install --quiet "uv>=0.5"
+	$(UV) venv --allow-existing --python $(PYTHON) $(VENV)
+	$(UV) pip install --python $(PY) $(EDITABLES)
+	touch $@
+
+install: $(VENV)/.installed
+
+demo: install
+	$(VENV)/bin/trajbooster run configs/default.yaml
+
+test: install
+	$(PY) -m pytest -q
+
+lint: install
+	$(VENV)/bin/ruff check trajbooster plugins tests benchmarks
+
+bench: install
+	@set -e; for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b; done
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

@@ -1,0 +1,190 @@
+"""Configuration: one pydantic model per component, selected by ``type``, and the run file that ties them.
+
+Component configs subclass :class:`ComponentConfig` and declare ``type: Literal["<name>"] = "<name>"``.
+Fields holding a component of some kind use :func:`component` so that the ``type`` is looked up in the
+registry *after* plugins have loaded; an unknown type lists the installed ones, and errors carry the
+full path (``retarget.worker.kp``).
+
+Why a registry lookup in a validator instead of a static ``Union``: the set of component classes is only
+known once entry points are loaded, and plugins can nest components of their own kinds (a G1 retarget
+model holds a worker and a manager). The validator builds the same discriminated choice at validation
+time and keeps pydantic's error locations.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    ValidationInfo,
+)
+
+from trajbooster.core.errors import ConfigError
+
+
+class ComponentConfig(BaseModel):
+    """Base of every component config: strict keys and a ``type`` discriminator."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    type: str
+
+
+def _dispatch(kind: str):
+    def validate(value: Any, info: ValidationInfo) -> Any:
+        registry = (info.context or {}).get("registry")
+        if registry is None:
+            from trajbooster.core.plugins import get_registry
+
+            registry = get_registry()
+        return registry.parse_config(kind, value)
+
+    return validate
+
+
+def component(kind: str) -> Any:
+    """Annotated type for a field holding the config of a component of ``kind``.
+
+    Example::
+
+        class MyRetargetConfig(ComponentConfig):
+            type: Literal["mine"] = "mine"
+            worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"},
+                                                   validate_default=True)
+    """
+    return Annotated[SerializeAsAny[ComponentConfig], BeforeValidator(_dispatch(kind))]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ExportConfig(_Strict):
+    """How target episodes become a LeRobot v3 dataset."""
+
+    enabled: bool = True
+    repo_id: str = Field("trajbooster/retargeted", description="LeRobot repo id stored in the dataset metadata")
+    cameras: dict[str, str] = Field(
+        default_factory=lambda: {"head": "ego_view"},
+        description="source camera name -> feature name suffix (observation.images.<suffix>)")
+    image_size: tuple[int, int] | None = Field(
+        (224, 224), description="(H, W) frames are resized to; None keeps the source size")
+    use_videos: bool = True
+    vcodec: str = Field("h264", description="video codec for LeRobot's encoder (h264, libsvtav1, ...)")
+    robot_type: str | None = None
+    shard_size: int = Field(8, ge=1, description="episodes per atomically written shard")
+    min_valid_fraction: float = Field(
+        1.0, ge=0.0, le=1.0, description="episodes with fewer valid frames are not exported")
+
+
+class TrainingConfig(_Strict):
+    """Which policy stages to run."""
+
+    ppt: bool = Field(True, description="post-pre-train on the exported triplets")
+    post_train_dataset: Path | None = Field(None, description="LeRobot dataset of target-domain data")
+    evaluate_dataset: Path | None = Field(
+        None, description="dataset for offline evaluation (default: the post-training dataset)")
+    eval_episodes: list[int] | None = Field(None, description="held-out episode indices for evaluation")
+
+
+class ExecutionConfig(_Strict):
+    """Where and how retargeting runs."""
+
+    backend: Literal["local", "ray"] = "local"
+    ray_address: str | None = Field(None, description="Ray cluster address; None starts a local runtime")
+    num_workers: int = Field(1, ge=1, description="parallel Ray tasks")
+    max_episodes: int | None = Field(None, ge=1, description="stop after this many source episodes")
+
+
+class RunConfig(_Strict):
+    """A whole run: one YAML file."""
+
+    name: str = "run"
+    output_dir: Path = Path("runs/default")
+    seed: int = 0
+    source: component("source")
+    workspace_mapper: component("workspace_mapper")
+    ee_mapper: component("ee_mapper")
+    retarget: component("retarget")
+    export: ExportConfig = Field(default_factory=ExportConfig)
+    policy: component("policy") | None = None
+    training: TrainingConfig = Field(default_factory=TrainingConfig)
+    execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        elif "[" in str(part) or "function-" in str(part):
+            continue  # pydantic's internal validator labels
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(root)"
+
+
+def format_validation_error(exc: ValidationError) -> list[tuple[str, str]]:
+    """``(dotted path, message)`` pairs from a pydantic error."""
+    problems = []
+    for err in exc.errors():
+        msg = err["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        problems.append((_loc(err["loc"]), msg))
+    return problems
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a YAML mapping with the safe loader; errors name the file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError([("(file)", "not found")], str(path)) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError([("(file)", f"not valid YAML: {exc}")], str(path)) from None
+    if not isinstance(data, dict):
+        raise ConfigError([("(root)", "the file must hold a mapping")], str(path))
+    return data
+
+
+def parse_run_config(data: dict[str, Any], registry: Any = None, source: str | None = None,
+                     base_dir: Path | None = None) -> RunConfig:
+    """Validate a run mapping. Relative paths in it stay relative to the working directory.
+
+    Raises:
+        ConfigError: listing every problem with its full path.
+    """
+    ctx = {"registry": registry} if registry is not None else None
+    try:
+        return RunConfig.model_validate(data, context=ctx)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc), source) from None
+
+
+def load_run_config(path: str | Path, registry: Any = None,
+                    overrides: dict[str, Any] | None = None) -> RunConfig:
+    """Load and validate a run YAML file, applying ``dotted.key: value`` overrides first."""
+    data = load_yaml(path)
+    for key, value in (overrides or {}).items():
+        node = data
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+            if not isinstance(node, dict):
+                raise ConfigError([(key, f"cannot override inside non-mapping {p!r}")], str(path))
+        node[parts[-1]] = value
+    return parse_run_config(data, registry, str(path))
+
+
+def dump_config(cfg: BaseModel) -> str:
+    """YAML text of a (resolved) config, every default filled in."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

@@ -1,0 +1,233 @@
+"""The five public interfaces. Plugins subclass these and register them (see :mod:`.hookspecs`).
+
+Every component is built as ``cls(config)`` from its pydantic config (a :class:`ComponentConfig`
+subclass whose ``type`` literal is the registered name). Components declare ``capabilities``, a set of
+strings the contract kit uses to pick checks (e.g. ``"fittable"``, ``"trainable"``, ``"video"``).
+
+Per-episode failures are :class:`~trajbooster.core.errors.EpisodeError`; every other exception is a
+bug or an environment problem and stops the run.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from trajbooster.core.config import ComponentConfig
+from trajbooster.core.errors import EpisodeError
+from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TrainReport
+
+
+class Component(ABC):
+    """Common base: holds the validated config.
+
+    Attributes:
+        kind: Registry kind this base class stands for (set on each interface).
+        capabilities: Declared optional behaviours, used by the contract kit.
+        config: The component's validated configuration.
+    """
+
+    kind: ClassVar[str] = ""
+    capabilities: ClassVar[frozenset[str]] = frozenset()
+
+    def __init__(self, config: ComponentConfig):
+        self.config = config
+
+    @classmethod
+    def check_config(cls, config: ComponentConfig) -> list[tuple[str, str]]:
+        """Semantic checks run by ``trajbooster validate`` before any work (files exist, names resolve).
+
+        Returns:
+            ``(field path relative to this component, message)`` for every problem; empty when fine.
+        """
+        return []
+
+
+class SourceDataset(Component):
+    """A dataset of source-robot episodes, read lazily one episode at a time.
+
+    Capabilities: ``"video"`` when episodes carry camera streams.
+    """
+
+    kind: ClassVar[str] = "source"
+
+    @abstractmethod
+    def episode_ids(self) -> list[str]:
+        """Ids of the selected episodes, in a deterministic order. Must not load episode data."""
+
+    @abstractmethod
+    def load(self, episode_id: str) -> SourceEpisode:
+        """Read one episode (cameras stay lazy).
+
+        Raises:
+            EpisodeError: the episode is unusable; the message names file, episode and field.
+        """
+
+    def episodes(self, on_error: Callable[[EpisodeError], None] | None = None) -> Iterator[SourceEpisode]:
+        """Stream the selected episodes.
+
+        Args:
+            on_error: Called with each bad episode's error, which is then skipped. When None the
+                error propagates.
+        """
+        for eid in self.episode_ids():
+            try:
+                yield self.load(eid)
+            except EpisodeError as exc:
+                if on_error is None:
+                    raise
+                on_error(exc)
+
+
+class WorkspaceMapper(Component):
+    """Maps source end-effector poses into the target robot's workspace.
+
+    Capabilities: ``"fittable"`` when :meth:`fit` estimates statistics from data.
+
+    Attributes:
+        target_frame: Value of :attr:`SourceEpisode.frame` in mapped episodes.
+    """
+
+    kind: ClassVar[str] = "workspace_mapper"
+    target_frame: ClassVar[str] = "target_workspace"
+
+    def fit(self, episodes: Iterable[SourceEpisode]) -> None:
+        """Estimate the mapping's statistics from source episodes (fittable mappers only)."""
+
+    @property
+    def fitted(self) -> bool:
+        """Whether :meth:`map` can run."""
+        return True
+
+    @abstractmethod
+    def map(self, episode: SourceEpisode) -> SourceEpisode:
+        """Return the episode with ``ee_pos``/``ee_quat`` in :attr:`target_frame` and ``clipped`` set.
+
+        Raises:
+            EpisodeError: the episode cannot be mapped.
+        """
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-serialisable fitted state (statistics with provenance)."""
+        return {}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore what :meth:`state_dict` returned."""
+
+
+class EndEffectorMapper(Component):
+    """Maps hand closure in ``[0, 1]`` to target hand joint positions, and back."""
+
+    kind: ClassVar[str] = "ee_mapper"
+
+    @property
+    @abstractmethod
+    def joint_names(self) -> tuple[str, ...]:
+        """Target hand joint names produced by :meth:`map` (left hand first, then right)."""
+
+    @abstractmethod
+    def map(self, closure: np.ndarray) -> JointTrajectory:
+        """``(T, 2)`` closure (left, right) -> ``(T, J)`` joint positions named :attr:`joint_names`."""
+
+    @abstractmethod
+    def inverse(self, joints: JointTrajectory) -> np.ndarray:
+        """Joint positions (any superset of :attr:`joint_names`, matched by name) -> ``(T, 2)`` closure."""
+
+
+class RetargetModel(Component):
+    """Turns mapped source episodes into target-robot episodes (in simulation).
+
+    Capabilities: ``"batched"`` when :meth:`retarget` runs several episodes in parallel environments.
+    """
+
+    kind: ClassVar[str] = "retarget"
+
+    @property
+    @abstractmethod
+    def state_layout(self) -> Layout:
+        """Columns of :attr:`TargetEpisode.state`."""
+
+    @property
+    @abstractmethod
+    def action_layout(self) -> Layout:
+        """Columns of :attr:`TargetEpisode.action`."""
+
+    @property
+    @abstractmethod
+    def hand_joint_names(self) -> tuple[str, ...]:
+        """Hand joints the model expects from the end-effector mapper (matched by name)."""
+
+    @property
+    def batch_size(self) -> int:
+        """How many episodes one :meth:`retarget` call should get."""
+        return 1
+
+    @abstractmethod
+    def retarget(self, episodes: Sequence[SourceEpisode], hands: Sequence[JointTrajectory],
+                 seeds: Sequence[int]) -> list[TargetEpisode]:
+        """Retarget a batch of mapped episodes.
+
+        Args:
+            episodes: Episodes already in the target workspace frame.
+            hands: Hand joint targets per episode, one row per source frame.
+            seeds: One seed per episode; the same seed gives the same result regardless of batching.
+
+        Returns:
+            One :class:`TargetEpisode` per input, in order, at the source frame rate. A failure of one
+            episode (fall, unreachable target) is reported in its ``valid``/``reason``, never raised.
+        """
+
+
+class PolicyBackend(Component):
+    """A trainable visuomotor policy predicting action chunks.
+
+    Observations follow LeRobot's keys: ``"observation.state"`` ``(B, S)`` float32,
+    ``"observation.images.<camera>"`` ``(B, H, W, 3)`` uint8, ``"task"`` a list of B strings.
+
+    Capabilities: ``"trainable"``.
+    """
+
+    kind: ClassVar[str] = "policy"
+
+    @property
+    @abstractmethod
+    def action_horizon(self) -> int:
+        """Number of steps in a predicted chunk."""
+
+    @abstractmethod
+    def train(self, dataset_root: Path, *, stage: str, output_dir: Path,
+              init_from: Path | None = None) -> TrainReport:
+        """Train on a LeRobot v3 dataset.
+
+        Args:
+            dataset_root: Folder of the dataset.
+            stage: ``"ppt"`` (post-pre-training) or ``"post_train"``.
+            output_dir: Checkpoints, curves and logs go here; an existing checkpoint there is resumed.
+            init_from: Checkpoint to start from (e.g. the PPT result for post-training).
+        """
+
+    @abstractmethod
+    def predict(self, observation: Mapping[str, Any], seed: int | None = None) -> np.ndarray:
+        """``(B, horizon, A)`` float32 action chunks in physical units."""
+
+    @abstractmethod
+    def save(self, path: Path) -> None:
+        """Write weights, normalisation statistics and config to folder ``path``."""
+
+    @abstractmethod
+    def load(self, path: Path) -> None:
+        """Restore what :meth:`save` wrote (weights-only, no pickles)."""
+
+    def evaluate(self, dataset_root: Path, episodes: Sequence[int] | None = None) -> dict[str, float]:
+        """Offline metrics on held-out episodes of a dataset."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement evaluate()")
+
+
+INTERFACES: dict[str, type[Component]] = {
+    c.kind: c for c in (SourceDataset, WorkspaceMapper, EndEffectorMapper, RetargetModel, PolicyBackend)
+}
+"""The core kinds and their base classes."""

@@ -1,0 +1,77 @@
+"""Quaternion helpers in the framework's ``(w, x, y, z)`` convention.
+
+Thin wrappers over :class:`scipy.spatial.transform.Rotation` (which uses ``(x, y, z, w)``): the
+conversion lives here so no other module has to remember it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+
+def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
+    """Reorder ``(..., 4)`` quaternions from ``(x, y, z, w)`` to ``(w, x, y, z)``."""
+    q = np.asarray(q)
+    return np.concatenate([q[..., 3:4], q[..., :3]], axis=-1)
+
+
+def wxyz_to_xyzw(q: np.ndarray) -> np.ndarray:
+    """Reorder ``(..., 4)`` quaternions from ``(w, x, y, z)`` to ``(x, y, z, w)``."""
+    q = np.asarray(q)
+    return np.concatenate([q[..., 1:4], q[..., 0:1]], axis=-1)
+
+
+def to_rotation(q_wxyz: np.ndarray) -> Rotation:
+    """A scipy ``Rotation`` from ``(..., 4)`` wxyz quaternions (flattened to a stack)."""
+    return Rotation.from_quat(wxyz_to_xyzw(np.asarray(q_wxyz, dtype=float).reshape(-1, 4)))
+
+
+def from_rotation(r: Rotation) -> np.ndarray:
+    """``(N, 4)`` wxyz quaternions with non-negative w (canonical sign)."""
+    q = xyzw_to_wxyz(np.atleast_2d(r.as_quat()))
+    return q * np.where(q[:, :1] < 0, -1.0, 1.0)
+
+
+def quat_to_matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    """``(..., 4)`` wxyz -> ``(..., 3, 3)`` rotation matrices."""
+    q = np.asarray(q_wxyz, dtype=float)
+    return to_rotation(q).as_matrix().reshape(q.shape[:-1] + (3, 3))
+
+
+def matrix_to_quat(m: np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` -> ``(..., 4)`` wxyz with non-negative w."""
+    m = np.asarray(m, dtype=float)
+    return from_rotation(Rotation.from_matrix(m.reshape(-1, 3, 3))).reshape(m.shape[:-2] + (4,))
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of ``(..., 4)`` wxyz quaternions."""
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ], axis=-1)
+
+
+def quat_angle_error(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    """Rotation angle between quaternions, ``2 * acos(|<q, q_ref>|)`` in radians, shape ``(...)``."""
+    dot = np.abs(np.sum(np.asarray(q, float) * np.asarray(q_ref, float), axis=-1))
+    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+
+
+def slerp(times: np.ndarray, quats_wxyz: np.ndarray, new_times: np.ndarray) -> np.ndarray:
+    """Spherical-linear resampling of a ``(T, 4)`` wxyz track at ``new_times`` (clamped to the range)."""
+    t = np.asarray(times, float)
+    s = Slerp(t, to_rotation(quats_wxyz))
+    return from_rotation(s(np.clip(np.asarray(new_times, float), t[0], t[-1])))
+
+
+def normalize(q: np.ndarray) -> np.ndarray:
+    """Unit-normalise ``(..., 4)`` quaternions."""
+    q = np.asarray(q, float)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)

@@ -1,0 +1,171 @@
+"""Lazily decoded camera streams.
+
+A :class:`VideoStream` is a handle; nothing is decoded until :meth:`VideoStream.read` or
+:meth:`VideoStream.iter_frames` is called, so episodes can be listed and retargeted without touching
+their videos. Frames are ``(H, W, 3)`` uint8 RGB.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+import numpy as np
+
+
+class VideoError(RuntimeError):
+    """A video could not be opened or decoded. The message names the file."""
+
+
+class VideoStream(ABC):
+    """A lazily decoded sequence of RGB frames."""
+
+    @property
+    @abstractmethod
+    def uri(self) -> str:
+        """Where the frames come from (a file path, or ``memory:<name>``)."""
+
+    @abstractmethod
+    def iter_frames(self) -> Iterator[np.ndarray]:
+        """Yield ``(H, W, 3)`` uint8 frames in order."""
+
+    def read(self, indices: Sequence[int] | None = None) -> np.ndarray:
+        """Decode frames.
+
+        Args:
+            indices: Frame indices to return (any order, repeats allowed); all frames when None.
+
+        Returns:
+            ``(N, H, W, 3)`` uint8 array.
+        """
+        frames = list(self.iter_frames())
+        if not frames:
+            raise VideoError(f"{self.uri}: no frames decoded")
+        if indices is None:
+            return np.stack(frames)
+        n = len(frames)
+        bad = [i for i in indices if not 0 <= i < n]
+        if bad:
+            raise VideoError(f"{self.uri}: frame indices {bad[:5]} out of range [0, {n})")
+        return np.stack([frames[i] for i in indices])
+
+    def num_frames(self) -> int:
+        """Number of frames (decodes headers or the stream)."""
+        return sum(1 for _ in self.iter_frames())
+
+
+class Mp4Video(VideoStream):
+    """A video file decoded with PyAV (works without system FFmpeg libraries).
+
+    Args:
+        path: The video file.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    @property
+    def uri(self) -> str:
+        return str(self.path)
+
+    def __repr__(self) -> str:
+        return f"Mp4Video({str(self.path)!r})"
+
+    def iter_frames(self) -> Iterator[np.ndarray]:
+        import av
+
+        if not self.path.is_file():
+            raise VideoError(f"{self.path}: video file missing")
+        try:
+            with av.open(str(self.path)) as container:
+                stream = container.streams.video[0]
+                for frame in container.decode(stream):
+                    yield frame.to_ndarray(format="rgb24")
+        except av.error.FFmpegError as exc:  # corrupt or truncated file
+            raise VideoError(f"{self.path}: cannot decode video ({exc})") from exc
+
+    def probe(self) -> tuple[int, float, tuple[int, int]]:
+        """Return ``(frames, fps, (H, W))`` from the container header without decoding frames.
+
+        Raises:
+            VideoError: when the file is missing or not a readable video.
+        """
+        import av
+
+        if not self.path.is_file():
+            raise VideoError(f"{self.path}: video file missing")
+        try:
+            with av.open(str(self.path)) as container:
+                if not container.streams.video:
+                    raise VideoError(f"{self.path}: no video stream")
+                s = container.streams.video[0]
+                fps = float(s.average_rate) if s.average_rate else 0.0
+                return int(s.frames), fps, (int(s.codec_context.height), int(s.codec_context.width))
+        except av.error.FFmpegError as exc:
+            raise VideoError(f"{self.path}: cannot open video ({exc})") from exc
+
+
+class ArrayVideo(VideoStream):
+    """Frames held in memory (synthetic fixtures, rendered simulation).
+
+    Args:
+        frames: ``(N, H, W, 3)`` uint8.
+        name: Used in :attr:`uri` for messages.
+    """
+
+    def __init__(self, frames: np.ndarray, name: str = "array"):
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+            raise ValueError(f"ArrayVideo needs (N, H, W, 3) uint8 frames, got {frames.shape} {frames.dtype}")
+        self.frames = frames
+        self.name = name
+
+    @property
+    def uri(self) -> str:
+        return f"memory:{self.name}"
+
+    def iter_frames(self) -> Iterator[np.ndarray]:
+        yield from self.frames
+
+    def read(self, indices: Sequence[int] | None = None) -> np.ndarray:
+        if indices is None:
+            return self.frames
+        return self.frames[np.asarray(indices, dtype=np.int64)]
+
+    def num_frames(self) -> int:
+        return int(self.frames.shape[0])
+
+
+def write_mp4(path: str | Path, frames: np.ndarray | Sequence[np.ndarray], fps: float, crf: int = 23) -> Path:
+    """Encode RGB frames to an H.264 mp4 with PyAV.
+
+    Args:
+        path: Output file; parent folders are created.
+        frames: ``(N, H, W, 3)`` uint8 frames (H and W even).
+        fps: Frame rate in Hz.
+        crf: H.264 quality (lower is better).
+
+    Returns:
+        The path written.
+    """
+    import fractions
+
+    import av
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    frames = list(frames)
+    if not frames:
+        raise ValueError(f"{path}: no frames to write")
+    h, w = frames[0].shape[:2]
+    with av.open(str(path), mode="w") as container:
+        stream = container.add_stream("libx264", rate=fractions.Fraction(fps).limit_denominator(1000))
+        stream.width, stream.height = w, h
+        stream.pix_fmt = "yuv420p"
+        stream.options = {"crf": str(crf), "preset": "veryfast"}
+        for f in frames:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(f), format="rgb24")):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    return path
