@@ -6,6 +6,7 @@ from trajbooster.core.hookspecs import hookimpl
 from trajbooster.core.interfaces import (
     Component,
     EndEffectorMapper,
+    Kinematics,
     PolicyBackend,
     RetargetModel,
     SourceDataset,
@@ -27,7 +28,7 @@ from trajbooster.core.video import ArrayVideo, Mp4Video, VideoError, VideoStream
 
 __all__ = [
     "HANDS", "LEFT", "RIGHT", "ArrayVideo", "Component", "ComponentConfig", "ConfigError",
-    "EndEffectorMapper", "EpisodeError", "Group", "JointTrajectory", "Layout", "Mp4Video",
+    "EndEffectorMapper", "EpisodeError", "Group", "JointTrajectory", "Kinematics", "Layout", "Mp4Video",
     "PolicyBackend", "RegistryError", "RetargetModel", "RunConfig", "SourceDataset", "SourceEpisode",
     "Subtask", "TargetEpisode", "TrainReport", "VideoError", "VideoStream", "WorkspaceMapper",
     "component", "hookimpl",

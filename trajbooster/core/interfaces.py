@@ -227,7 +227,29 @@ class PolicyBackend(Component):
         raise NotImplementedError(f"{type(self).__name__} does not implement evaluate()")
 
 
+class Kinematics(Component):
+    """Forward kinematics of a target robot's end effectors (used to take workspace statistics of
+    target-domain datasets, e.g. a teleoperation LeRobot dataset given as joint states)."""
+
+    kind: ClassVar[str] = "kinematics"
+
+    @property
+    @abstractmethod
+    def joint_names(self) -> tuple[str, ...]:
+        """Joints :meth:`ee_poses` needs (matched by name; others are held at their defaults)."""
+
+    @abstractmethod
+    def ee_poses(self, joints: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
+        """Wrist poses of the robot standing at its nominal height.
+
+        Returns:
+            ``(T, 2, 3)`` positions and ``(T, 2, 4)`` wxyz quaternions in the target workspace frame
+            (origin on the floor below the pelvis, x forward, z up).
+        """
+
+
 INTERFACES: dict[str, type[Component]] = {
-    c.kind: c for c in (SourceDataset, WorkspaceMapper, EndEffectorMapper, RetargetModel, PolicyBackend)
+    c.kind: c
+    for c in (SourceDataset, WorkspaceMapper, EndEffectorMapper, RetargetModel, PolicyBackend, Kinematics)
 }
 """The core kinds and their base classes."""
