@@ -1,0 +1,64 @@
+"""Vectorised simulation: independence, reset, observations, fall detection."""
+
+import numpy as np
+import pytest
+from trajbooster_g1.robot import names
+from trajbooster_g1.robot.mj_model import MjModelOptions
+from trajbooster_g1.sim import SimConfig, VecSim
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return VecSim(3)
+
+
+def test_reset_stands_on_soles(sim):
+    obs = sim.reset(seeds=[0, 1, 2])
+    assert np.allclose(obs.base_pos[:, 2], names.NOMINAL_PELVIS_HEIGHT, atol=1e-3)
+    assert np.allclose(obs.foot_pos[:, :, 2], 0.0, atol=1e-6)
+    assert np.allclose(obs.projected_gravity, [0, 0, -1])
+    assert np.allclose(obs.q(names.LEG_JOINTS), names.default_pose(names.LEG_JOINTS))
+    assert obs.ee_pos.shape == (3, 2, 3) and obs.ee_quat.shape == (3, 2, 4)
+
+
+def test_envs_are_independent(sim):
+    sim.reset()
+    sim.push([1], np.array([[0.0, 1.5, 0.0]]))
+    for _ in range(10):
+        obs = sim.step()
+    assert np.allclose(obs.base_pos[0], obs.base_pos[2])  # untouched envs evolve identically
+    assert abs(obs.base_pos[1, 1] - obs.base_pos[0, 1]) > 0.05
+    assert obs.time[0] == pytest.approx(10 * 0.02)
+
+
+def test_pd_alone_falls_and_is_detected(sim):
+    sim.reset()
+    fallen = np.zeros(3, bool)
+    for _ in range(150):
+        obs = sim.step()
+        f, reasons = sim.fallen(obs)
+        fallen |= f
+    assert fallen.all() and all(r is not None for r in reasons)
+    assert obs.foot_contact.shape == (3, 2)
+
+
+def test_feedforward_and_targets_validation(sim):
+    sim.reset()
+    with pytest.raises(ValueError, match="q_target must be"):
+        sim.set_targets(np.zeros((3, 5)), joint_names=names.LEG_JOINTS)
+    with pytest.raises(KeyError, match="not in the G1 sim"):
+        sim.set_targets(np.zeros((3, 1)), joint_names=["no_such_joint"])
+    sim.set_targets(np.zeros((3, 1)), joint_names=["left_elbow_joint"], tau_ff=np.full((3, 1), 2.0))
+    col = sim.joint_index(["left_elbow_joint"])[0]
+    assert sim.datas[0].ctrl.shape == (43,)
+    sim.step()
+    assert sim.datas[0].ctrl[col] == pytest.approx(2.0 / sim.kp[col])
+
+
+def test_fixed_base_and_contact_options():
+    fixed = VecSim(1, SimConfig(model=MjModelOptions(fixed_base=True)))
+    for _ in range(20):
+        obs = fixed.step()
+    assert np.allclose(obs.base_pos[0], [0, 0, names.NOMINAL_PELVIS_HEIGHT], atol=1e-3)
+    with pytest.raises(ValueError, match="not a multiple"):
+        _ = SimConfig(control_dt=0.013).substeps

@@ -1,0 +1,92 @@
+"""Where the G1 URDF lives and what it says about each joint.
+
+The URDF and meshes come from the ``example-robot-data`` package (installed by cmeel under
+``<prefix>/cmeel.prefix/share/example-robot-data``). Joint metadata is read with yourdfpy.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+import sysconfig
+from dataclasses import dataclass
+from pathlib import Path
+
+import yourdfpy
+
+URDF_NAME = "g1_29dof_with_hand_rev_1_0.urdf"
+PACKAGE_PREFIX = "package://example-robot-data/robots/g1_description/meshes/"
+_REL = Path("cmeel.prefix/share/example-robot-data/robots/g1_description")
+
+
+@functools.cache
+def description_dir() -> Path:
+    """The installed ``g1_description`` folder (holds ``urdf/`` and ``meshes/``).
+
+    Raises:
+        FileNotFoundError: example-robot-data is not installed in this environment.
+    """
+    candidates = []
+    for key in ("purelib", "platlib"):
+        candidates.append(Path(sysconfig.get_paths()[key]) / _REL)
+    candidates += [Path(p) / _REL for p in sys.path if p]
+    for c in candidates:
+        if (c / "urdf" / URDF_NAME).is_file():
+            return c
+    raise FileNotFoundError(
+        f"{_REL}/urdf/{URDF_NAME} not found in site-packages; install the 'example-robot-data' package")
+
+
+def urdf_path() -> Path:
+    """Path of the G1 29-DoF URDF with Dex-3 hands."""
+    return description_dir() / "urdf" / URDF_NAME
+
+
+def mesh_dir() -> Path:
+    """Folder holding the STL meshes."""
+    return description_dir() / "meshes"
+
+
+@functools.cache
+def urdf_text_resolved() -> str:
+    """URDF text with ``package://`` mesh URIs replaced by absolute file paths."""
+    text = urdf_path().read_text()
+    return text.replace(PACKAGE_PREFIX, str(mesh_dir()) + "/")
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """URDF facts about one revolute joint.
+
+    Attributes:
+        name: Joint name.
+        lower: Lower position limit (rad).
+        upper: Upper position limit (rad).
+        effort: Effort limit (Nm).
+        velocity: Velocity limit (rad/s).
+        parent: Parent link name.
+        child: Child link name.
+    """
+
+    name: str
+    lower: float
+    upper: float
+    effort: float
+    velocity: float
+    parent: str
+    child: str
+
+
+@functools.cache
+def joint_info() -> dict[str, JointInfo]:
+    """Metadata of every revolute joint of the URDF, keyed by name."""
+    urdf = yourdfpy.URDF.load(str(urdf_path()), build_scene_graph=False, load_meshes=False,
+                              build_collision_scene_graph=False, load_collision_meshes=False)
+    out = {}
+    for name, j in urdf.joint_map.items():
+        if j.type not in ("revolute", "continuous", "prismatic"):
+            continue
+        lim = j.limit
+        out[name] = JointInfo(name, float(lim.lower), float(lim.upper), float(lim.effort),
+                              float(lim.velocity), j.parent, j.child)
+    return out
