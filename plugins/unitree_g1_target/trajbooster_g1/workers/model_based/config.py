@@ -1,0 +1,44 @@
+"""Configuration of the ``model_based`` G1 worker."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import Field
+
+from trajbooster.core.config import ComponentConfig
+
+
+class ModelBasedConfig(ComponentConfig):
+    """Settings of :class:`~trajbooster_g1.workers.model_based.ModelBasedWorker`.
+
+    Attributes:
+        min_height: Lowest pelvis height command accepted (m).
+        max_height: Highest pelvis height command accepted (m).
+        height_rate: Largest rate of change of the pelvis height reference (m/s); height commands are
+            followed through this rate limit.
+        height_ki: Integral gain on the measured pelvis height error (1/s), removes static sag.
+        com_rate: Largest speed of the CoM reference (m/s) as it moves onto the support centre.
+        com_kp: Ankle-pitch / roll target offset per metre of measured CoM error (rad/m).
+        com_kd: Ankle offset per m/s of measured CoM velocity error (rad s/m).
+        roll_scale: Ankle-roll feedback gains as a fraction of the pitch gains.
+        pitch_weight: IK weight of the pelvis-pitch task relative to the other tasks (small: the pelvis is
+            free to pitch forward when a leg joint sits at a limit).
+        ik_damping: Levenberg-Marquardt damping of the IK normal equations.
+        ik_iterations_reset: IK iterations used to converge on the initial stance at reset.
+        feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
+    """
+
+    type: Literal["model_based"] = "model_based"
+    min_height: float = Field(0.30, gt=0.2, lt=0.78)
+    max_height: float = Field(0.76, gt=0.2, le=0.78)
+    height_rate: float = Field(0.5, gt=0.0)
+    height_ki: float = Field(2.0, ge=0.0)
+    com_rate: float = Field(0.1, gt=0.0)
+    com_kp: float = Field(10.0, ge=0.0)
+    com_kd: float = Field(1.5, ge=0.0)
+    roll_scale: float = Field(0.5, ge=0.0)
+    pitch_weight: float = Field(1e-2, gt=0.0)
+    ik_damping: float = Field(1e-6, gt=0.0)
+    ik_iterations_reset: int = Field(30, ge=1)
+    feedforward: bool = True

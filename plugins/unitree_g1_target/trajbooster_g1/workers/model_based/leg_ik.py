@@ -1,0 +1,225 @@
+"""Joint-limit-aware whole-body leg IK for the model-based worker (Pinocchio), one warm-started step per call.
+
+Per environment the solver keeps a Pinocchio configuration ``q`` (free-flyer pelvis + all joints). The
+decision variables are the pelvis twist (6) and the 12 leg joints; the upper body (waist, arms, hands) is
+copied from the measurement each step, so the CoM task sees where the arms really are.
+
+Tasks (18 rows, weighted least squares, world frame unless said otherwise):
+
+* left / right sole pose (6 + 6): position of the sole centre and orientation of the foot;
+* CoM over the support (2): whole-body CoM ``x, y``;
+* pelvis height (1): pelvis origin ``z``;
+* pelvis orientation (3), in the heading frame: roll and yaw with full weight, pitch with a small weight, so
+  the pelvis is free to pitch forward when a leg joint reaches its limit (deep squats).
+
+Joint limits: a leg joint whose step would leave its range is moved exactly onto the limit and frozen, and
+the remaining joints are re-solved with its motion taken out (an active set, two passes). Plain clamping
+after the step would stall the ankle at its limit below h ~ 0.5 m (REFERENCE section 8).
+
+The same pass also gives the gravity / contact feed-forward torque of the legs at the IK configuration
+(:meth:`LegIK.feedforward`): static torques ``tau = g_legs - J_c,legs^T f`` with the contact wrenches ``f``
+of the stance feet chosen as the least-squares solution that balances the pelvis rows ``g_base = J_c,base^T f``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from trajbooster_g1.robot import names
+from trajbooster_g1.robot.mj_model import FOOT_BOX_CENTER
+from trajbooster_g1.robot.pin_model import pinocchio_model
+
+SOLE_OFFSET = np.array([FOOT_BOX_CENTER[0], 0.0, -0.035])
+"""Sole centre in the ankle_roll_link frame (m), the same point as the sim's ``<side>_foot`` site."""
+SOLE_FRAMES = ("left_sole", "right_sole")
+NROWS = 18
+NCOLS = 18
+
+
+def sole_model() -> pin.Model:
+    """A copy of the plugin's Pinocchio model with ``left_sole`` / ``right_sole`` frames added."""
+    model = pin.Model(pinocchio_model())
+    for frame, body in zip(SOLE_FRAMES, names.FOOT_BODIES, strict=True):
+        bid = model.getFrameId(body)
+        parent = model.frames[bid]
+        model.addFrame(pin.Frame(frame, parent.parentJoint, bid, parent.placement * pin.SE3(np.eye(3), SOLE_OFFSET),
+                                 pin.FrameType.OP_FRAME))
+    return model
+
+
+def rot_z(yaw: float) -> np.ndarray:
+    """``(3, 3)`` rotation about the world z axis."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def yaw_of(rot: np.ndarray) -> float:
+    """Heading (rad) of a rotation matrix: the yaw of its x axis projected on the floor."""
+    return float(np.arctan2(rot[1, 0], rot[0, 0]))
+
+
+class LegIK:
+    """Batched (N environments), warm-started leg IK with per-environment Pinocchio data.
+
+    Args:
+        num_envs: Number of environments ``N``.
+        weights: ``(18,)`` task weights in row order (feet 12, CoM xy 2, pelvis z 1, pelvis roll/pitch/yaw 3).
+        damping: Levenberg-Marquardt damping added to the normal equations.
+        max_step: Largest joint step per call (rad); larger solutions are scaled down.
+
+    Attributes:
+        q0: ``(nq,)`` the default standing configuration (pelvis at the origin).
+        q: ``(N, nq)`` current IK configurations (Pinocchio layout, quaternion xyzw).
+        com: ``(N, 3)`` CoM of :attr:`q` at the last :meth:`step` (before the update), world (m).
+    """
+
+    def __init__(self, num_envs: int, weights: np.ndarray, damping: float = 1e-6, max_step: float = 0.3):
+        self.model = sole_model()
+        m = self.model
+        self.datas = [m.createData() for _ in range(num_envs)]
+        self.sole_ids = [m.getFrameId(f) for f in SOLE_FRAMES]
+        self._jidx = {m.names[j]: j for j in range(2, m.njoints)}
+        self.leg_q = np.array([m.joints[self._jidx[n]].idx_q for n in names.LEG_JOINTS])
+        self.leg_v = np.array([m.joints[self._jidx[n]].idx_v for n in names.LEG_JOINTS])
+        self.cols = np.concatenate([np.arange(6), self.leg_v])
+        self.lower = m.lowerPositionLimit[self.leg_q].copy()
+        self.upper = m.upperPositionLimit[self.leg_q].copy()
+        self.weights = np.asarray(weights, dtype=float)
+        if self.weights.shape != (NROWS,):
+            raise ValueError(f"LegIK weights must be ({NROWS},), got {self.weights.shape}")
+        self.damping = damping
+        self.max_step = max_step
+        q0 = pin.neutral(m)
+        for n, a in names.DEFAULT_ANGLES.items():
+            q0[m.joints[self._jidx[n]].idx_q] = a
+        self.q0 = q0
+        self.q = np.tile(q0, (num_envs, 1))
+        self.com = np.zeros((num_envs, 3))
+        self._jac = np.zeros((num_envs, NROWS, NCOLS))
+        self._err = np.zeros((num_envs, NROWS))
+        self._jc = np.zeros((num_envs, 12, m.nv))  # contact Jacobians of both soles (world aligned)
+        self.at_limit = np.zeros((num_envs, 12), bool)
+
+    @property
+    def num_envs(self) -> int:
+        """Number of environments."""
+        return len(self.datas)
+
+    def q_index(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        """Indices into :attr:`q` of the named joints."""
+        return np.array([self.model.joints[self._jidx[n]].idx_q for n in joint_names])
+
+    def set_state(self, env: int, base_pos: np.ndarray, base_quat_wxyz: np.ndarray, joint_q: np.ndarray,
+                  q_idx: np.ndarray) -> None:
+        """Overwrite environment ``env``'s configuration (base pose + joints at ``q_idx``)."""
+        w, x, y, z = base_quat_wxyz
+        self.q[env, :3] = base_pos
+        self.q[env, 3:7] = [x, y, z, w]
+        self.q[env, q_idx] = joint_q
+
+    def sole_poses(self, env: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(2, 3)`` sole positions and ``(2, 3, 3)`` foot rotations of env ``env``'s configuration."""
+        d = self.datas[env]
+        pin.framesForwardKinematics(self.model, d, self.q[env])
+        return (np.stack([d.oMf[f].translation for f in self.sole_ids]),
+                np.stack([d.oMf[f].rotation for f in self.sole_ids]))
+
+    def com_of(self, env: int) -> np.ndarray:
+        """``(3,)`` whole-body CoM of env ``env``'s configuration, world (m)."""
+        return pin.centerOfMass(self.model, self.datas[env], self.q[env]).copy()
+
+    def step(self, foot_pos: np.ndarray, foot_rot: np.ndarray, com_xy: np.ndarray, pelvis_z: np.ndarray,
+             pelvis_rot: np.ndarray, envs: np.ndarray | None = None) -> None:
+        """One Gauss-Newton step towards the targets for environments ``envs`` (all when None).
+
+        Args:
+            foot_pos: ``(N, 2, 3)`` sole-centre targets, world (m).
+            foot_rot: ``(N, 2, 3, 3)`` foot orientation targets, world.
+            com_xy: ``(N, 2)`` CoM targets, world (m).
+            pelvis_z: ``(N,)`` pelvis height targets (m).
+            pelvis_rot: ``(N, 3, 3)`` pelvis orientation targets; only their roll and yaw are enforced
+                strongly, pitch weakly.
+        """
+        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
+        for i in envs:
+            self._linearise(i, foot_pos[i], foot_rot[i], com_xy[i], pelvis_z[i], pelvis_rot[i])
+        jac, err = self._jac[envs], self._err[envs]
+        q_leg = self.q[np.ix_(envs, self.leg_q)]
+        free = np.ones((len(envs), NCOLS), bool)
+        fixed = np.zeros((len(envs), NCOLS))
+        for _ in range(3):
+            dq = fixed + self._solve(jac, err - np.einsum("nrc,nc->nr", jac, fixed), free)
+            new = q_leg + dq[:, 6:]
+            over = (new > self.upper) | (new < self.lower)
+            if not over.any():
+                break
+            target = np.clip(new, self.lower, self.upper)
+            fixed[:, 6:] = np.where(over, target - q_leg, fixed[:, 6:])
+            free[:, 6:] &= ~over
+        norm = np.abs(dq[:, 6:]).max(axis=1, keepdims=True)
+        dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-12))
+        self.at_limit[envs] = ~free[:, 6:]
+        dv = np.zeros(self.model.nv)
+        for k, i in enumerate(envs):
+            dv[self.cols] = dq[k]
+            self.q[i] = pin.integrate(self.model, self.q[i], dv)
+        self.q[np.ix_(envs, self.leg_q)] = np.clip(self.q[np.ix_(envs, self.leg_q)], self.lower, self.upper)
+
+    def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray) -> np.ndarray:
+        jm = jac * free[:, None, :]
+        jw = jm * self.weights[None, :, None]
+        a = np.einsum("nrc,nrd->ncd", jw, jm)
+        a += np.eye(NCOLS)[None] * self.damping
+        a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
+        b = np.einsum("nrc,nr->nc", jw, err)
+        return np.linalg.solve(a, b[..., None])[..., 0]
+
+    def _linearise(self, i: int, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot) -> None:
+        m, d, q = self.model, self.datas[i], self.q[i]
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        jcom = pin.jacobianCenterOfMass(m, d, False)
+        self.com[i] = d.com[0]
+        jac, err = self._jac[i], self._err[i]
+        for s, f in enumerate(self.sole_ids):
+            jf = pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)
+            self._jc[i, 6 * s:6 * s + 6] = jf
+            jac[6 * s:6 * s + 6] = jf[:, self.cols]
+            o = d.oMf[f]
+            err[6 * s:6 * s + 3] = foot_pos[s] - o.translation
+            err[6 * s + 3:6 * s + 6] = pin.log3(foot_rot[s] @ o.rotation.T)
+        jac[12:14] = jcom[:2, self.cols]
+        err[12:14] = com_xy - d.com[0][:2]
+        jp = pin.getJointJacobian(m, d, 1, pin.LOCAL_WORLD_ALIGNED)
+        rot = d.oMi[1].rotation
+        jac[14] = jp[2, self.cols]
+        err[14] = pelvis_z - d.oMi[1].translation[2]
+        heading = rot_z(yaw_of(pelvis_rot)).T
+        jac[15:18] = heading @ jp[3:6][:, self.cols]
+        err[15:18] = heading @ pin.log3(pelvis_rot @ rot.T)
+
+    def feedforward(self, support: np.ndarray, envs: np.ndarray | None = None,
+                    moment_weight: float = 25.0) -> np.ndarray:
+        """Static gravity / contact torques of the 12 leg joints at the configuration of the last :meth:`step`.
+
+        Args:
+            support: ``(N, 2)`` share of each foot in carrying the robot, in ``[0, 1]``; a foot with 0 carries
+                nothing (swing), otherwise the shares weight the least-squares force split.
+            moment_weight: Cost of contact moments relative to forces (keeps the feet's centres of pressure
+                near the sole centres).
+
+        Returns:
+            ``(len(envs), 12)`` feed-forward torques (Nm), :data:`names.LEG_JOINTS` order.
+        """
+        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
+        g = np.stack([pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i]) for i in envs])
+        cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
+        share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
+        jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, nv)
+        qinv = share / cost
+        a = np.swapaxes(jc[:, :, :6], 1, 2)                                        # (n, 6, 12)
+        normal = np.einsum("nrc,nc,nsc->nrs", a, qinv, a) + 1e-9 * np.eye(6)
+        lam = np.linalg.solve(normal, g[:, :6, None])[..., 0]
+        f = qinv * np.einsum("nrc,nr->nc", a, lam)                                 # (n, 12) contact wrenches
+        return g[:, self.leg_v] - np.einsum("ncv,nc->nv", jc[:, :, self.leg_v], f)
