@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from trajbooster.core.hookspecs import hookimpl
+from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.workers.base import WorkerBase
 
 
 @hookimpl
 def trajbooster_register(registry) -> None:
-    """Declare the ``g1.worker`` kind and register the plugin's components."""
+    """Declare the ``g1.worker`` / ``g1.arm_ik`` kinds and register the plugin's components."""
     registry.add_kind("g1.worker", WorkerBase, "G1 lower-body worker: (vx, vy, vyaw, h) -> 12 leg joint targets")
+    registry.add_kind("g1.arm_ik", ArmIKBase, "G1 arm policy: both wrist poses (pelvis frame) -> arm joints")
+    registry.add("g1.arm_ik", "dls", DlsArmIK, DlsArmIKConfig)

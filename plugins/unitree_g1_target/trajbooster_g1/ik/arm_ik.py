@@ -1,0 +1,188 @@
+"""The arm-policy component: batched closed-loop IK, one :class:`ArmSolver` per environment.
+
+Targets are both wrist (end-effector site) poses relative to the pelvis: positions in metres and wxyz
+quaternions in the pelvis frame, hand axis ``[left, right]``. Outputs are joint targets for
+:attr:`ArmIKBase.joint_names` (14 arm joints, plus the waist when enabled).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import ClassVar, Literal, NamedTuple
+
+import numpy as np
+from pydantic import Field
+
+from trajbooster.core.config import ComponentConfig
+from trajbooster.core.interfaces import Component
+from trajbooster.core.rotations import quat_to_matrix
+from trajbooster_g1.ik.solver import ArmSolver
+from trajbooster_g1.robot import names
+
+
+class IKResult(NamedTuple):
+    """Result of :meth:`ArmIKBase.solve`.
+
+    Attributes:
+        q: ``(N, n)`` solved joints (rad), :attr:`ArmIKBase.joint_names` order.
+        pos_err: ``(N, 2)`` remaining position error per hand (m).
+        rot_err: ``(N, 2)`` remaining rotation angle error per hand (rad).
+        converged: ``(N,)`` bool, both hands within the tolerances.
+        iterations: ``(N,)`` iterations used.
+    """
+
+    q: np.ndarray
+    pos_err: np.ndarray
+    rot_err: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+class ArmIKBase(Component):
+    """Base of arm policies (kind ``"g1.arm_ik"``): per-environment IK of both wrists."""
+
+    kind: ClassVar[str] = "g1.arm_ik"
+
+    @property
+    @abstractmethod
+    def joint_names(self) -> tuple[str, ...]:
+        """Joints the IK outputs."""
+
+    @abstractmethod
+    def reset(self, num_envs: int, env_ids: Sequence[int] | None = None, q: np.ndarray | None = None) -> None:
+        """(Re)create per-environment solvers; ``q`` is an optional ``(n_ids, n)`` warm start."""
+
+    @abstractmethod
+    def step(self, target_pos: np.ndarray, target_quat: np.ndarray,
+             fixed: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        """One closed-loop control step: ``(N, 2, 3)``, ``(N, 2, 4)`` targets -> ``(N, n)`` smoothed joints.
+
+        Args:
+            fixed: Joints held but not solved (e.g. the measured waist), by name, each ``(N,)``.
+        """
+
+    @abstractmethod
+    def solve(self, target_pos: np.ndarray, target_quat: np.ndarray) -> IKResult:
+        """Iterate to convergence from the current warm starts (no output smoothing)."""
+
+
+class DlsArmIKConfig(ComponentConfig):
+    """Damped-least-squares arm IK.
+
+    Weights follow the reference cost ``50 |dp|^2 + 1 |log(R R*^T)|^2``; posture regularisation acts in the
+    task null space and smoothing is the reference's ``[0.7, 0.2, 0.1]`` filter.
+    """
+
+    type: Literal["dls"] = "dls"
+    waist: Literal["locked", "yaw", "all"] = Field("locked", description="waist joints the IK may move")
+    pos_weight: float = Field(50 ** 0.5, gt=0, description="position error weight (1/m)")
+    rot_weight: float = Field(1.0, gt=0, description="orientation error weight (1/rad)")
+    damping: float = Field(1e-6, gt=0)
+    error_damping: float = Field(1e-2, ge=0)
+    posture_gain: float = Field(0.05, ge=0, le=1)
+    posture: dict[str, float] = Field(default_factory=dict, description="posture by joint name (default 0)")
+    max_step: float = Field(0.3, gt=0, description="largest joint step per iteration (rad)")
+    limit_margin: float = Field(1e-3, ge=0, description="distance kept from joint limits (rad)")
+    iterations_per_step: int = Field(3, ge=1, description="iterations per closed-loop control step")
+    smoothing: tuple[float, ...] = Field((0.7, 0.2, 0.1), min_length=1)
+    max_iterations: int = Field(100, ge=1, description="iteration cap of solve()")
+    pos_tol: float = Field(1e-4, gt=0, description="convergence tolerance of solve() (m)")
+    rot_tol: float = Field(1e-3, gt=0, description="convergence tolerance of solve() (rad)")
+    restarts: int = Field(8, ge=0, description="random restarts of solve() when a local minimum stalls")
+    seed: int = Field(0, description="seed of the restart configurations (per env: seed + env index)")
+
+
+class DlsArmIK(ArmIKBase):
+    """Closed-loop arm IK (Pinocchio, damped least squares, joint-limit active set), one solver per env."""
+
+    def __init__(self, config: DlsArmIKConfig):
+        super().__init__(config)
+        waist = {"locked": (), "yaw": ("waist_yaw_joint",), "all": names.WAIST_JOINTS}[config.waist]
+        self._names = names.ARM_JOINTS + waist
+        unknown = set(config.posture) - set(self._names)
+        if unknown:
+            raise ValueError(f"posture: joints {sorted(unknown)} are not solved by this IK; joints: {self._names}")
+        self._posture = np.array([config.posture.get(n, 0.0) for n in self._names])
+        self.solvers: list[ArmSolver] = []
+        self._hand_cols = np.array([[n in arm for n in self._names] for arm in (names.LEFT_ARM, names.RIGHT_ARM)])
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self._names
+
+    def _new_solver(self) -> ArmSolver:
+        c = self.config
+        return ArmSolver(self._names, self._posture, pos_weight=c.pos_weight, rot_weight=c.rot_weight,
+                         damping=c.damping, error_damping=c.error_damping, posture_gain=c.posture_gain,
+                         max_step=c.max_step, limit_margin=c.limit_margin, smoothing=c.smoothing)
+
+    def reset(self, num_envs: int, env_ids: Sequence[int] | None = None, q: np.ndarray | None = None) -> None:
+        while len(self.solvers) < num_envs:
+            self.solvers.append(self._new_solver())
+        del self.solvers[num_envs:]
+        ids = range(num_envs) if env_ids is None else env_ids
+        for k, i in enumerate(ids):
+            self.solvers[i].reset(None if q is None else q[k])
+
+    def _targets(self, target_pos: np.ndarray, target_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = len(self.solvers)
+        if n == 0:
+            raise RuntimeError("call reset(num_envs) before stepping the arm IK")
+        target_pos = np.asarray(target_pos, float)
+        target_quat = np.asarray(target_quat, float)
+        if target_pos.shape != (n, 2, 3) or target_quat.shape != (n, 2, 4):
+            raise ValueError(f"targets must be ({n}, 2, 3) and ({n}, 2, 4), got {target_pos.shape}, "
+                             f"{target_quat.shape}")
+        if not (np.all(np.isfinite(target_pos)) and np.all(np.isfinite(target_quat))):
+            raise ValueError("IK targets hold NaN or inf")
+        return target_pos, quat_to_matrix(target_quat)
+
+    def step(self, target_pos: np.ndarray, target_quat: np.ndarray,
+             fixed: dict[str, np.ndarray] | None = None) -> np.ndarray:
+        pos, rot = self._targets(target_pos, target_quat)
+        out = np.empty((len(self.solvers), len(self._names)))
+        for i, s in enumerate(self.solvers):
+            if fixed:
+                s.set_fixed({k: float(v[i]) for k, v in fixed.items()})
+            for _ in range(self.config.iterations_per_step):
+                s.iterate(pos[i], rot[i])
+            out[i] = s.filtered()
+        return out
+
+    def solve(self, target_pos: np.ndarray, target_quat: np.ndarray) -> IKResult:
+        pos, rot = self._targets(target_pos, target_quat)
+        c = self.config
+        n = len(self.solvers)
+        q = np.empty((n, len(self._names)))
+        pe, re, its = np.empty((n, 2)), np.empty((n, 2)), np.zeros(n, int)
+        for i, s in enumerate(self.solvers):
+            rng = np.random.default_rng([c.seed, i])
+            best = None
+            for attempt in range(c.restarts + 1):
+                if attempt:  # local minimum: restart the failing arm(s) from a random configuration
+                    stuck = self._hand_cols[(best[1] >= c.pos_tol) | (best[2] >= c.rot_tol)].any(axis=0)
+                    s.q = np.where(stuck, rng.uniform(s.lower, s.upper), best[3])
+                dp, dr, n_it = self._iterate(s, pos[i], rot[i])
+                its[i] += n_it
+                score = dp.max() / c.pos_tol + dr.max() / c.rot_tol
+                if best is None or score < best[0]:
+                    best = (score, dp, dr, s.q.copy())
+                if dp.max() < c.pos_tol and dr.max() < c.rot_tol:
+                    break
+            _, pe[i], re[i], s.q = best
+            q[i] = s.q
+        conv = (pe.max(axis=1) < c.pos_tol) & (re.max(axis=1) < c.rot_tol)
+        return IKResult(q, pe, re, conv, its)
+
+    def _iterate(self, s: ArmSolver, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        c = self.config
+        it = 0
+        for it in range(1, c.max_iterations + 1):
+            s.iterate(pos, rot)
+            if it % 5 == 0:
+                dp, dr = s.errors(pos, rot)
+                if dp.max() < c.pos_tol and dr.max() < c.rot_tol:
+                    return dp, dr, it
+        dp, dr = s.errors(pos, rot)
+        return dp, dr, it
