@@ -1,0 +1,259 @@
+"""Write target episodes as a LeRobot v3 dataset of triplets <source vision, source language, target action>.
+
+Everything format-specific goes through lerobot's own dataset API (``LeRobotDataset.create``,
+``add_frame``, ``save_episode``, ``finalize``, and ``aggregate_datasets`` for shards), so the output is
+exactly what LeRobot and GR00T tooling read. Feature names come from the target's declared layouts.
+
+Crash safety: a dataset is written into ``<root>.partial`` and renamed into place only after
+``finalize()``; a rename is atomic on one filesystem, so a reader sees either no dataset or a complete
+one. :func:`export_sharded` builds on that: episodes go into shards of a few episodes each, every
+shard is atomic, and the final dataset is aggregated from the shards (again atomically). An interrupted
+export therefore loses at most the shard being written and never leaves a half-written episode.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trajbooster.core.config import ExportConfig
+from trajbooster.core.errors import EpisodeError
+from trajbooster.core.types import Layout, TargetEpisode
+from trajbooster.core.video import VideoError
+
+log = logging.getLogger(__name__)
+MANIFEST = "meta/trajbooster_episodes.json"
+"""Sidecar file listing, per dataset episode index, the source episode id and its tracking summary."""
+
+
+def image_key(suffix: str) -> str:
+    """LeRobot feature key of a camera."""
+    return f"observation.images.{suffix}"
+
+
+def lerobot_features(state_layout: Layout, action_layout: Layout, cameras: Sequence[str],
+                     image_hw: tuple[int, int], use_videos: bool) -> dict[str, dict[str, Any]]:
+    """LeRobot ``features`` dict for the triplets.
+
+    Args:
+        state_layout: Columns of ``observation.state``.
+        action_layout: Columns of ``action``.
+        cameras: Feature suffixes (``observation.images.<suffix>``).
+        image_hw: Stored frame size.
+        use_videos: Store cameras as video (else PNG images inline).
+    """
+    h, w = image_hw
+    feats: dict[str, dict[str, Any]] = {
+        "observation.state": {"dtype": "float32", "shape": (state_layout.dim,), "names": list(state_layout.names)},
+        "action": {"dtype": "float32", "shape": (action_layout.dim,), "names": list(action_layout.names)},
+    }
+    for suffix in cameras:
+        feats[image_key(suffix)] = {"dtype": "video" if use_videos else "image", "shape": (h, w, 3),
+                                    "names": ["height", "width", "channels"]}
+    return feats
+
+
+def modality_json(state_layout: Layout, action_layout: Layout, cameras: Sequence[str]) -> dict[str, Any]:
+    """GR00T-style ``meta/modality.json``: slices of each group, video keys and the language key."""
+
+    def slices(layout: Layout) -> dict[str, dict[str, int]]:
+        out = {}
+        for g in layout.groups:
+            s = layout.slice(g.name)
+            out[g.name] = {"start": s.start, "end": s.stop}
+        return out
+
+    return {
+        "state": slices(state_layout),
+        "action": slices(action_layout),
+        "video": {suffix: {"original_key": image_key(suffix)} for suffix in cameras},
+        "annotation": {"human.task_description": {"original_key": "task_index"}},
+    }
+
+
+def _resize(frames: np.ndarray, hw: tuple[int, int] | None) -> np.ndarray:
+    if hw is None or tuple(frames.shape[1:3]) == tuple(hw):
+        return frames
+    from PIL import Image
+
+    h, w = hw
+    return np.stack([np.asarray(Image.fromarray(f).resize((w, h), Image.BILINEAR)) for f in frames])
+
+
+def episode_frames(ep: TargetEpisode, camera: str, hw: tuple[int, int] | None) -> np.ndarray:
+    """Decode ``camera`` of ``ep`` and align it to the episode's frames by timestamp.
+
+    Raises:
+        EpisodeError: missing camera, unreadable video, or a video much shorter than the episode.
+    """
+    if camera not in ep.cameras:
+        raise EpisodeError(f"no camera {camera!r}; cameras are {sorted(ep.cameras)}",
+                           episode=ep.episode_id, field=f"cameras.{camera}")
+    stream = ep.cameras[camera]
+    try:
+        frames = stream.read()
+    except VideoError as exc:
+        raise EpisodeError(str(exc), episode=ep.episode_id, file=stream.uri, field=f"cameras.{camera}") from None
+    n = frames.shape[0]
+    if n < ep.num_frames - 1 or n > ep.num_frames + 1:
+        raise EpisodeError(f"video has {n} frames but the episode has {ep.num_frames}",
+                           episode=ep.episode_id, file=stream.uri, field=f"cameras.{camera}")
+    idx = np.clip(np.round((ep.timestamps - ep.timestamps[0]) * ep.fps).astype(int), 0, n - 1)
+    return _resize(frames[idx], hw)
+
+
+def episode_summary(ep: TargetEpisode) -> dict[str, Any]:
+    """Manifest record of an exported episode."""
+    return {
+        "episode_id": ep.episode_id,
+        "task_id": ep.task_id,
+        "instruction": ep.instruction,
+        "num_frames": ep.num_frames,
+        "valid_fraction": float(np.mean(ep.valid)) if ep.num_frames else 0.0,
+        "pos_err_mean_m": float(np.mean(ep.pos_err)) if ep.num_frames else 0.0,
+        "rot_err_mean_rad": float(np.mean(ep.rot_err)) if ep.num_frames else 0.0,
+    }
+
+
+def _atomic_replace(partial: Path, final: Path) -> None:
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(partial, final)
+
+
+def quiet_encoders() -> None:
+    """Silence FFmpeg's per-file encoder chatter and the datasets progress bars (the CLI shows progress)."""
+    import av
+    import datasets
+
+    av.logging.set_level(av.logging.ERROR)
+    datasets.disable_progress_bars()
+
+
+def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config: ExportConfig,
+                          on_error: Any = None) -> Path:
+    """Write episodes into a new LeRobot v3 dataset at ``root`` (atomically).
+
+    Args:
+        episodes: Target episodes sharing layouts and fps; their ``cameras`` supply the video.
+        root: Dataset folder; it is replaced if it exists.
+        config: Export settings (cameras, frame size, codec).
+        on_error: Called with the :class:`EpisodeError` of an episode that cannot be written (that
+            episode is left out); when None the error propagates.
+
+    Returns:
+        ``root``.
+
+    Raises:
+        EpisodeError: as above; also when no episode could be written.
+    """
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    quiet_encoders()
+    root = Path(root)
+    partial = root.with_name(root.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    root.parent.mkdir(parents=True, exist_ok=True)
+    dataset = None
+    manifest: list[dict[str, Any]] = []
+    layouts: tuple[Layout, Layout] | None = None
+    cams = dict(config.cameras)
+    for ep in episodes:
+        try:
+            frames = {suffix: episode_frames(ep, cam, config.image_size) for cam, suffix in cams.items()}
+        except EpisodeError as exc:
+            if on_error is None:
+                raise
+            on_error(exc)
+            continue
+        if dataset is None:
+            layouts = (ep.state_layout, ep.action_layout)
+            hw = next(iter(frames.values())).shape[1:3] if frames else (0, 0)
+            features = lerobot_features(ep.state_layout, ep.action_layout, list(cams.values()), hw, config.use_videos)
+            dataset = LeRobotDataset.create(
+                repo_id=config.repo_id, fps=int(round(ep.fps)), features=features, root=partial,
+                robot_type=config.robot_type, use_videos=config.use_videos, vcodec=config.vcodec)
+        elif (ep.state_layout, ep.action_layout) != layouts:
+            exc = EpisodeError("state/action layout differs from the first exported episode", episode=ep.episode_id,
+                               field="state_layout")
+            if on_error is None:
+                raise exc
+            on_error(exc)
+            continue
+        for i in range(ep.num_frames):
+            frame: dict[str, Any] = {
+                "observation.state": np.asarray(ep.state[i], dtype=np.float32),
+                "action": np.asarray(ep.action[i], dtype=np.float32),
+                "task": ep.instruction,
+            }
+            for suffix, f in frames.items():
+                frame[image_key(suffix)] = f[i]
+            dataset.add_frame(frame)
+        dataset.save_episode()
+        manifest.append(episode_summary(ep))
+    if dataset is None:
+        raise EpisodeError(f"no episode could be exported to {root}")
+    dataset.finalize()
+    _write_sidecars(partial, manifest, layouts, list(cams.values()))
+    _atomic_replace(partial, root)
+    log.info("wrote %d episodes to %s", len(manifest), root)
+    return root
+
+
+def _write_sidecars(root: Path, manifest: list[dict[str, Any]], layouts: tuple[Layout, Layout] | None,
+                    cameras: Sequence[str]) -> None:
+    (root / MANIFEST).write_text(json.dumps(manifest, indent=1))
+    if layouts is not None:
+        (root / "meta/modality.json").write_text(json.dumps(modality_json(*layouts, cameras), indent=1))
+        (root / "meta/trajbooster_layouts.json").write_text(json.dumps(
+            {"state": layouts[0].to_dict(), "action": layouts[1].to_dict()}, indent=1))
+
+
+def read_manifest(root: Path) -> list[dict[str, Any]]:
+    """Per-episode records of a dataset written by this module (empty if absent)."""
+    p = Path(root) / MANIFEST
+    return json.loads(p.read_text()) if p.is_file() else []
+
+
+def exported_ids(shards_dir: Path) -> dict[str, str]:
+    """``{episode_id: shard name}`` over the complete shards in ``shards_dir``."""
+    out: dict[str, str] = {}
+    if not Path(shards_dir).is_dir():
+        return out
+    for shard in sorted(Path(shards_dir).iterdir()):
+        if shard.name.endswith(".partial") or not (shard / MANIFEST).is_file():
+            continue
+        for rec in read_manifest(shard):
+            out[rec["episode_id"]] = shard.name
+    return out
+
+
+def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig) -> Path:
+    """Merge complete shard datasets into one dataset at ``root`` (atomically)."""
+    from lerobot.datasets.aggregate import aggregate_datasets
+
+    quiet_encoders()
+    root = Path(root)
+    partial = root.with_name(root.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    shard_roots = [Path(s) for s in shard_roots]
+    aggregate_datasets(repo_ids=[config.repo_id] * len(shard_roots), aggr_repo_id=config.repo_id,
+                       roots=shard_roots, aggr_root=partial)
+    manifest = [rec for s in shard_roots for rec in read_manifest(s)]
+    layouts_file = shard_roots[0] / "meta/trajbooster_layouts.json"
+    layouts = None
+    if layouts_file.is_file():
+        d = json.loads(layouts_file.read_text())
+        layouts = (Layout.from_dict(d["state"]), Layout.from_dict(d["action"]))
+    _write_sidecars(partial, manifest, layouts, list(config.cameras.values()))
+    _atomic_replace(partial, root)
+    return root
