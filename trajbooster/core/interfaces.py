@@ -22,7 +22,7 @@ from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TrainReport
 
 
-class Component(ABC):
+class Component(ABC):  # noqa: B024 - abstract by convention; subclasses add abstract methods
     """Common base: holds the validated config.
 
     Attributes:

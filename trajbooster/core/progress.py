@@ -56,7 +56,8 @@ class LogReporter:
         pass
 
 
-_current: contextvars.ContextVar[Reporter] = contextvars.ContextVar("trajbooster_reporter", default=LogReporter())
+_DEFAULT = LogReporter()
+_current: contextvars.ContextVar[Reporter | None] = contextvars.ContextVar("trajbooster_reporter", default=None)
 
 
 @contextlib.contextmanager
@@ -72,7 +73,7 @@ def use_reporter(reporter: Reporter) -> Iterator[Reporter]:
 @contextlib.contextmanager
 def task(description: str, total: float | None = None) -> Iterator[TaskHandle]:
     """Open a progress task on the current reporter."""
-    reporter = _current.get()
+    reporter = _current.get() or _DEFAULT
     handle = reporter.start(description, total)
     try:
         yield handle

@@ -1,0 +1,231 @@
+"""The ``trajbooster`` command line. Plugins add commands through the ``trajbooster_cli`` hook."""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from trajbooster.core import progress as tb_progress
+from trajbooster.core.errors import ConfigError, TrajBoosterError
+
+console = Console(stderr=True)
+
+
+class RichReporter:
+    """Shows :mod:`trajbooster.core.progress` tasks as rich progress bars."""
+
+    def __init__(self, prog: Progress):
+        self.prog = prog
+
+    def start(self, description: str, total: float | None) -> Any:
+        tid = self.prog.add_task(description, total=total, info="")
+        prog = self.prog
+
+        class Handle:
+            def advance(self, n: float = 1, **fields: object) -> None:
+                info = " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in fields.items())
+                prog.update(tid, advance=n, info=info)
+
+        return Handle()
+
+    def stop(self, handle: Any) -> None:
+        pass
+
+
+def _progress() -> Progress:
+    return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=console)
+
+
+def _setup_logging(verbose: bool, logfile: Path | None = None) -> None:
+    root = logging.getLogger()
+    root.setLevel(logging.DEBUG if verbose else logging.INFO)
+    for h in list(root.handlers):
+        root.removeHandler(h)
+    from rich.logging import RichHandler
+
+    h = RichHandler(console=console, show_path=False, level=logging.DEBUG if verbose else logging.WARNING)
+    root.addHandler(h)
+    if logfile is not None:
+        logfile.parent.mkdir(parents=True, exist_ok=True)
+        fh = logging.FileHandler(logfile)
+        fh.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        fh.setLevel(logging.DEBUG)
+        root.addHandler(fh)
+
+
+def _parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
+    out = {}
+    for s in sets:
+        if "=" not in s:
+            raise click.BadParameter(f"--set needs KEY=VALUE, got {s!r}")
+        k, v = s.split("=", 1)
+        out[k] = yaml.safe_load(v)
+    return out
+
+
+@click.group()
+@click.option("-v", "--verbose", is_flag=True, help="Debug logging.")
+@click.pass_context
+def cli(ctx: click.Context, verbose: bool) -> None:
+    """TrajBooster: retarget source-robot trajectories to a humanoid and train a policy on them."""
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    ctx.obj = {"verbose": verbose}
+    _setup_logging(verbose)
+
+
+@cli.command("plugins")
+@click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
+def plugins_cmd(as_json: bool) -> None:
+    """List installed components: kind, name, distribution, version."""
+    from trajbooster.core.plugins import get_plugins
+
+    loaded = get_plugins()
+    entries = loaded.registry.entries()
+    if as_json:
+        click.echo(json.dumps([{"kind": e.kind, "name": e.name, "distribution": e.distribution,
+                                "version": e.version, "class": f"{e.cls.__module__}.{e.cls.__qualname__}"}
+                               for e in entries], indent=1))
+        return
+    if not entries:
+        click.echo("no components installed")
+        return
+    table = Table(title="TrajBooster components")
+    for col in ("kind", "name", "distribution", "version", "description"):
+        table.add_column(col)
+    for e in entries:
+        table.add_row(e.kind, e.name, e.distribution, e.version, e.summary)
+    Console().print(table)
+    if loaded.blocked:
+        click.echo(f"blocked plugins: {', '.join(loaded.blocked)}")
+
+
+def _load_config(path: str, sets: tuple[str, ...]) -> Any:
+    from trajbooster.core.config import load_run_config
+    from trajbooster.core.plugins import get_registry
+
+    registry = get_registry()
+    cfg = load_run_config(path, registry, _parse_sets(sets))
+    return cfg, registry
+
+
+def _semantic_problems(cfg: Any, registry: Any) -> list[tuple[str, str]]:
+    problems = []
+    for kind, field in (("source", "source"), ("workspace_mapper", "workspace_mapper"), ("ee_mapper", "ee_mapper"),
+                        ("retarget", "retarget"), ("policy", "policy")):
+        sub = getattr(cfg, field)
+        if sub is None:
+            continue
+        cls = registry.get(kind, sub.type).cls
+        problems += [(f"{field}.{p}" if p else field, m) for p, m in cls.check_config(sub)]
+    t = cfg.training
+    for name in ("post_train_dataset", "evaluate_dataset"):
+        p = getattr(t, name)
+        if p is not None and not (Path(p) / "meta" / "info.json").is_file():
+            problems.append((f"training.{name}", f"{p} is not a LeRobot dataset (no meta/info.json)"))
+    return problems
+
+
+@cli.command("validate")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--set", "sets", multiple=True, help="Override a key: --set export.shard_size=4")
+def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
+    """Check a run config (schema and semantics) without doing any work."""
+    try:
+        cfg, registry = _load_config(config, sets)
+        problems = _semantic_problems(cfg, registry)
+        if problems:
+            raise ConfigError(problems, config)
+    except ConfigError as exc:
+        console.print(f"[red]{exc}")
+        sys.exit(2)
+    click.echo(f"{config}: OK")
+
+
+@cli.command("run")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--set", "sets", multiple=True, help="Override a key: --set execution.max_episodes=2")
+@click.option("--force", is_flag=True, help="Redo finished episodes and stages.")
+@click.option("--stage", "stages", multiple=True, type=click.Choice(["retarget", "export", "train", "evaluate"]),
+              help="Run only these stages (repeatable).")
+@click.pass_context
+def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool, stages: tuple[str, ...]) -> None:
+    """Run the configured pipeline; re-running resumes."""
+    from trajbooster.core.pipeline import STAGES, Pipeline
+
+    try:
+        cfg, registry = _load_config(config, sets)
+        problems = _semantic_problems(cfg, registry)
+        if problems:
+            raise ConfigError(problems, config)
+    except ConfigError as exc:
+        console.print(f"[red]{exc}")
+        sys.exit(2)
+    pipe = Pipeline(cfg, registry, force=force)
+    _setup_logging(ctx.obj["verbose"], pipe.paths.log)
+    with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
+        summary = pipe.run(stages or STAGES)
+    render_summary(summary)
+
+
+def render_summary(summary: dict[str, Any]) -> None:
+    """Print a run summary as tables."""
+    out = Console()
+    ep = summary["episodes"]
+    t = Table(title=f"run {summary['name']}: episodes")
+    for k in ep:
+        t.add_column(k)
+    t.add_row(*[str(v) for v in ep.values()])
+    out.print(t)
+    if summary["problems"]:
+        p = Table(title="episodes not OK")
+        for col in ("episode", "status", "stage", "reason"):
+            p.add_column(col, overflow="fold")
+        for r in summary["problems"]:
+            p.add_row(r["episode_id"], r["status"], str(r["stage"]), str(r["reason"]))
+        out.print(p)
+    m = Table(title="tracking and throughput")
+    m.add_column("metric")
+    m.add_column("value")
+    for section in ("tracking", "throughput", "stage_seconds"):
+        for k, v in summary[section].items():
+            m.add_row(f"{section}.{k}", f"{v:.4g}" if isinstance(v, float) else str(v))
+    for stage, metrics in summary.get("policy", {}).items():
+        for k, v in metrics.items():
+            if isinstance(v, int | float):
+                m.add_row(f"policy.{stage}.{k}", f"{v:.4g}" if isinstance(v, float) else str(v))
+    out.print(m)
+    for k, v in summary["paths"].items():
+        if v:
+            out.print(f"[bold]{k}[/bold]: {v}")
+
+
+def build_cli() -> click.Group:
+    """The CLI with plugin commands added."""
+    from trajbooster.core.plugins import get_plugins
+
+    try:
+        get_plugins().manager.hook.trajbooster_cli(cli=cli)
+    except TrajBoosterError as exc:  # a broken plugin must not hide the core commands
+        console.print(f"[red]plugin error: {exc}")
+    return cli
+
+
+def main() -> None:
+    """Entry point of the ``trajbooster`` script."""
+    try:
+        build_cli()(standalone_mode=True)
+    except TrajBoosterError as exc:
+        console.print(f"[red]{exc}")
+        sys.exit(2)

@@ -1,0 +1,250 @@
+"""The run: source -> workspace mapping -> end-effector mapping -> retargeting -> export -> policy.
+
+Resumable: an episode with a record in ``episodes.jsonl`` (and, when it was retargeted, its ``.npz``)
+is not redone unless ``force``; exported shards are reused; policy stages resume from their checkpoints.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trajbooster.core import exporter, progress
+from trajbooster.core.config import RunConfig, dump_config
+from trajbooster.core.episode_io import load_target_episode
+from trajbooster.core.errors import EpisodeError
+from trajbooster.core.retarget_runner import Components, Record, RetargetRunner, build_components
+from trajbooster.core.run_dir import FAILED, INVALID, OK, SKIPPED, EpisodeRecords, RunPaths, write_json
+
+log = logging.getLogger(__name__)
+STAGES = ("retarget", "export", "train", "evaluate")
+
+
+class Pipeline:
+    """One configured run.
+
+    Args:
+        cfg: The validated run config.
+        registry: The registry the config was validated against.
+        force: Redo finished episodes and stages.
+    """
+
+    def __init__(self, cfg: RunConfig, registry: Any, force: bool = False):
+        self.cfg, self.registry, self.force = cfg, registry, force
+        self.paths = RunPaths(Path(cfg.output_dir))
+        self.records = EpisodeRecords(self.paths.records)
+        self.timings: dict[str, float] = {}
+        self.policy_metrics: dict[str, Any] = {}
+
+    # ------------------------------------------------------------------------------------------
+    def run(self, stages: Sequence[str] = STAGES) -> dict[str, Any]:
+        """Run the stages in order and return the summary (also written to ``summary.json``)."""
+        self.paths.root.mkdir(parents=True, exist_ok=True)
+        self.paths.config.write_text(dump_config(self.cfg))
+        if self.force and self.paths.records.exists():
+            self.paths.records.unlink()
+        comps = build_components(self.cfg, self.registry)
+        ids = comps.source.episode_ids()
+        if self.cfg.execution.max_episodes:
+            ids = ids[: self.cfg.execution.max_episodes]
+        if "retarget" in stages:
+            self._timed("retarget", self.retarget, comps, ids)
+        if "export" in stages and self.cfg.export.enabled:
+            self._timed("export", self.export, comps, ids)
+        if "train" in stages and self.cfg.policy is not None:
+            self._timed("train", self.train)
+        if "evaluate" in stages and self.cfg.policy is not None:
+            self._timed("evaluate", self.evaluate)
+        summary = self.summary(ids)
+        write_json(self.paths.summary, summary)
+        return summary
+
+    def _timed(self, name: str, fn: Any, *args: Any) -> None:
+        t0 = time.perf_counter()
+        log.info("stage %s", name)
+        fn(*args)
+        self.timings[name] = time.perf_counter() - t0
+
+    # ------------------------------------------------------------------------------------------
+    def prepare_mapper(self, comps: Components, ids: Sequence[str]) -> None:
+        """Load fitted workspace statistics from the run directory, or fit and save them."""
+        mapper = comps.mapper
+        if "fittable" not in mapper.capabilities:
+            return
+        import json
+
+        if self.paths.workspace_stats.is_file() and not self.force:
+            mapper.load_state_dict(json.loads(self.paths.workspace_stats.read_text()))
+            return
+        log.info("fitting workspace mapping on %d episodes", len(ids))
+        mapper.fit(self._good_episodes(comps, ids))
+        write_json(self.paths.workspace_stats, mapper.state_dict())
+
+    @staticmethod
+    def _good_episodes(comps: Components, ids: Sequence[str]):
+        for eid in ids:
+            try:
+                yield comps.source.load(eid)
+            except EpisodeError:
+                continue  # recorded when the retarget stage reaches it
+
+    def pending(self, ids: Sequence[str]) -> list[str]:
+        """Ids without a final record (or whose retargeted file went missing)."""
+        done = self.records.latest()
+        out = []
+        for eid in ids:
+            rec = done.get(eid)
+            if rec is None:
+                out.append(eid)
+            elif rec["status"] in (OK, INVALID) and not self.paths.episode_file(eid).is_file():
+                out.append(eid)
+        return out
+
+    def retarget(self, comps: Components, ids: Sequence[str]) -> None:
+        """Retarget every pending episode (locally or on Ray)."""
+        self.prepare_mapper(comps, ids)
+        todo = self.pending(ids)
+        log.info("%d episodes to retarget (%d already done)", len(todo), len(ids) - len(todo))
+        if not todo:
+            return
+        with progress.task("retargeting", total=len(todo)) as bar:
+            def emit(rec: Record) -> None:
+                self.records.append(rec)
+                bar.advance(1, status=rec["status"])
+
+            if self.cfg.execution.backend == "ray":
+                from trajbooster.core.ray_backend import retarget_on_ray
+
+                retarget_on_ray(self.cfg, self.paths, todo, emit)
+            else:
+                RetargetRunner(comps, self.paths, self.cfg.seed, emit).run(todo)
+
+    # ------------------------------------------------------------------------------------------
+    def exportable(self, ids: Sequence[str]) -> list[str]:
+        """Retargeted episodes good enough to export, in source order."""
+        latest = self.records.latest()
+        out = []
+        for eid in ids:
+            rec = latest.get(eid)
+            if rec is None or rec["status"] not in (OK, INVALID):
+                continue
+            if rec["status"] == INVALID and rec.get("valid_fraction", 0.0) < self.cfg.export.min_valid_fraction:
+                continue
+            if rec["status"] == OK or self.cfg.export.min_valid_fraction < 1.0:
+                out.append(eid)
+        return out
+
+    def export(self, comps: Components, ids: Sequence[str]) -> None:
+        """Write new shards for episodes not yet exported, then aggregate all shards into ``dataset/``."""
+        wanted = self.exportable(ids)
+        if self.force and self.paths.shards.exists():
+            import shutil
+
+            shutil.rmtree(self.paths.shards)
+        have = exporter.exported_ids(self.paths.shards)
+        todo = [e for e in wanted if e not in have]
+        size = self.cfg.export.shard_size
+        next_index = len({s for s in have.values()})
+        with progress.task("exporting", total=len(todo)) as bar:
+            for k in range(0, len(todo), size):
+                chunk = todo[k:k + size]
+                shard = self.paths.shards / f"shard-{next_index:05d}-{chunk[0]}"
+                next_index += 1
+
+                def episodes(chunk: list[str] = chunk):
+                    for eid in chunk:
+                        cams = comps.source.load(eid).cameras
+                        yield load_target_episode(self.paths.episode_file(eid), cams)
+                        bar.advance(1)
+
+                def on_error(exc: EpisodeError) -> None:
+                    self.records.append({"episode_id": exc.episode or "?", "status": SKIPPED, "stage": "export",
+                                         "reason": str(exc), "error": exc.to_dict()})
+
+                try:
+                    exporter.write_lerobot_dataset(episodes(), shard, self.cfg.export, on_error=on_error)
+                except EpisodeError as exc:  # every episode of the shard was bad: nothing to write
+                    log.warning("shard %s: %s", shard.name, exc)
+        shards = sorted({self.paths.shards / s for e, s in exporter.exported_ids(self.paths.shards).items()
+                         if e in set(wanted)})
+        if not shards:
+            log.warning("no episode to export")
+            return
+        in_dataset = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
+        in_shards = [r["episode_id"] for s in shards for r in exporter.read_manifest(s)]
+        if in_dataset != in_shards or self.force:
+            exporter.aggregate(shards, self.paths.dataset, self.cfg.export)
+
+    # ------------------------------------------------------------------------------------------
+    def _policy(self) -> Any:
+        return self.registry.create("policy", self.cfg.policy)
+
+    def train(self) -> None:
+        """Post-pre-train on the exported triplets, then post-train on target-domain data if given."""
+        policy = self._policy()
+        init = None
+        if self.cfg.training.ppt and self.paths.dataset.is_dir():
+            rep = policy.train(self.paths.dataset, stage="ppt", output_dir=self.paths.policy("ppt"))
+            self.policy_metrics["ppt"] = {"steps": rep.steps, "final_loss": rep.final_loss,
+                                          "checkpoint": rep.checkpoint, **dict(rep.metrics),
+                                          "artifacts": dict(rep.artifacts)}
+            init = Path(rep.checkpoint)
+        if self.cfg.training.post_train_dataset is not None:
+            rep = policy.train(Path(self.cfg.training.post_train_dataset), stage="post_train",
+                               output_dir=self.paths.policy("post_train"), init_from=init)
+            self.policy_metrics["post_train"] = {"steps": rep.steps, "final_loss": rep.final_loss,
+                                                 "checkpoint": rep.checkpoint, **dict(rep.metrics),
+                                                 "artifacts": dict(rep.artifacts)}
+
+    def evaluate(self) -> None:
+        """Offline evaluation of the last trained checkpoint."""
+        stage = "post_train" if "post_train" in self.policy_metrics else "ppt"
+        if stage not in self.policy_metrics:
+            return
+        data = self.cfg.training.evaluate_dataset or self.cfg.training.post_train_dataset or self.paths.dataset
+        policy = self._policy()
+        policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
+        metrics = policy.evaluate(Path(data), self.cfg.training.eval_episodes)
+        self.policy_metrics["evaluation"] = {"dataset": str(data), "checkpoint_stage": stage, **metrics}
+        write_json(self.paths.root / "evaluation.json", self.policy_metrics["evaluation"])
+
+    # ------------------------------------------------------------------------------------------
+    def summary(self, ids: Sequence[str]) -> dict[str, Any]:
+        """Counts, reasons, tracking errors, throughput, policy metrics and paths."""
+        latest = self.records.latest()
+        recs = [latest[i] for i in ids if i in latest]
+        status = Counter(r["status"] for r in recs)
+        retargeted = [r for r in recs if r["status"] in (OK, INVALID)]
+        frames = sum(r.get("num_frames", 0) for r in retargeted)
+        sim_seconds = sum(r.get("seconds", 0.0) for r in retargeted)
+        duration = sum(r.get("duration_s", 0.0) for r in retargeted)
+
+        def mean(key: str) -> float | None:
+            vals = [r[key] for r in retargeted if r.get(key) is not None]
+            return float(np.mean(vals)) if vals else None
+
+        exported = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
+        return {
+            "name": self.cfg.name,
+            "episodes": {"selected": len(ids), "ok": status.get(OK, 0), "invalid": status.get(INVALID, 0),
+                         "skipped": status.get(SKIPPED, 0), "failed": status.get(FAILED, 0),
+                         "exported": len(exported), "not_processed": len(ids) - len(recs)},
+            "problems": [{"episode_id": r["episode_id"], "status": r["status"], "stage": r.get("stage"),
+                          "reason": r.get("reason")} for r in recs if r["status"] != OK],
+            "tracking": {"pos_err_mean_cm": mean("pos_err_mean_cm"), "rot_err_mean_deg": mean("rot_err_mean_deg"),
+                         "valid_fraction_mean": mean("valid_fraction")},
+            "throughput": {"frames": frames, "retarget_seconds": sim_seconds,
+                           "frames_per_s": frames / sim_seconds if sim_seconds > 0 else None,
+                           "realtime_factor": duration / sim_seconds if sim_seconds > 0 else None},
+            "stage_seconds": self.timings,
+            "policy": self.policy_metrics,
+            "paths": {"run": str(self.paths.root), "dataset": str(self.paths.dataset) if exported else None,
+                      "records": str(self.paths.records), "summary": str(self.paths.summary),
+                      "log": str(self.paths.log)},
+        }

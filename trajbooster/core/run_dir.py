@@ -1,0 +1,127 @@
+"""The run directory: where a run's files live, and its per-episode records.
+
+Layout::
+
+    <output_dir>/
+      config.resolved.yaml     the validated config with every default filled in
+      episodes.jsonl           append-only per-episode records (the last record of an id wins)
+      workspace_stats.json     fitted workspace-mapping statistics
+      retargeted/<id>.npz      target episodes (atomic writes)
+      export/shards/<shard>/   LeRobot datasets of a few episodes each (atomic)
+      dataset/                 the aggregated LeRobot v3 dataset of triplets
+      policy/<stage>/          checkpoints, loss curves
+      summary.json             what happened, with counts, reasons, metrics and paths
+      logs/run.log             the full log
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+OK, SKIPPED, INVALID, FAILED = "ok", "skipped", "invalid", "failed"
+"""Episode statuses: retargeted fine; bad input (not retargeted); retargeted but invalid (fall,
+unreachable); crashed in a component (a bug or environment problem, logged with its traceback)."""
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    """Paths inside a run directory."""
+
+    root: Path
+
+    @property
+    def config(self) -> Path:
+        return self.root / "config.resolved.yaml"
+
+    @property
+    def records(self) -> Path:
+        return self.root / "episodes.jsonl"
+
+    @property
+    def workspace_stats(self) -> Path:
+        return self.root / "workspace_stats.json"
+
+    @property
+    def retargeted(self) -> Path:
+        return self.root / "retargeted"
+
+    def episode_file(self, episode_id: str) -> Path:
+        return self.retargeted / f"{episode_id}.npz"
+
+    @property
+    def shards(self) -> Path:
+        return self.root / "export" / "shards"
+
+    @property
+    def dataset(self) -> Path:
+        return self.root / "dataset"
+
+    def policy(self, stage: str) -> Path:
+        return self.root / "policy" / stage
+
+    @property
+    def summary(self) -> Path:
+        return self.root / "summary.json"
+
+    @property
+    def log(self) -> Path:
+        return self.root / "logs" / "run.log"
+
+
+class EpisodeRecords:
+    """Append-only JSON-lines log of per-episode outcomes, safe to append from several threads."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._lock = threading.Lock()
+
+    def append(self, record: dict[str, Any]) -> None:
+        """Add one record (``episode_id`` and ``status`` required); flushed and fsynced at once."""
+        rec = {"time": time.time(), **record}
+        line = json.dumps(rec, default=_json_default) + "\n"
+        with self._lock:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            with open(self.path, "a") as fh:
+                fh.write(line)
+                fh.flush()
+                os.fsync(fh.fileno())
+
+    def latest(self) -> dict[str, dict[str, Any]]:
+        """The last record of each episode id. A truncated last line (crash mid-write) is ignored."""
+        out: dict[str, dict[str, Any]] = {}
+        if not self.path.is_file():
+            return out
+        for line in self.path.read_text().splitlines():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            out[rec["episode_id"]] = rec
+        return out
+
+
+def _json_default(o: Any) -> Any:
+    import numpy as np
+
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=_json_default))
+    os.replace(tmp, path)
