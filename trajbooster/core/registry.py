@@ -165,14 +165,14 @@ class Registry:
             return data
         if not isinstance(data, dict):
             raise ValueError(f"a {kind} config must be a mapping with a 'type' key, got {type(data).__name__}")
-        if "type" not in data:
-            known = self.names(kind)
-            raise ValueError(f"missing 'type'; known {kind} types: {', '.join(known) or '(none installed)'}")
         try:
+            if "type" not in data:
+                known = self.names(kind)
+                raise ValueError(f"missing 'type'; known {kind} types: {', '.join(known) or '(none installed)'}")
             entry = self.get(kind, data["type"])
         except RegistryError as exc:
             raise ValueError(str(exc)) from None
-        return entry.config_cls.model_validate(data)
+        return entry.config_cls.model_validate(data, context={"registry": self})
 
     def create(self, kind: str, config: ComponentConfig | dict[str, Any]) -> Any:
         """Build the component described by ``config``."""
