@@ -1,0 +1,137 @@
+"""The pipeline: skip-and-record, resume, force, and crash safety of `trajbooster run`."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from trajbooster.core.config import parse_run_config
+from trajbooster.core.exporter import read_manifest
+from trajbooster.core.pipeline import Pipeline
+
+
+def toy_config(out: Path, **over) -> dict:
+    cfg = {
+        "name": "toy", "output_dir": str(out), "seed": 3,
+        "source": {"type": "toy_source", "num_episodes": 5, "bad": [1]},
+        "workspace_mapper": {"type": "toy_offset"},
+        "ee_mapper": {"type": "toy_hands"},
+        "retarget": {"type": "toy_tracker"},
+        "export": {"image_size": [32, 32], "shard_size": 2, "repo_id": "test/toy"},
+    }
+    cfg.update(over)
+    return cfg
+
+
+def load_dataset(root: Path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset("test/toy", root=root, video_backend="pyav")
+
+
+def test_bad_episode_is_skipped_recorded_and_rest_exported(tmp_path, toy_registry):
+    cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry)
+    summary = Pipeline(cfg, toy_registry).run()
+    assert summary["episodes"]["selected"] == 5
+    assert summary["episodes"]["ok"] == 4 and summary["episodes"]["skipped"] == 1
+    (problem,) = summary["problems"]
+    assert problem["episode_id"] == "toy_001" and problem["stage"] == "load"
+    assert "/state/end/orientation" in problem["reason"] and "toy_001.h5" in problem["reason"]
+    ds = load_dataset(tmp_path / "run" / "dataset")
+    assert ds.num_episodes == 4
+    assert [r["episode_id"] for r in read_manifest(tmp_path / "run" / "dataset")] == [
+        "toy_000", "toy_002", "toy_003", "toy_004"]
+    on_disk = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert on_disk["episodes"] == summary["episodes"]
+    assert summary["throughput"]["frames"] == 4 * 30
+
+
+def test_rerun_resumes_without_redoing_and_force_redoes(tmp_path, toy_registry):
+    cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry)
+    Pipeline(cfg, toy_registry).run()
+    records = (tmp_path / "run" / "episodes.jsonl").read_text().splitlines()
+    mtimes = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "run" / "retargeted").iterdir()}
+    Pipeline(cfg, toy_registry).run()
+    assert (tmp_path / "run" / "episodes.jsonl").read_text().splitlines() == records
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "run" / "retargeted").iterdir()} == mtimes
+    Pipeline(cfg, toy_registry, force=True).run()
+    assert len((tmp_path / "run" / "episodes.jsonl").read_text().splitlines()) == len(records)
+    assert load_dataset(tmp_path / "run" / "dataset").num_episodes == 4
+
+
+def test_results_do_not_depend_on_batching(tmp_path, toy_registry):
+    import numpy as np
+
+    from trajbooster.core.episode_io import load_target_episode
+
+    a = parse_run_config(toy_config(tmp_path / "a"), toy_registry)
+    Pipeline(a, toy_registry).run(["retarget"])
+    # Same fitted mapping, fewer episodes: toy_003 is batched with toy_004 in a, alone in b.
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "workspace_stats.json").write_text((tmp_path / "a" / "workspace_stats.json").read_text())
+    b = parse_run_config(toy_config(tmp_path / "b", execution={"max_episodes": 4}), toy_registry)
+    Pipeline(b, toy_registry).run(["retarget"])
+    ea = load_target_episode(tmp_path / "a" / "retargeted" / "toy_003.npz")
+    eb = load_target_episode(tmp_path / "b" / "retargeted" / "toy_003.npz")
+    np.testing.assert_array_equal(ea.ee_pos, eb.ee_pos)
+
+
+def _spawn(cfg_path: Path, toy_site: Path) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(toy_site), "HF_HUB_OFFLINE": "1"}
+    exe = Path(sys.executable).with_name("trajbooster")
+    return subprocess.Popen([str(exe), "run", str(cfg_path)], env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
+
+
+def _kill_when(proc: subprocess.Popen, cond, timeout: float = 120.0) -> None:
+    t0 = time.time()
+    while not cond():
+        if proc.poll() is not None:
+            raise AssertionError(f"run ended before the kill point: {proc.stderr.read().decode()[-2000:]}")
+        if time.time() - t0 > timeout:
+            proc.kill()
+            raise AssertionError("kill point never reached")
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("when", ["retarget", "export"])
+def test_killed_run_resumes_to_a_complete_dataset(tmp_path, toy_site, when):
+    run = tmp_path / "run"
+    cfg = toy_config(run, source={"type": "toy_source", "num_episodes": 6, "bad": [1]},
+                     retarget={"type": "toy_tracker", "seconds_per_episode": 0.4})
+    cfg_path = tmp_path / "run.yaml"
+    cfg_path.write_text(yaml.safe_dump(cfg))
+    proc = _spawn(cfg_path, toy_site)
+    if when == "retarget":
+        def cond():
+            rec = run / "episodes.jsonl"
+            return rec.is_file() and len(rec.read_text().splitlines()) >= 2
+    else:
+        def cond():
+            shards = run / "export" / "shards"
+            return shards.is_dir() and any(p.name.endswith(".partial") for p in shards.iterdir())
+    _kill_when(proc, cond)
+    assert not (run / "dataset" / "meta" / "info.json").exists()
+    again = _spawn(cfg_path, toy_site)
+    _, err = again.communicate(timeout=300)
+    assert again.returncode == 0, err.decode()[-3000:]
+    ids = [r["episode_id"] for r in read_manifest(run / "dataset")]
+    assert ids == ["toy_000", "toy_002", "toy_003", "toy_004", "toy_005"]
+    ds = load_dataset(run / "dataset")
+    assert ds.num_episodes == 5 and ds.num_frames == 5 * 30
+    latest = {}
+    for line in (run / "episodes.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        latest.setdefault(rec["episode_id"], []).append(rec["status"])
+    assert sorted(latest) == [f"toy_{i:03d}" for i in range(6)]
