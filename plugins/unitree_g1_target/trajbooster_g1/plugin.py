@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 from trajbooster.core.hookspecs import hookimpl
+from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
 from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
+from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
 from trajbooster_g1.workers.base import WorkerBase
 from trajbooster_g1.workers.policy_file import PolicyFileWorker, PolicyFileWorkerConfig
 
@@ -14,4 +16,6 @@ def trajbooster_register(registry) -> None:
     registry.add_kind("g1.worker", WorkerBase, "G1 lower-body worker: (vx, vy, vyaw, h) -> 12 leg joint targets")
     registry.add_kind("g1.arm_ik", ArmIKBase, "G1 arm policy: both wrist poses (pelvis frame) -> arm joints")
     registry.add("g1.arm_ik", "dls", DlsArmIK, DlsArmIKConfig)
+    registry.add("ee_mapper", "dex3", Dex3Mapper, Dex3MapperConfig)
+    registry.add("kinematics", "g1", G1Kinematics, G1KinematicsConfig)
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
