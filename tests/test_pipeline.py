@@ -135,3 +135,15 @@ def test_killed_run_resumes_to_a_complete_dataset(tmp_path, toy_site, when):
         rec = json.loads(line)
         latest.setdefault(rec["episode_id"], []).append(rec["status"])
     assert sorted(latest) == [f"toy_{i:03d}" for i in range(6)]
+
+
+def test_report_has_figures(tmp_path, toy_registry):
+    cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry)
+    summary = Pipeline(cfg, toy_registry).run()
+    index = Path(summary["paths"]["report"])
+    page = index.read_text()
+    for fig in ("workspace_heatmaps.png", "tracking_errors.png", "_wrists.png", "_base_commands.png"):
+        assert fig in page
+    for img in index.parent.glob("*.png"):
+        assert img.stat().st_size > 5000
+    assert "toy_001" in page  # the skipped episode is listed with its reason

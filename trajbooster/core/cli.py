@@ -157,7 +157,7 @@ def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--set", "sets", multiple=True, help="Override a key: --set execution.max_episodes=2")
 @click.option("--force", is_flag=True, help="Redo finished episodes and stages.")
-@click.option("--stage", "stages", multiple=True, type=click.Choice(["retarget", "export", "train", "evaluate"]),
+@click.option("--stage", "stages", multiple=True, type=click.Choice(["retarget", "export", "train", "evaluate", "report"]),
               help="Run only these stages (repeatable).")
 @click.pass_context
 def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool, stages: tuple[str, ...]) -> None:

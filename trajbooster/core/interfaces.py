@@ -181,6 +181,14 @@ class RetargetModel(Component):
             episode (fall, unreachable target) is reported in its ``valid``/``reason``, never raised.
         """
 
+    def render(self, episode: TargetEpisode, height: int = 240, width: int = 320) -> np.ndarray:
+        """Frames showing the retargeted motion, one per episode frame (capability ``"render"``).
+
+        Returns:
+            ``(T, height, width, 3)`` uint8 RGB.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot render (no 'render' capability)")
+
 
 class PolicyBackend(Component):
     """A trainable visuomotor policy predicting action chunks.

@@ -23,7 +23,7 @@ from trajbooster.core.retarget_runner import Components, Record, RetargetRunner,
 from trajbooster.core.run_dir import FAILED, INVALID, OK, SKIPPED, EpisodeRecords, RunPaths, write_json
 
 log = logging.getLogger(__name__)
-STAGES = ("retarget", "export", "train", "evaluate")
+STAGES = ("retarget", "export", "train", "evaluate", "report")
 
 
 class Pipeline:
@@ -62,6 +62,10 @@ class Pipeline:
         if "evaluate" in stages and self.cfg.policy is not None:
             self._timed("evaluate", self.evaluate)
         summary = self.summary(ids)
+        if "report" in stages:
+            from trajbooster.core.report import write_report
+
+            summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
         write_json(self.paths.summary, summary)
         return summary
 
