@@ -147,3 +147,30 @@ def test_report_has_figures(tmp_path, toy_registry):
     for img in index.parent.glob("*.png"):
         assert img.stat().st_size > 5000
     assert "toy_001" in page  # the skipped episode is listed with its reason
+
+
+@pytest.mark.slow
+def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
+    import numpy as np
+
+    from trajbooster.core.episode_io import load_target_episode
+
+    results = {}
+    for backend in ("local", "ray"):
+        run = tmp_path / backend
+        cfg = toy_config(run, execution={"backend": backend, "num_workers": 2})
+        cfg_path = tmp_path / f"{backend}.yaml"
+        cfg_path.write_text(yaml.safe_dump(cfg))
+        proc = _spawn(cfg_path, toy_site)
+        _, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err.decode()[-3000:]
+        recs = {}
+        for line in (run / "episodes.jsonl").read_text().splitlines():
+            r = json.loads(line)
+            recs[r["episode_id"]] = (r["status"], r.get("stage"), r.get("num_frames"))
+        results[backend] = recs
+        assert [r["episode_id"] for r in read_manifest(run / "dataset")] == ["toy_000", "toy_002", "toy_003", "toy_004"]
+    assert results["ray"] == results["local"]
+    a = load_target_episode(tmp_path / "local" / "retargeted" / "toy_003.npz")
+    b = load_target_episode(tmp_path / "ray" / "retargeted" / "toy_003.npz")
+    np.testing.assert_array_equal(a.action, b.action)
