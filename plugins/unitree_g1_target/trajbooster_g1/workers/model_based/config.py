@@ -27,6 +27,16 @@ class ModelBasedConfig(ComponentConfig):
         ik_damping: Levenberg-Marquardt damping of the IK normal equations.
         ik_iterations_reset: IK iterations used to converge on the initial stance at reset.
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
+        walking: Enable stepping (capabilities ``walk`` and ``turn``); off, velocity commands are refused.
+        max_vx: Largest |forward velocity| command when walking (m/s).
+        max_vy: Largest |lateral velocity| command when walking (m/s).
+        max_vyaw: Largest |yaw rate| command when walking (rad/s).
+        single_support: Swing duration of a step (s).
+        double_support: Double-support duration of a step (s).
+        swing_height: Swing-foot clearance (m).
+        dcm_gain: Gain of the desired ZMP on the error of the divergent component of motion while walking.
+        attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
+        single_support_gain: Factor on the ankle feedback gains while on one foot.
     """
 
     type: Literal["model_based"] = "model_based"
@@ -42,3 +52,14 @@ class ModelBasedConfig(ComponentConfig):
     ik_damping: float = Field(1e-6, gt=0.0)
     ik_iterations_reset: int = Field(30, ge=1)
     feedforward: bool = True
+    walking: bool = False
+    max_vx: float = Field(0.3, ge=0.0)
+    max_vy: float = Field(0.15, ge=0.0)
+    max_vyaw: float = Field(0.4, ge=0.0)
+    single_support: float = Field(0.40, gt=0.0)
+    double_support: float = Field(0.10, gt=0.0)
+    swing_height: float = Field(0.06, ge=0.0)
+    dcm_gain: float = Field(2.0, ge=0.0)
+    attitude_gain: float = Field(0.5, ge=0.0)
+    attitude_feedback: bool = False
+    single_support_gain: float = Field(1.0, ge=0.0)

@@ -125,6 +125,26 @@ class LegIK:
         return (np.stack([d.oMf[f].translation for f in self.sole_ids]),
                 np.stack([d.oMf[f].rotation for f in self.sole_ids]))
 
+    def measured_sole(self, env: int, base_pos: np.ndarray, base_quat_wxyz: np.ndarray, joint_q: np.ndarray,
+                      q_idx: np.ndarray, side: int) -> np.ndarray:
+        """``(x, y, yaw)`` of sole ``side`` for a measured state (uses env ``env``'s data as scratch)."""
+        q = self.q[env].copy()
+        w, x, y, z = base_quat_wxyz
+        q[:3], q[3:7], q[q_idx] = base_pos, [x, y, z, w], joint_q
+        d = self.datas[env]
+        pin.framesForwardKinematics(self.model, d, q)
+        o = d.oMf[self.sole_ids[side]]
+        return np.array([o.translation[0], o.translation[1], yaw_of(o.rotation)])
+
+    def transform_base(self, env: int, rot: np.ndarray, shift: np.ndarray) -> None:
+        """Apply the planar rigid motion ``p -> rot p + shift`` to env ``env``'s pelvis pose (joints unchanged)."""
+        m = pin.XYZQUATToSE3(self.q[env, :7])
+        r3 = np.eye(3)
+        r3[:2, :2] = rot
+        pos = m.translation.copy()
+        pos[:2] = rot @ pos[:2] + shift
+        self.q[env, :7] = pin.SE3ToXYZQUAT(pin.SE3(r3 @ m.rotation, pos))
+
     def com_of(self, env: int) -> np.ndarray:
         """``(3,)`` whole-body CoM of env ``env``'s configuration, world (m)."""
         return pin.centerOfMass(self.model, self.datas[env], self.q[env]).copy()
@@ -200,7 +220,7 @@ class LegIK:
         err[15:18] = heading @ pin.log3(pelvis_rot @ rot.T)
 
     def feedforward(self, support: np.ndarray, envs: np.ndarray | None = None,
-                    moment_weight: float = 25.0) -> np.ndarray:
+                    moment_weight: float = 25.0, com_acc: np.ndarray | None = None) -> np.ndarray:
         """Static gravity / contact torques of the 12 leg joints at the configuration of the last :meth:`step`.
 
         Args:
@@ -208,12 +228,24 @@ class LegIK:
                 nothing (swing), otherwise the shares weight the least-squares force split.
             moment_weight: Cost of contact moments relative to forces (keeps the feet's centres of pressure
                 near the sole centres).
+            com_acc: ``(N, 2)`` horizontal CoM acceleration (m/s^2) the contact forces must also produce
+                (d'Alembert: gravity is replaced by ``g - a`` for every link); None for zero.
 
         Returns:
             ``(len(envs), 12)`` feed-forward torques (Nm), :data:`names.LEG_JOINTS` order.
         """
         envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        g = np.stack([pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i]) for i in envs])
+        if com_acc is None:
+            g = np.stack([pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i]) for i in envs])
+        else:
+            g = np.empty((len(envs), self.model.nv))
+            grav = self.model.gravity.linear.copy()
+            try:
+                for k, i in enumerate(envs):
+                    self.model.gravity.linear = grav - np.array([com_acc[i, 0], com_acc[i, 1], 0.0])
+                    g[k] = pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i])
+            finally:
+                self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
         share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
         jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, nv)

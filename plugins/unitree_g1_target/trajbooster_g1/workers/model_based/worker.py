@@ -21,15 +21,23 @@ from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
+import pinocchio as pin
+from trajbooster.core.rotations import quat_to_matrix
 
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
+from trajbooster_g1.workers.model_based.gait import GaitParams
 from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z, yaw_of
+from trajbooster_g1.workers.model_based.preview import GRAVITY
+from trajbooster_g1.workers.model_based.walking import Locomotion, clip_zmp
 
 _ANKLE_PITCH = [names.LEG_JOINTS.index(f"{s}_ankle_pitch_joint") for s in names.SIDES]
 _ANKLE_ROLL = [names.LEG_JOINTS.index(f"{s}_ankle_roll_joint") for s in names.SIDES]
+_HIP = [[names.LEG_JOINTS.index(f"{s}_hip_{a}_joint") for a in ("pitch", "roll", "yaw")] for s in names.SIDES]
+_LEG_KD = np.array([names.pd_gains(j)[1] for j in names.LEG_JOINTS])
+"""The robot's leg damping gains (Nm s/rad), for the velocity feed-forward."""
 _MAX_FEEDBACK = 0.35
 """Largest ankle feedback offset (rad)."""
 _MAX_HEIGHT_INTEGRAL = 0.03
@@ -53,13 +61,21 @@ class ModelBasedWorker(WorkerBase):
         self._weights = np.ones(18)
         self._weights[:12] = 10.0
         self._weights[16] = c.pitch_weight
+        if c.walking:
+            self.capabilities = frozenset({"squat", "walk", "turn"})
+        self.gait_params = GaitParams(single_support=c.single_support, double_support=c.double_support,
+                                      swing_height=c.swing_height)
         self._num_envs = 0
         self._obs_cols: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def command_limits(self) -> CommandLimits:
-        """Stands and squats: vx = vy = vyaw = 0, height in ``[min_height, max_height]``."""
-        return CommandLimits(height=(self.config.min_height, self.config.max_height))
+        """Height in ``[min_height, max_height]``; velocities ``+-max_v*`` when walking, else 0."""
+        c = self.config
+        if not c.walking:
+            return CommandLimits(height=(c.min_height, c.max_height))
+        return CommandLimits(vx=(-c.max_vx, c.max_vx), vy=(-c.max_vy, c.max_vy), vyaw=(-c.max_vyaw, c.max_vyaw),
+                             height=(c.min_height, c.max_height))
 
     # state -----------------------------------------------------------------------------------------
     def reset(self, num_envs: int, env_ids: Sequence[int] | None = None,
@@ -88,7 +104,13 @@ class ModelBasedWorker(WorkerBase):
             self.heading[i] = _mean_angle(yaw_of(self.stance_rot[i, 0]), yaw_of(self.stance_rot[i, 1]))
             self.h_ref[i] = ik.q[i, 2] - self.stance_pos[i, 0, 2]
             self.h_int[i] = 0.0
+            self._q_prev[i] = ik.q[i, ik.leg_q]
+            self._qd_prev[i] = 0.0
             self.com_ref[i] = ik.com_of(i)[:2]
+            self.floor[i] = self.stance_pos[i, 0, 2]
+            if self.config.walking:
+                feet = np.column_stack([pos[:, :2], [yaw_of(r) for r in self.stance_rot[i]]])
+                self.loco.reset_env(i, feet, self.com_ref[i])
         for _ in range(self.config.ik_iterations_reset):
             self._ik_step(ids)
 
@@ -102,6 +124,11 @@ class ModelBasedWorker(WorkerBase):
         self.h_int = np.zeros(n)
         self.com_ref = np.zeros((n, 2))
         self.support = np.full((n, 2), 0.5)
+        self.floor = np.zeros(n)
+        self._q_prev = np.zeros((n, 12))
+        self._qd_prev = np.zeros((n, 12))
+        self.com_vel_ref = np.zeros((n, 2))
+        self.loco = Locomotion(n, self.gait_params) if self.config.walking else None
 
     def _columns(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """Observation columns and IK ``q`` indices of every observed joint that is not a leg joint."""
@@ -113,7 +140,7 @@ class ModelBasedWorker(WorkerBase):
 
     # control ---------------------------------------------------------------------------------------
     def _ik_step(self, ids: np.ndarray) -> None:
-        pelvis_z = self.stance_pos[:, :, 2].mean(axis=1) + self.h_ref + self.h_int
+        pelvis_z = self.floor + self.h_ref + self.h_int
         pelvis_rot = np.stack([rot_z(y) for y in self.heading])
         self.ik.step(self.stance_pos, self.stance_rot, self.com_ref, pelvis_z, pelvis_rot, envs=ids)
 
@@ -128,27 +155,117 @@ class ModelBasedWorker(WorkerBase):
         ik.q[:, ik_idx] = obs.joint_pos[:, obs_idx]
         step = c.height_rate * dt
         self.h_ref += np.clip(command[:, 3] - self.h_ref, -step, step)
-        floor = self.stance_pos[:, :, 2].mean(axis=1)
-        h_err = self.h_ref - (obs.base_pos[:, 2] - floor)
+        h_err = self.h_ref - (obs.base_pos[:, 2] - self.floor)
         self.h_int = np.clip(self.h_int + c.height_ki * h_err * dt, -_MAX_HEIGHT_INTEGRAL, _MAX_HEIGHT_INTEGRAL)
         support_mid = self.stance_pos[:, :, :2].mean(axis=1)
         com_step = c.com_rate * dt
         self.com_ref += np.clip(support_mid - self.com_ref, -com_step, com_step)
+        self.com_vel_ref[:] = 0.0
+        if self.loco is not None:
+            self._obs = obs
+            self._walk(command)
         self._ik_step(ids)
         q_leg = ik.q[:, ik.leg_q].copy()
-        tau = ik.feedforward(self.support) if c.feedforward else None
+        # Measured CoM relative to the measured supporting feet (robust to foot slip).
+        share = self.support / self.support.sum(axis=1, keepdims=True)
+        slip = np.einsum("ns,nsk->nk", share, obs.foot_pos[:, :, :2] - self.stance_pos[:, :, :2])
+        acc = self._dcm_acceleration(obs, slip) if self.loco is not None and self.loco.walking.any() else None
+        tau = ik.feedforward(self.support, com_acc=acc) if c.feedforward else None
+        if self.loco is not None:
+            tau = self._tracking_feedforward(q_leg, dt, tau)
 
-        # Ankle feedback on the measured CoM relative to the measured feet (robust to foot slip), in the
-        # heading frame of the stance.
-        slip = (obs.foot_pos[:, :, :2] - self.stance_pos[:, :, :2]).mean(axis=1)
+        # Ankle feedback on the measured CoM, in the heading frame of the stance.
         cy, sy = np.cos(self.heading), np.sin(self.heading)
         ex, ey = _to_heading(obs.com_pos[:, :2] - self.com_ref - slip, cy, sy)
-        vx, vy = _to_heading(obs.com_vel[:, :2], cy, sy)
-        d_pitch = np.clip(c.com_kp * ex + c.com_kd * vx, -_MAX_FEEDBACK, _MAX_FEEDBACK)
-        d_roll = np.clip(-c.roll_scale * (c.com_kp * ey + c.com_kd * vy), -_MAX_FEEDBACK, _MAX_FEEDBACK)
-        q_leg[:, _ANKLE_PITCH] += d_pitch[:, None]
-        q_leg[:, _ANKLE_ROLL] += d_roll[:, None]
+        vx, vy = _to_heading(obs.com_vel[:, :2] - self.com_vel_ref, cy, sy)
+        gain = np.where(self.support.min(axis=1) < 1e-3, c.single_support_gain, 1.0)
+        d_pitch = np.clip(gain * (c.com_kp * ex + c.com_kd * vx), -_MAX_FEEDBACK, _MAX_FEEDBACK)
+        d_roll = np.clip(-gain * c.roll_scale * (c.com_kp * ey + c.com_kd * vy), -_MAX_FEEDBACK, _MAX_FEEDBACK)
+        on = self.support > 1e-3
+        q_leg[:, _ANKLE_PITCH] += d_pitch[:, None] * on
+        q_leg[:, _ANKLE_ROLL] += d_roll[:, None] * on
+        if self.loco is not None and self.loco.walking.any() and c.attitude_feedback:
+            q_leg += self._attitude_correction(obs, on)
         return WorkerOutput(q_target=q_leg, tau_ff=tau)
+
+
+    def _dcm_acceleration(self, obs: Observation, slip: np.ndarray) -> np.ndarray:
+        """``(N, 2)`` CoM acceleration for the feed-forward of walking envs (0 for standing ones).
+
+        The desired ZMP is the planned one moved by ``dcm_gain`` times the error of the measured divergent
+        component of motion ``xi = c + c' / omega``, kept inside the support; the acceleration is what the
+        pendulum at the planned CoM needs for that ZMP.
+        """
+        loco = self.loco
+        omega = np.sqrt(GRAVITY / np.maximum(loco.com_height, 0.1))[:, None]
+        xi_err = (obs.com_pos[:, :2] - slip - self.com_ref) + (obs.com_vel[:, :2] - self.com_vel_ref) / omega
+        p_des = clip_zmp(loco.zmp() + self.config.dcm_gain * xi_err, self._feet_xyyaw(), self.support)
+        acc = omega ** 2 * (self.com_ref - p_des)
+        acc[~loco.walking] = 0.0
+        return acc
+
+    def _attitude_correction(self, obs: Observation, on: np.ndarray) -> np.ndarray:
+        """``(N, 12)`` hip offsets of walking envs for the measured pelvis attitude error (rad).
+
+        With the pelvis rotated by ``e`` (roll, pitch, yaw in the heading frame) from the IK pelvis, a swing
+        hip turns by ``-e`` so the swing foot still lands where planned, and a supporting hip by
+        ``attitude_gain * e`` to turn the pelvis back.
+        """
+        out = np.zeros((obs.num_envs, 12))
+        gain = np.where(on, self.config.attitude_gain, -1.0)          # (N, 2)
+        for i in np.flatnonzero(self.loco.walking):
+            r_meas = quat_to_matrix(obs.base_quat[i])
+            r_ik = pin.XYZQUATToSE3(self.ik.q[i, :7]).rotation
+            e = rot_z(self.heading[i]).T @ pin.log3(r_meas @ r_ik.T)
+            for s in range(2):
+                out[i, _HIP[s]] = gain[i, s] * e[[1, 0, 2]]
+        return out
+
+    def _tracking_feedforward(self, q_leg: np.ndarray, dt: float, tau: np.ndarray | None) -> np.ndarray:
+        """Add, for walking envs, the PD law's missing velocity term ``kd qd*`` on every leg joint and the
+        inertial torque ``M qdd*`` of a swinging leg (``qd*``, ``qdd*`` by finite differences of the IK)."""
+        qd = (q_leg - self._q_prev) / dt
+        qdd = (qd - self._qd_prev) / dt
+        self._q_prev, self._qd_prev = q_leg.copy(), qd
+        tau = np.zeros_like(q_leg) if tau is None else tau
+        ik = self.ik
+        for i in np.flatnonzero(self.loco.walking):
+            tau[i] += _LEG_KD * qd[i]
+            for s in np.flatnonzero(self.support[i] < 1e-3):
+                cols = ik.leg_v[6 * s:6 * s + 6]
+                m = pin.crba(ik.model, ik.datas[i], ik.q[i])[np.ix_(cols, cols)]
+                tau[i, 6 * s:6 * s + 6] += m @ qdd[i, 6 * s:6 * s + 6]
+        return tau
+
+    def _feet_xyyaw(self) -> np.ndarray:
+        yaw = np.arctan2(self.stance_rot[:, :, 1, 0], self.stance_rot[:, :, 0, 0])
+        return np.concatenate([self.stance_pos[:, :, :2], yaw[..., None]], axis=2)
+
+    def _walk(self, command: np.ndarray) -> None:
+        """Advance the gaits; walking environments take feet, support, heading and CoM reference from them."""
+        loco, ik = self.loco, self.ik
+        q_idx = ik.q_index(self._obs.joint_names)
+
+        def measure(i: int, side: int) -> np.ndarray:
+            o = self._obs
+            return ik.measured_sole(i, o.base_pos[i], o.base_quat[i], o.joint_pos[i], q_idx, side)
+
+        for i, rot, shift in loco.step(command[:, :3], self.com_ref, ik.com[:, 2] - self.floor, measure):
+            ik.transform_base(i, rot, shift)
+            self.com_vel_ref[i] = rot @ self.com_vel_ref[i]
+        w = loco.walking
+        if not w.any():
+            return
+        feet, lift, support = loco.feet()
+        self.stance_pos[w, :, :2] = feet[w, :, :2]
+        self.stance_pos[w, :, 2] = self.floor[w, None] + lift[w]
+        for i in np.flatnonzero(w):
+            for s in range(2):
+                self.stance_rot[i, s] = rot_z(feet[i, s, 2])
+            self.heading[i] = _mean_angle(feet[i, 0, 2], feet[i, 1, 2])
+        self.support[w] = support[w]
+        self.com_ref[w] = loco.lip[w, :, 0]
+        self.com_vel_ref[w] = loco.lip[w, :, 1]
 
 
 def _to_heading(xy: np.ndarray, c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

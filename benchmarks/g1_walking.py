@@ -1,0 +1,148 @@
+"""Walking benchmark of the G1 ``model_based`` worker (``walking=True``).
+
+1. Command tracking: one environment per command (all in one VecSim), arms swinging; the robot stands for 1 s,
+   then gets the command for ``--warmup`` + 10 s. ``achieved`` is the mean velocity over the last 10 s in the
+   pelvis heading frame (``vx``, ``vy``: pelvis displacement per time, rotated into the heading at each step;
+   ``vyaw``: unwrapped heading change per time).
+2. Random commands: ``random_command_episodes`` environments of ``--seconds`` each; every 2 s a new command
+   (each component uniform in the worker's limits, or zero with probability 1/4 for all three), random arm
+   targets across the arm joint ranges every second (interpolated); counts falls.
+3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
+   BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
+
+Usage::
+
+    .venv/bin/python benchmarks/g1_walking.py            # quick: 6 random episodes of 10 s
+    .venv/bin/python benchmarks/g1_walking.py --full     # 20 random episodes of 20 s (the committed JSON)
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from trajbooster_g1.robot import names  # noqa: E402
+from trajbooster_g1.sim import VecSim  # noqa: E402
+from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker  # noqa: E402
+from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets, sine_arm_targets  # noqa: E402
+
+RESULTS = Path(__file__).parent / "results" / "g1_walking.json"
+COMMANDS = [(0.1, 0, 0), (0.2, 0, 0), (0.3, 0, 0), (-0.2, 0, 0), (0, 0.15, 0), (0, -0.15, 0),
+            (0, 0, 0.4), (0, 0, -0.4), (0.2, 0.1, 0.3)]
+
+
+def _yaw(quat_wxyz: np.ndarray) -> np.ndarray:
+    w, x, y, z = quat_wxyz.T
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def run_commands(height: float, warmup: float, window: float = 10.0) -> list[dict]:
+    """Track each command of :data:`COMMANDS` in its own environment; returns the JSON rows."""
+    n = len(COMMANDS)
+    sim = VecSim(n)
+    obs = sim.reset(seeds=list(range(n)))
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(n, obs=obs)
+    cmd = np.zeros((n, 4))
+    cmd[:, 3] = height
+    fallen = np.zeros(n, bool)
+    start, steps = 1.0, int(round((1.0 + warmup + window) / sim.dt))
+    disp = np.zeros((n, 2))
+    yaw0 = yaw_prev = _yaw(obs.base_quat)
+    turned = np.zeros(n)
+    for k in range(steps):
+        t = k * sim.dt
+        cmd[:, :3] = np.array(COMMANDS) if t >= start else 0.0
+        sim.set_targets(sine_arm_targets(t, n, amplitude=0.4), joint_names=names.ARM_JOINTS)
+        out = worker.act(obs, cmd, sim.dt)
+        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+        prev = obs
+        obs = sim.step()
+        fallen |= sim.fallen(obs)[0]
+        yaw = _yaw(obs.base_quat)
+        if t >= start + warmup:
+            d = obs.base_pos[:, :2] - prev.base_pos[:, :2]
+            c, s = np.cos(yaw), np.sin(yaw)
+            disp += np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+            turned += np.angle(np.exp(1j * (yaw - yaw_prev)))
+        yaw_prev = yaw
+    del yaw0
+    rows = []
+    for i, c in enumerate(COMMANDS):
+        ach = [disp[i, 0] / window, disp[i, 1] / window, turned[i] / window]
+        rows.append({"cmd": list(map(float, c)), "achieved": [round(float(a), 4) for a in ach],
+                     "falls": int(fallen[i])})
+    return rows
+
+
+def run_random(episodes: int, seconds: float, height: float, seed: int = 7) -> dict:
+    """Random command changes every 2 s with random arm motion; returns falls and timing."""
+    sim = VecSim(episodes)
+    seeds = list(range(2000, 2000 + episodes))
+    obs = sim.reset(seeds=seeds)
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(episodes, obs=obs)
+    lim = worker.command_limits.as_array()[:3]
+    rng = np.random.default_rng(seed)
+    arms = RandomArmTargets(seeds, period=1.0)
+    cmd = np.zeros((episodes, 4))
+    cmd[:, 3] = height
+    fallen = np.zeros(episodes, bool)
+    t_sim = 0.0
+    start = time.process_time()
+    steps = int(round(seconds / sim.dt))
+    every = int(round(2.0 / sim.dt))
+    for k in range(steps):
+        if k % every == 0:
+            cmd[:, :3] = rng.uniform(lim[:, 0], lim[:, 1], (episodes, 3))
+            cmd[rng.random(episodes) < 0.25, :3] = 0.0
+        sim.set_targets(arms(k * sim.dt), joint_names=names.ARM_JOINTS)
+        out = worker.act(obs, cmd, sim.dt)
+        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+        a = time.process_time()
+        obs = sim.step()
+        t_sim += time.process_time() - a
+        fallen |= sim.fallen(obs)[0]
+    total = time.process_time() - start
+    n = episodes * steps
+    return {"random_command_falls": int(fallen.sum()), "random_command_episodes": episodes,
+            "random_command_seconds": seconds, "random_command_fallen_envs": [int(i) for i in np.flatnonzero(fallen)],
+            "closed_loop_steps_per_s": n / total, "physics_only_steps_per_s": n / t_sim}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--full", action="store_true", help="20 random-command episodes of 20 s")
+    parser.add_argument("--episodes", type=int, default=None)
+    parser.add_argument("--seconds", type=float, default=None)
+    parser.add_argument("--height", type=float, default=0.72, help="pelvis height command while walking (m)")
+    parser.add_argument("--warmup", type=float, default=2.0, help="seconds of each command before measuring")
+    parser.add_argument("--skip-commands", action="store_true")
+    parser.add_argument("--out", type=Path, default=RESULTS)
+    args = parser.parse_args()
+    episodes = args.episodes or (20 if args.full else 6)
+    seconds = args.seconds or (20.0 if args.full else 10.0)
+    res: dict = {"height_m": args.height}
+    if not args.skip_commands:
+        res["commands"] = run_commands(args.height, args.warmup)
+        print(f"{'command (vx, vy, vyaw)':28s} {'achieved':28s} falls")
+        for r in res["commands"]:
+            print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
+    res.update(run_random(episodes, seconds, args.height))
+    for k, v in res.items():
+        if k != "commands":
+            print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(res, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()

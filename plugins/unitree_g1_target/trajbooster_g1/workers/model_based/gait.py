@@ -1,0 +1,241 @@
+"""Footstep and ZMP-reference planning of one environment (linear-inverted-pendulum walking).
+
+A step is a double-support phase (the ZMP moves linearly from the old stance sole to the new one) followed by
+a single-support phase (ZMP on the stance sole, the other foot swings). Footsteps follow a walking centre
+``(x, y, yaw)`` that advances by the command each step: ``c' = c + R(yaw) [vx, vy] T``, ``yaw' = yaw + vyaw T``
+(``T`` the step period), and the swing foot lands at ``c' + R(yaw') [0, +-w]`` with the nominal half width
+``w``. Whenever a step starts, the plan (the current step and enough future steps to cover the preview horizon,
+assuming the command stays) is rebuilt from the latest command, so a command change acts after at most one
+step. With a zero command the feet are brought side by side and the robot stops: a final double support
+moves the ZMP to the centre of the soles and the gait returns to standing once the CoM reference has settled.
+
+Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-down), horizontal position
+and yaw on a minimum-jerk profile over the middle 80 % of the swing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+_LEFT, _RIGHT = 0, 1
+
+
+@dataclass(frozen=True)
+class GaitParams:
+    """Timing and geometry of the gait.
+
+    Attributes:
+        dt: Control period (s).
+        single_support: Single-support (swing) duration (s).
+        double_support: Double-support duration (s).
+        first_double_support: Double support of the first step (s): the ZMP leaves the centre of the feet.
+        final_double_support: Double support moving the ZMP back to the centre when stopping (s).
+        settle: Standing still at the end of walking before the stand controller takes over (s).
+        half_width: Lateral distance of each sole centre from the walking centre (m).
+        swing_height: Peak swing-foot clearance (m).
+        horizon: Preview horizon (samples).
+    """
+
+    dt: float = 0.02
+    single_support: float = 0.40
+    double_support: float = 0.10
+    first_double_support: float = 0.30
+    final_double_support: float = 0.30
+    settle: float = 0.6
+    half_width: float = 0.1185
+    swing_height: float = 0.06
+    horizon: int = 80
+
+    def ticks(self, seconds: float) -> int:
+        """Whole control periods in ``seconds``."""
+        return max(1, int(round(seconds / self.dt)))
+
+    @property
+    def step_period(self) -> float:
+        """Duration of one step (s)."""
+        return self.ticks(self.single_support) * self.dt + self.ticks(self.double_support) * self.dt
+
+
+@dataclass
+class Phase:
+    """One phase of the plan: ``ticks`` control periods, ZMP from ``zmp0`` to ``zmp1``; a swing when ``swing``
+    is a side index, moving that foot from ``start`` to ``target`` (``(x, y, yaw)`` each)."""
+
+    ticks: int
+    zmp0: np.ndarray
+    zmp1: np.ndarray
+    stance: tuple[float, float]
+    swing: int | None = None
+    start: np.ndarray | None = None
+    target: np.ndarray | None = None
+    stop: bool = False
+
+
+def _rot2(yaw: float) -> np.ndarray:
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _min_jerk(s: float) -> float:
+    s = min(max(s, 0.0), 1.0)
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def _wrap(a: float) -> float:
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+@dataclass
+class EnvGait:
+    """Gait state of one environment.
+
+    Attributes:
+        params: Gait parameters.
+        feet: ``(2, 3)`` planned ``(x, y, yaw)`` of each sole centre (world); the swing foot's moves.
+        lift: ``(2,)`` planned sole height above the floor (m).
+        support: ``(2,)`` share of each foot in carrying the robot.
+        walking: True while stepping (or settling after the last step).
+    """
+
+    params: GaitParams
+    feet: np.ndarray
+    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    lift: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    support: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
+    walking: bool = False
+    phases: list[Phase] = field(default_factory=list)
+    tick: int = 0
+    _zmp: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    _zmp_pos: int = 0
+    _support0: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
+    touchdown: int | None = None
+    _next_swing: int = 0
+
+    @classmethod
+    def standing(cls, params: GaitParams, feet: np.ndarray) -> EnvGait:
+        """A standing gait with soles at ``feet`` ``(2, 3)`` = ``(x, y, yaw)``."""
+        g = cls(params, np.array(feet, dtype=float))
+        g.center = g._centre_of_feet()
+        return g
+
+    def _centre_of_feet(self) -> np.ndarray:
+        yaw = float(np.arctan2(np.sin(self.feet[:, 2]).sum(), np.cos(self.feet[:, 2]).sum()))
+        return np.array([*self.feet[:, :2].mean(axis=0), yaw])
+
+    # planning ------------------------------------------------------------------------------------
+    def _nominal(self, center: np.ndarray, side: int) -> np.ndarray:
+        off = _rot2(center[2]) @ np.array([0.0, self.params.half_width if side == _LEFT else -self.params.half_width])
+        return np.array([center[0] + off[0], center[1] + off[1], center[2]])
+
+    def _aligned(self, feet: np.ndarray, center: np.ndarray) -> bool:
+        for s in (_LEFT, _RIGHT):
+            d = feet[s] - self._nominal(center, s)
+            if np.hypot(d[0], d[1]) > 0.01 or abs(_wrap(d[2])) > 0.02:
+                return False
+        return True
+
+    def _plan(self, command: np.ndarray, first_swing: int, first: bool) -> None:
+        """Rebuild the phases from the current feet / centre (a step starts now)."""
+        p = self.params
+        feet, center = self.feet.copy(), self.center.copy()
+        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        t_step = p.step_period
+        zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
+        swing = first_swing
+        phases: list[Phase] = []
+        total = 0
+        while total < p.horizon + p.ticks(p.step_period):
+            if not moving and self._aligned(feet, center):
+                mid = feet[:, :2].mean(axis=0)
+                phases.append(Phase(p.ticks(p.final_double_support), zmp_prev, mid, (0.5, 0.5), stop=True))
+                phases.append(Phase(p.ticks(p.settle), mid, mid, (0.5, 0.5), stop=True))
+                break
+            stance = 1 - swing
+            zmp_st = feet[stance, :2].copy()
+            ds = p.ticks(p.first_double_support if first and not phases else p.double_support)
+            share = (1.0, 0.0) if stance == _LEFT else (0.0, 1.0)
+            phases.append(Phase(ds, zmp_prev, zmp_st, share))
+            rot = _rot2(center[2])
+            center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
+            target = self._nominal(center, swing)
+            phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, feet[swing].copy(), target))
+            feet[swing] = target
+            zmp_prev = zmp_st
+            total += ds + p.ticks(p.single_support)
+            swing = stance
+        self.phases = phases
+        self.tick = 0
+        chunks = [np.linspace(ph.zmp0, ph.zmp1, ph.ticks + 1)[1:] for ph in phases]
+        tail = np.repeat(phases[-1].zmp1[None], p.horizon + 1, axis=0)
+        self._zmp = np.concatenate(chunks + [tail])
+        self._zmp_pos = 0
+
+    def start(self, command: np.ndarray) -> None:
+        """Begin walking with ``command`` ``(vx, vy, vyaw)`` from standing."""
+        self.center = self._centre_of_feet()
+        # Swing first the foot on the side the robot moves / turns towards.
+        lateral = command[1] if abs(command[1]) > 1e-6 else command[2]
+        self.walking = True
+        self._plan(command, _RIGHT if lateral < 0 else _LEFT, first=True)
+
+    # stepping ------------------------------------------------------------------------------------
+    def advance(self, command: np.ndarray) -> None:
+        """Move one control period along the plan (re-planning when a step starts)."""
+        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        if not self.walking or (moving and self.phases[0].stop):
+            if not moving:
+                return
+            self.start(command)
+        ph = self.phases[0]
+        if self.tick == 0:
+            self._support0 = self.support.copy()
+        self.tick += 1
+        self._zmp_pos += 1
+        a = self.tick / ph.ticks
+        if ph.swing is not None:
+            h = _min_jerk((a - 0.1) / 0.8)
+            d = ph.target - ph.start
+            d[2] = _wrap(d[2])
+            self.feet[ph.swing] = ph.start + h * d
+            self.lift[ph.swing] = self.params.swing_height * np.sin(np.pi * a) ** 2
+            self.support = np.array(ph.stance, dtype=float)
+        else:  # double support: the weight moves onto the new stance foot (or both when stopping)
+            self.support = (1 - a) * self._support0 + a * np.array(ph.stance)
+        if self.tick < ph.ticks:
+            return
+        self.phases.pop(0)
+        self.tick = 0
+        if ph.swing is not None:
+            self.feet[ph.swing] = ph.target
+            self.lift[ph.swing] = 0.0
+            self.center = self._next_centre(ph)
+            self.touchdown = ph.swing       # the caller may re-anchor (see transform), then calls replan
+            self._next_swing = 1 - ph.swing
+        elif not self.phases:
+            self.walking = False
+            self.support = np.full(2, 0.5)
+
+    def replan(self, command: np.ndarray) -> None:
+        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
+        self.touchdown = None
+        self._plan(command, self._next_swing, first=False)
+
+    def transform(self, rot: np.ndarray, shift: np.ndarray) -> None:
+        """Apply the planar rigid motion ``p -> rot p + shift`` (``rot`` ``(2, 2)``) to the feet and centre."""
+        dyaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
+        for arr in (self.feet, self.center[None]):
+            arr[:, :2] = arr[:, :2] @ rot.T + shift
+            arr[:, 2] += dyaw
+        self.center = self.center.copy()
+
+    def _next_centre(self, ph: Phase) -> np.ndarray:
+        off = _rot2(ph.target[2]) @ np.array([0.0, self.params.half_width if ph.swing == _LEFT else
+                                              -self.params.half_width])
+        return np.array([ph.target[0] - off[0], ph.target[1] - off[1], ph.target[2]])
+
+    def zmp_preview(self) -> np.ndarray:
+        """``(horizon, 2)`` ZMP reference for the next ``horizon`` control periods (world, m)."""
+        h = self.params.horizon
+        return self._zmp[self._zmp_pos:self._zmp_pos + h]
