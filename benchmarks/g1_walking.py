@@ -44,12 +44,13 @@ def _yaw(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-def run_commands(height: float, warmup: float, window: float = 10.0) -> list[dict]:
+def run_commands(height: float, warmup: float, window: float = 10.0, config: ModelBasedConfig | None = None,
+                 arm_amplitude: float = 0.4) -> list[dict]:
     """Track each command of :data:`COMMANDS` in its own environment; returns the JSON rows."""
     n = len(COMMANDS)
     sim = VecSim(n)
     obs = sim.reset(seeds=list(range(n)))
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker = ModelBasedWorker(config or ModelBasedConfig(walking=True))
     worker.reset(n, obs=obs)
     cmd = np.zeros((n, 4))
     cmd[:, 3] = height
@@ -61,7 +62,7 @@ def run_commands(height: float, warmup: float, window: float = 10.0) -> list[dic
     for k in range(steps):
         t = k * sim.dt
         cmd[:, :3] = np.array(COMMANDS) if t >= start else 0.0
-        sim.set_targets(sine_arm_targets(t, n, amplitude=0.4), joint_names=names.ARM_JOINTS)
+        sim.set_targets(sine_arm_targets(t, n, amplitude=arm_amplitude), joint_names=names.ARM_JOINTS)
         out = worker.act(obs, cmd, sim.dt)
         sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
         prev = obs
@@ -83,19 +84,21 @@ def run_commands(height: float, warmup: float, window: float = 10.0) -> list[dic
     return rows
 
 
-def run_random(episodes: int, seconds: float, height: float, seed: int = 7) -> dict:
+def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
+               config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True) -> dict:
     """Random command changes every 2 s with random arm motion; returns falls and timing."""
     sim = VecSim(episodes)
     seeds = list(range(2000, 2000 + episodes))
     obs = sim.reset(seeds=seeds)
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker = ModelBasedWorker(config or ModelBasedConfig(walking=True))
     worker.reset(episodes, obs=obs)
     lim = worker.command_limits.as_array()[:3]
     rng = np.random.default_rng(seed)
-    arms = RandomArmTargets(seeds, period=1.0)
+    arms = RandomArmTargets(seeds, period=1.0, fraction=arm_fraction)
     cmd = np.zeros((episodes, 4))
     cmd[:, 3] = height
     fallen = np.zeros(episodes, bool)
+    fall_time = np.full(episodes, np.nan)
     t_sim = 0.0
     start = time.process_time()
     steps = int(round(seconds / sim.dt))
@@ -104,17 +107,25 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7) -> d
         if k % every == 0:
             cmd[:, :3] = rng.uniform(lim[:, 0], lim[:, 1], (episodes, 3))
             cmd[rng.random(episodes) < 0.25, :3] = 0.0
-        sim.set_targets(arms(k * sim.dt), joint_names=names.ARM_JOINTS)
+        if moving_arms:
+            sim.set_targets(arms(k * sim.dt), joint_names=names.ARM_JOINTS)
         out = worker.act(obs, cmd, sim.dt)
         sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
         a = time.process_time()
         obs = sim.step()
         t_sim += time.process_time() - a
-        fallen |= sim.fallen(obs)[0]
+        new = sim.fallen(obs)[0] & ~fallen
+        if new.any():  # count the fall, then restart that environment standing
+            fall_time[new] = (k + 1) * sim.dt
+            fallen |= new
+            ids = np.flatnonzero(new)
+            obs = sim.reset(env_ids=ids)
+            worker.reset(episodes, env_ids=ids, obs=obs)
     total = time.process_time() - start
     n = episodes * steps
     return {"random_command_falls": int(fallen.sum()), "random_command_episodes": episodes,
             "random_command_seconds": seconds, "random_command_fallen_envs": [int(i) for i in np.flatnonzero(fallen)],
+            "random_command_fall_times_s": [round(float(t), 2) for t in fall_time[fallen]],
             "closed_loop_steps_per_s": n / total, "physics_only_steps_per_s": n / t_sim}
 
 

@@ -13,12 +13,14 @@ from trajbooster_g1.robot import names
 from trajbooster_g1.robot.assets import joint_info
 
 
-def arm_ranges(margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """``(14,)`` lower and upper limits (rad) of :data:`names.ARM_JOINTS`, shrunk by ``margin`` on each side."""
+def arm_ranges(margin: float = 0.0, fraction: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(14,)`` lower and upper limits (rad) of :data:`names.ARM_JOINTS`, shrunk by ``margin`` on each side,
+    then scaled by ``fraction`` towards the standing pose (1 = the full range)."""
     info = joint_info()
     lo = np.array([info[n].lower for n in names.ARM_JOINTS]) + margin
     hi = np.array([info[n].upper for n in names.ARM_JOINTS]) - margin
-    return lo, hi
+    q0 = np.clip(names.default_pose(names.ARM_JOINTS), lo, hi)
+    return q0 + fraction * (lo - q0), q0 + fraction * (hi - q0)
 
 
 class RandomArmTargets:
@@ -28,13 +30,17 @@ class RandomArmTargets:
         seeds: One seed per environment.
         period: Seconds between new targets (s).
         margin: Distance kept from each joint limit (rad).
+        fraction: Share of each joint's range (around the standing pose) the targets are drawn from.
         start: ``(14,)`` arm pose at ``t = 0`` (default: the standing pose).
     """
 
-    def __init__(self, seeds: list[int], period: float = 1.0, margin: float = 0.0, start: np.ndarray | None = None):
+    def __init__(self, seeds: list[int], period: float = 1.0, margin: float = 0.0, start: np.ndarray | None = None,
+                 fraction: float = 1.0):
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"fraction must be in [0, 1], got {fraction}")
         self.rngs = [np.random.default_rng(s) for s in seeds]
         self.period = period
-        self.lo, self.hi = arm_ranges(margin)
+        self.lo, self.hi = arm_ranges(margin, fraction)
         n = len(seeds)
         start = names.default_pose(names.ARM_JOINTS) if start is None else np.asarray(start, dtype=float)
         self._prev = np.tile(start, (n, 1))

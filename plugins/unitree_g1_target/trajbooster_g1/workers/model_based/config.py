@@ -36,6 +36,13 @@ class ModelBasedConfig(ComponentConfig):
         swing_height: Swing-foot clearance (m).
         dcm_gain: Gain of the desired ZMP on the error of the divergent component of motion while walking.
         attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
+        upper_body_filter: Per-step low-pass factor of the measured upper-body joints the IK uses when
+            walking (1 = raw measurement).
+        step_gain: Step adjustment: the next landing moves by this times the DCM error at touchdown.
+        swing_gain: During a swing the landing moves by this times the current DCM error (capture step).
+        lip_reset: At a touchdown the planned CoM state moves this fraction towards the measured one.
+        settle_time: After a reset, velocity commands wait this long (s) before the first step.
+        command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
     """
 
@@ -56,10 +63,16 @@ class ModelBasedConfig(ComponentConfig):
     max_vx: float = Field(0.3, ge=0.0)
     max_vy: float = Field(0.15, ge=0.0)
     max_vyaw: float = Field(0.4, ge=0.0)
-    single_support: float = Field(0.40, gt=0.0)
+    single_support: float = Field(0.50, gt=0.0)
     double_support: float = Field(0.10, gt=0.0)
     swing_height: float = Field(0.06, ge=0.0)
     dcm_gain: float = Field(2.0, ge=0.0)
     attitude_gain: float = Field(0.5, ge=0.0)
     attitude_feedback: bool = False
+    upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)
+    step_gain: float = Field(0.0, ge=0.0)
+    swing_gain: float = Field(0.0, ge=0.0)
+    lip_reset: float = Field(0.0, ge=0.0, le=1.0)
+    settle_time: float = Field(0.8, ge=0.0)
+    command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)

@@ -36,6 +36,8 @@ class GaitParams:
         half_width: Lateral distance of each sole centre from the walking centre (m).
         swing_height: Peak swing-foot clearance (m).
         horizon: Preview horizon (samples).
+        min_width: Smallest lateral distance between the sole centres at a landing (m).
+        max_adjust: Largest step adjustment per axis (m).
     """
 
     dt: float = 0.02
@@ -47,6 +49,8 @@ class GaitParams:
     half_width: float = 0.1185
     swing_height: float = 0.06
     horizon: int = 80
+    min_width: float = 0.16
+    max_adjust: float = 0.1
 
     def ticks(self, seconds: float) -> int:
         """Whole control periods in ``seconds``."""
@@ -71,6 +75,7 @@ class Phase:
     start: np.ndarray | None = None
     target: np.ndarray | None = None
     stop: bool = False
+    nominal: np.ndarray | None = None
 
 
 def _rot2(yaw: float) -> np.ndarray:
@@ -136,8 +141,9 @@ class EnvGait:
                 return False
         return True
 
-    def _plan(self, command: np.ndarray, first_swing: int, first: bool) -> None:
-        """Rebuild the phases from the current feet / centre (a step starts now)."""
+    def _plan(self, command: np.ndarray, first_swing: int, first: bool, adjust: np.ndarray | None = None) -> None:
+        """Rebuild the phases from the current feet / centre (a step starts now); ``adjust`` ``(2,)`` moves
+        the first swing target (and the centre with it) in the world frame."""
         p = self.params
         feet, center = self.feet.copy(), self.center.copy()
         moving = bool(np.any(np.abs(command[:3]) > 1e-6))
@@ -160,6 +166,9 @@ class EnvGait:
             rot = _rot2(center[2])
             center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
             target = self._nominal(center, swing)
+            if adjust is not None and not phases[:-1]:
+                target[:2] = self._keep_width(target[:2] + adjust, feet[stance], swing, center[2])
+                center[:2] += target[:2] - self._nominal(center, swing)[:2]
             phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, feet[swing].copy(), target))
             feet[swing] = target
             zmp_prev = zmp_st
@@ -217,10 +226,30 @@ class EnvGait:
             self.walking = False
             self.support = np.full(2, 0.5)
 
-    def replan(self, command: np.ndarray) -> None:
-        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
+    def adjust_swing(self, offset: np.ndarray) -> None:
+        """Move the landing of the current swing (if any) to its planned target + ``offset`` ``(2,)`` (world, m),
+        kept at least ``min_width`` beside the stance foot (capture-point step adjustment)."""
+        if not self.walking or not self.phases or self.phases[0].swing is None:
+            return
+        ph = self.phases[0]
+        if ph.nominal is None:
+            ph.nominal = ph.target.copy()
+        xy = self._keep_width(ph.nominal[:2] + offset, self.feet[1 - ph.swing], ph.swing, ph.nominal[2])
+        ph.target = np.array([xy[0], xy[1], ph.nominal[2]])
+
+    def replan(self, command: np.ndarray, adjust: np.ndarray | None = None) -> None:
+        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed); ``adjust``
+        ``(2,)`` moves the next landing (step adjustment, world frame, m)."""
         self.touchdown = None
-        self._plan(command, self._next_swing, first=False)
+        self._plan(command, self._next_swing, first=False, adjust=adjust)
+
+    def _keep_width(self, xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float) -> np.ndarray:
+        """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
+        rot = _rot2(yaw)
+        rel = rot.T @ (xy - stance[:2])
+        side = 1.0 if swing == _LEFT else -1.0
+        rel[1] = side * max(side * rel[1], self.params.min_width)
+        return stance[:2] + rot @ rel
 
     def transform(self, rot: np.ndarray, shift: np.ndarray) -> None:
         """Apply the planar rigid motion ``p -> rot p + shift`` (``rot`` ``(2, 2)``) to the feet and centre."""

@@ -100,6 +100,10 @@ class LegIK:
         self._err = np.zeros((num_envs, NROWS))
         self._jc = np.zeros((num_envs, 12, m.nv))  # contact Jacobians of both soles (world aligned)
         self.at_limit = np.zeros((num_envs, 12), bool)
+        self._q_prev = self.q.copy()
+        self.v = np.zeros((num_envs, m.nv))
+        self.a = np.zeros((num_envs, m.nv))
+        self._upper_v = np.setdiff1d(np.arange(6, m.nv), self.leg_v)
 
     @property
     def num_envs(self) -> int:
@@ -144,6 +148,10 @@ class LegIK:
         pos = m.translation.copy()
         pos[:2] = rot @ pos[:2] + shift
         self.q[env, :7] = pin.SE3ToXYZQUAT(pin.SE3(r3 @ m.rotation, pos))
+        m = pin.XYZQUATToSE3(self._q_prev[env, :7])
+        pos = m.translation.copy()
+        pos[:2] = rot @ pos[:2] + shift
+        self._q_prev[env, :7] = pin.SE3ToXYZQUAT(pin.SE3(r3 @ m.rotation, pos))
 
     def com_of(self, env: int) -> np.ndarray:
         """``(3,)`` whole-body CoM of env ``env``'s configuration, world (m)."""
@@ -219,33 +227,54 @@ class LegIK:
         jac[15:18] = heading @ jp[3:6][:, self.cols]
         err[15:18] = heading @ pin.log3(pelvis_rot @ rot.T)
 
+    def reset_motion(self, env: int) -> None:
+        """Forget env ``env``'s motion history (velocity and acceleration estimates restart at zero)."""
+        self._q_prev[env] = self.q[env]
+        self.v[env] = 0.0
+        self.a[env] = 0.0
+
+    def track_motion(self, dt: float, max_acc: float = 60.0) -> None:
+        """Update :attr:`v` / :attr:`a`: the IK configuration's velocity and acceleration (Pinocchio tangent
+        space) by finite differences over one control period ``dt``; the upper body's are left at zero."""
+        for i in range(self.num_envs):
+            v = pin.difference(self.model, self._q_prev[i], self.q[i]) / dt
+            v[self._upper_v] = 0.0
+            self.a[i] = np.clip((v - self.v[i]) / dt, -max_acc, max_acc)
+            self.v[i] = v
+        self._q_prev[:] = self.q
+
     def feedforward(self, support: np.ndarray, envs: np.ndarray | None = None,
-                    moment_weight: float = 25.0, com_acc: np.ndarray | None = None) -> np.ndarray:
-        """Static gravity / contact torques of the 12 leg joints at the configuration of the last :meth:`step`.
+                    moment_weight: float = 25.0, com_acc: np.ndarray | None = None,
+                    dynamic: np.ndarray | None = None) -> np.ndarray:
+        """Gravity / contact (and optionally inverse-dynamics) torques of the 12 leg joints at the
+        configuration of the last :meth:`step`.
 
         Args:
             support: ``(N, 2)`` share of each foot in carrying the robot, in ``[0, 1]``; a foot with 0 carries
                 nothing (swing), otherwise the shares weight the least-squares force split.
             moment_weight: Cost of contact moments relative to forces (keeps the feet's centres of pressure
                 near the sole centres).
-            com_acc: ``(N, 2)`` horizontal CoM acceleration (m/s^2) the contact forces must also produce
-                (d'Alembert: gravity is replaced by ``g - a`` for every link); None for zero.
+            com_acc: ``(N, 2)`` extra horizontal acceleration (m/s^2) of the whole body the contact forces
+                must also produce (d'Alembert: gravity is replaced by ``g - a`` for every link); None for zero.
+            dynamic: ``(N,)`` bool, use the full inverse dynamics ``M(q) a + h(q, v)`` of the IK motion
+                (:meth:`track_motion`) instead of gravity alone.
 
         Returns:
             ``(len(envs), 12)`` feed-forward torques (Nm), :data:`names.LEG_JOINTS` order.
         """
         envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        if com_acc is None:
-            g = np.stack([pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i]) for i in envs])
-        else:
-            g = np.empty((len(envs), self.model.nv))
-            grav = self.model.gravity.linear.copy()
-            try:
-                for k, i in enumerate(envs):
+        g = np.empty((len(envs), self.model.nv))
+        grav = self.model.gravity.linear.copy()
+        try:
+            for k, i in enumerate(envs):
+                if com_acc is not None:
                     self.model.gravity.linear = grav - np.array([com_acc[i, 0], com_acc[i, 1], 0.0])
+                if dynamic is not None and dynamic[i]:
+                    g[k] = pin.rnea(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
+                else:
                     g[k] = pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i])
-            finally:
-                self.model.gravity.linear = grav
+        finally:
+            self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
         share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
         jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, nv)

@@ -22,8 +22,8 @@ from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
-from trajbooster.core.rotations import quat_to_matrix
 
+from trajbooster.core.rotations import quat_to_matrix
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
@@ -104,15 +104,17 @@ class ModelBasedWorker(WorkerBase):
             self.heading[i] = _mean_angle(yaw_of(self.stance_rot[i, 0]), yaw_of(self.stance_rot[i, 1]))
             self.h_ref[i] = ik.q[i, 2] - self.stance_pos[i, 0, 2]
             self.h_int[i] = 0.0
-            self._q_prev[i] = ik.q[i, ik.leg_q]
-            self._qd_prev[i] = 0.0
             self.com_ref[i] = ik.com_of(i)[:2]
             self.floor[i] = self.stance_pos[i, 0, 2]
+            self._since_reset[i] = 0.0
+            self.walk_cmd[i] = 0.0
             if self.config.walking:
                 feet = np.column_stack([pos[:, :2], [yaw_of(r) for r in self.stance_rot[i]]])
                 self.loco.reset_env(i, feet, self.com_ref[i])
         for _ in range(self.config.ik_iterations_reset):
             self._ik_step(ids)
+        for i in ids:
+            ik.reset_motion(i)
 
     def _allocate(self, n: int) -> None:
         self._num_envs = n
@@ -125,8 +127,8 @@ class ModelBasedWorker(WorkerBase):
         self.com_ref = np.zeros((n, 2))
         self.support = np.full((n, 2), 0.5)
         self.floor = np.zeros(n)
-        self._q_prev = np.zeros((n, 12))
-        self._qd_prev = np.zeros((n, 12))
+        self._since_reset = np.zeros(n)
+        self.walk_cmd = np.zeros((n, 3))
         self.com_vel_ref = np.zeros((n, 2))
         self.loco = Locomotion(n, self.gait_params) if self.config.walking else None
 
@@ -152,7 +154,9 @@ class ModelBasedWorker(WorkerBase):
         c, ik = self.config, self.ik
         ids = np.arange(n)
         obs_idx, ik_idx = self._columns(obs)
-        ik.q[:, ik_idx] = obs.joint_pos[:, obs_idx]
+        # Walking envs low-pass the measured upper body: their feed-forward differentiates the IK motion.
+        mix = np.where(self.loco.walking, c.upper_body_filter, 1.0)[:, None] if self.loco is not None else 1.0
+        ik.q[:, ik_idx] += mix * (obs.joint_pos[:, obs_idx] - ik.q[:, ik_idx])
         step = c.height_rate * dt
         self.h_ref += np.clip(command[:, 3] - self.h_ref, -step, step)
         h_err = self.h_ref - (obs.base_pos[:, 2] - self.floor)
@@ -162,17 +166,20 @@ class ModelBasedWorker(WorkerBase):
         self.com_ref += np.clip(support_mid - self.com_ref, -com_step, com_step)
         self.com_vel_ref[:] = 0.0
         if self.loco is not None:
-            self._obs = obs
+            self._obs, self._dt = obs, dt
             self._walk(command)
         self._ik_step(ids)
         q_leg = ik.q[:, ik.leg_q].copy()
         # Measured CoM relative to the measured supporting feet (robust to foot slip).
-        share = self.support / self.support.sum(axis=1, keepdims=True)
-        slip = np.einsum("ns,nsk->nk", share, obs.foot_pos[:, :, :2] - self.stance_pos[:, :, :2])
+        slip = self._slip(obs)
         acc = self._dcm_acceleration(obs, slip) if self.loco is not None and self.loco.walking.any() else None
-        tau = ik.feedforward(self.support, com_acc=acc) if c.feedforward else None
-        if self.loco is not None:
-            tau = self._tracking_feedforward(q_leg, dt, tau)
+        if self.loco is None:
+            tau = ik.feedforward(self.support) if c.feedforward else None
+        else:
+            ik.track_motion(dt)
+            if acc is not None:   # the IK motion already carries the planned CoM acceleration
+                acc = acc - self.loco.lip[:, :, 2] * self.loco.walking[:, None]
+            tau = self._tracking_feedforward(ik.feedforward(self.support, com_acc=acc, dynamic=self.loco.walking))
 
         # Ankle feedback on the measured CoM, in the heading frame of the stance.
         cy, sy = np.cos(self.heading), np.sin(self.heading)
@@ -188,6 +195,11 @@ class ModelBasedWorker(WorkerBase):
             q_leg += self._attitude_correction(obs, on)
         return WorkerOutput(q_target=q_leg, tau_ff=tau)
 
+
+    def _slip(self, obs: Observation) -> np.ndarray:
+        """``(N, 2)`` offset of the measured supporting feet from the planned ones (world, m)."""
+        share = self.support / self.support.sum(axis=1, keepdims=True)
+        return np.einsum("ns,nsk->nk", share, obs.foot_pos[:, :, :2] - self.stance_pos[:, :, :2])
 
     def _dcm_acceleration(self, obs: Observation, slip: np.ndarray) -> np.ndarray:
         """``(N, 2)`` CoM acceleration for the feed-forward of walking envs (0 for standing ones).
@@ -221,20 +233,10 @@ class ModelBasedWorker(WorkerBase):
                 out[i, _HIP[s]] = gain[i, s] * e[[1, 0, 2]]
         return out
 
-    def _tracking_feedforward(self, q_leg: np.ndarray, dt: float, tau: np.ndarray | None) -> np.ndarray:
-        """Add, for walking envs, the PD law's missing velocity term ``kd qd*`` on every leg joint and the
-        inertial torque ``M qdd*`` of a swinging leg (``qd*``, ``qdd*`` by finite differences of the IK)."""
-        qd = (q_leg - self._q_prev) / dt
-        qdd = (qd - self._qd_prev) / dt
-        self._q_prev, self._qd_prev = q_leg.copy(), qd
-        tau = np.zeros_like(q_leg) if tau is None else tau
-        ik = self.ik
-        for i in np.flatnonzero(self.loco.walking):
-            tau[i] += _LEG_KD * qd[i]
-            for s in np.flatnonzero(self.support[i] < 1e-3):
-                cols = ik.leg_v[6 * s:6 * s + 6]
-                m = pin.crba(ik.model, ik.datas[i], ik.q[i])[np.ix_(cols, cols)]
-                tau[i, 6 * s:6 * s + 6] += m @ qdd[i, 6 * s:6 * s + 6]
+    def _tracking_feedforward(self, tau: np.ndarray) -> np.ndarray:
+        """Add, for walking envs, the PD law's missing velocity term ``kd qd*`` (``qd*`` the IK joint speed)."""
+        w = self.loco.walking
+        tau[w] += _LEG_KD * self.ik.v[np.ix_(w, self.ik.leg_v)]
         return tau
 
     def _feet_xyyaw(self) -> np.ndarray:
@@ -250,7 +252,16 @@ class ModelBasedWorker(WorkerBase):
             o = self._obs
             return ik.measured_sole(i, o.base_pos[i], o.base_quat[i], o.joint_pos[i], q_idx, side)
 
-        for i, rot, shift in loco.step(command[:, :3], self.com_ref, ik.com[:, 2] - self.floor, measure):
+        com_meas = np.stack([self._obs.com_pos[:, :2] - self._slip(self._obs), self._obs.com_vel[:, :2]], axis=1)
+        self._since_reset += self._dt
+        target = command[:, :3] * (self._since_reset >= self.config.settle_time)[:, None]
+        rate = np.array(self.config.command_rate) * self._dt
+        self.walk_cmd += np.clip(target - self.walk_cmd, -rate, rate)
+        walk_cmd = np.where(np.abs(self.walk_cmd) < 1e-3, 0.0, self.walk_cmd)
+        walk_cmd[np.all(target == 0.0, axis=1) & np.all(np.abs(self.walk_cmd) < 0.02, axis=1)] = 0.0
+        moved = loco.step(walk_cmd, self.com_ref, ik.com[:, 2] - self.floor, measure, com_meas,
+                          self.config.step_gain, self.config.lip_reset, self.config.swing_gain)
+        for i, rot, shift in moved:
             ik.transform_base(i, rot, shift)
             self.com_vel_ref[i] = rot @ self.com_vel_ref[i]
         w = loco.walking
