@@ -6,7 +6,9 @@
    ``vyaw``: unwrapped heading change per time).
 2. Random commands: ``random_command_episodes`` environments of ``--seconds`` each; every 2 s a new command
    (each component uniform in the worker's limits, or zero with probability 1/4 for all three), random arm
-   targets across the arm joint ranges every second (interpolated); counts falls.
+   targets across the arm joint ranges every second (interpolated); counts falls (a fallen environment is
+   restarted standing and counted once). Repeated with the arms still and with arm targets drawn from 30 % of
+   each range around the standing pose (``random_command_falls_arms_still`` / ``_arms_30pct``).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 
@@ -148,6 +150,10 @@ def main() -> None:
         for r in res["commands"]:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
     res.update(run_random(episodes, seconds, args.height))
+    # the same episodes with gentler arms, to show where the falls come from
+    for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3})):
+        r = run_random(episodes, seconds, args.height, **kw)
+        res[f"random_command_falls_{name}"] = r["random_command_falls"]
     for k, v in res.items():
         if k != "commands":
             print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")

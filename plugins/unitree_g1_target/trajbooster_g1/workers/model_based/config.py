@@ -27,7 +27,10 @@ class ModelBasedConfig(ComponentConfig):
         ik_damping: Levenberg-Marquardt damping of the IK normal equations.
         ik_iterations_reset: IK iterations used to converge on the initial stance at reset.
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
-        walking: Enable stepping (capabilities ``walk`` and ``turn``); off, velocity commands are refused.
+        walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental: see the module docs of
+            ``walking``; off (default), velocity commands are refused.
+        min_walk_height: Lowest pelvis height command with a non-zero velocity (m): walking below it falls
+            (measured: vx 0.2 walks at h 0.72-0.76, falls at h <= 0.65).
         max_vx: Largest |forward velocity| command when walking (m/s).
         max_vy: Largest |lateral velocity| command when walking (m/s).
         max_vyaw: Largest |yaw rate| command when walking (rad/s).
@@ -60,6 +63,7 @@ class ModelBasedConfig(ComponentConfig):
     ik_iterations_reset: int = Field(30, ge=1)
     feedforward: bool = True
     walking: bool = False
+    min_walk_height: float = Field(0.70, gt=0.2)
     max_vx: float = Field(0.3, ge=0.0)
     max_vy: float = Field(0.15, ge=0.0)
     max_vyaw: float = Field(0.4, ge=0.0)

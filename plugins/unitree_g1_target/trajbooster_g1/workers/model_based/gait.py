@@ -51,6 +51,8 @@ class GaitParams:
     horizon: int = 80
     min_width: float = 0.16
     max_adjust: float = 0.1
+    lateral_adjust_only: bool = True
+    adjust_filter: float = 0.1
 
     def ticks(self, seconds: float) -> int:
         """Whole control periods in ``seconds``."""
@@ -116,6 +118,7 @@ class EnvGait:
     _zmp_pos: int = 0
     _support0: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
     touchdown: int | None = None
+    _adjust: np.ndarray = field(default_factory=lambda: np.zeros(2))
     _next_swing: int = 0
 
     @classmethod
@@ -192,6 +195,8 @@ class EnvGait:
     # stepping ------------------------------------------------------------------------------------
     def advance(self, command: np.ndarray) -> None:
         """Move one control period along the plan (re-planning when a step starts)."""
+        if self.touchdown is not None:  # the caller did not re-plan after the last touchdown
+            self.replan(command)
         moving = bool(np.any(np.abs(command[:3]) > 1e-6))
         if not self.walking or (moving and self.phases[0].stop):
             if not moving:
@@ -234,7 +239,10 @@ class EnvGait:
         ph = self.phases[0]
         if ph.nominal is None:
             ph.nominal = ph.target.copy()
-        xy = self._keep_width(ph.nominal[:2] + offset, self.feet[1 - ph.swing], ph.swing, ph.nominal[2])
+            self._adjust = np.zeros(2)
+        # low-pass: the swing trajectory is differentiated twice by the inverse-dynamics feed-forward
+        self._adjust += self.params.adjust_filter * (offset - self._adjust)
+        xy = self._keep_width(ph.nominal[:2] + self._adjust, self.feet[1 - ph.swing], ph.swing, ph.nominal[2])
         ph.target = np.array([xy[0], xy[1], ph.nominal[2]])
 
     def replan(self, command: np.ndarray, adjust: np.ndarray | None = None) -> None:

@@ -74,6 +74,8 @@ class Locomotion:
             if swing_gain > 0 and com_meas is not None and g.walking:
                 xi_err = (com_meas[i, 0] + com_meas[i, 1] / omega_all[i]) - \
                     (self.lip[i, :, 0] + self.lip[i, :, 1] / omega_all[i])
+                lateral = np.array([-np.sin(g.center[2]), np.cos(g.center[2])])
+                xi_err = lateral * (xi_err @ lateral) if self.params.lateral_adjust_only else xi_err
                 g.adjust_swing(np.clip(swing_gain * xi_err, -self.params.max_adjust, self.params.max_adjust))
             g.advance(command[i])
             if g.touchdown is not None:

@@ -26,7 +26,7 @@ import pinocchio as pin
 from trajbooster.core.rotations import quat_to_matrix
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
-from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
+from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerOutput
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
 from trajbooster_g1.workers.model_based.gait import GaitParams
 from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z, yaw_of
@@ -76,6 +76,18 @@ class ModelBasedWorker(WorkerBase):
             return CommandLimits(height=(c.min_height, c.max_height))
         return CommandLimits(vx=(-c.max_vx, c.max_vx), vy=(-c.max_vy, c.max_vy), vyaw=(-c.max_vyaw, c.max_vyaw),
                              height=(c.min_height, c.max_height))
+
+    def check_command(self, command: np.ndarray, num_envs: int | None = None) -> np.ndarray:
+        """The base checks, and (walking) no velocity command below ``min_walk_height``."""
+        command = super().check_command(command, num_envs)
+        if self.config.walking:
+            low = np.any(command[:, :3] != 0.0, axis=1) & (command[:, 3] < self.config.min_walk_height)
+            if low.any():
+                env = int(np.flatnonzero(low)[0])
+                raise CommandError(
+                    f"worker command of env {env}: walking (vx, vy, vyaw = {command[env, :3].tolist()}) needs "
+                    f"height >= min_walk_height {self.config.min_walk_height}, got height={command[env, 3]:.4g}")
+        return command
 
     # state -----------------------------------------------------------------------------------------
     def reset(self, num_envs: int, env_ids: Sequence[int] | None = None,

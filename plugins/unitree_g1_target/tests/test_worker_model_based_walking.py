@@ -1,0 +1,94 @@
+"""Walking of the model_based worker (experimental, ``walking=True``): preview control, gait plan, short walks."""
+
+import numpy as np
+import pytest
+from trajbooster_g1.robot import names
+from trajbooster_g1.sim import VecSim
+from trajbooster_g1.workers.base import CommandError, WorkerBase
+from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker
+from trajbooster_g1.workers.model_based.gait import EnvGait, GaitParams
+from trajbooster_g1.workers.model_based.preview import preview_gains, preview_step
+from trajbooster_g1.workers.model_based.walking import clip_zmp
+
+FEET = np.array([[0.0, 0.1185, 0.0], [0.0, -0.1185, 0.0]])
+
+
+def test_preview_control_tracks_a_zmp_ramp():
+    g = preview_gains(0.65, 0.02, 80)
+    ref = np.clip((np.arange(400) * 0.02 - 2.0) * 0.25, 0.0, 0.1)   # ZMP ramps 0 -> 0.1 m over 0.4 s
+    ref = np.concatenate([ref, np.full(80, 0.1)])
+    x = np.zeros(3)
+    zmp_err = []
+    for k in range(400):
+        x = preview_step(g, x, ref[k + 1:k + 81])
+        zmp_err.append(g.c @ x - ref[k + 1])
+    assert np.abs(zmp_err).max() < 0.01
+    assert x[0] == pytest.approx(0.1, abs=1e-3) and abs(x[1]) < 1e-3
+    assert x[0] > 0.0 and np.all(np.isfinite(x))
+
+
+def test_gait_plans_steps_and_stops():
+    g = EnvGait.standing(GaitParams(), FEET.copy())
+    for _ in range(100):                      # 2 s at 0.2 m/s
+        g.advance(np.array([0.2, 0.0, 0.0]))
+    assert g.walking and g.feet[:, 0].max() > 0.15
+    for _ in range(150):                      # zero command: feet side by side, then standing
+        g.advance(np.zeros(3))
+    assert not g.walking
+    assert g.feet[0, 0] == pytest.approx(g.feet[1, 0], abs=1e-9)
+    assert g.feet[0, 1] - g.feet[1, 1] == pytest.approx(2 * 0.1185, abs=1e-9)
+    assert np.allclose(g.support, 0.5) and np.allclose(g.lift, 0.0)
+    assert np.allclose(g.zmp_preview()[0], g.feet[:, :2].mean(axis=0))
+
+
+def test_gait_turns_and_keeps_width():
+    g = EnvGait.standing(GaitParams(), FEET.copy())
+    for _ in range(200):
+        g.advance(np.array([0.0, 0.0, 0.4]))
+    yaw = g.center[2]
+    assert 0.4 * 2.0 < yaw < 0.4 * 4.0
+    rel = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]]) @ (g.feet[0, :2] - g.feet[1, :2])
+    assert rel[1] >= GaitParams().min_width - 1e-9
+
+
+def test_clip_zmp_keeps_it_under_the_stance_foot():
+    feet = FEET[None].copy()
+    p = clip_zmp(np.array([[0.5, 0.5]]), feet, np.array([[1.0, 0.0]]))
+    assert np.allclose(p, [[0.08, 0.1185 + 0.03]])
+    p = clip_zmp(np.array([[0.0, 0.0]]), feet, np.array([[0.5, 0.5]]))   # inside double support: unchanged
+    assert np.allclose(p, 0.0)
+
+
+def test_walking_capabilities_and_limits():
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    assert {"walk", "turn", "squat"} <= worker.capabilities
+    WorkerBase.check_capabilities(worker.command_limits, worker.capabilities)
+    assert worker.command_limits.vx == (-0.3, 0.3) and worker.command_limits.vyaw == (-0.4, 0.4)
+    with pytest.raises(CommandError, match=r"vy=0\.2 of env 0 is outside"):
+        worker.check_command(np.array([[0.0, 0.2, 0.0, 0.72]]))
+    with pytest.raises(CommandError, match="min_walk_height"):
+        worker.check_command(np.array([[0.1, 0.0, 0.0, 0.5]]))
+    assert "walk" not in ModelBasedWorker().capabilities   # off by default
+
+
+def test_walks_forward_then_stands_still():
+    sim = VecSim(1)
+    obs = sim.reset()
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(1, obs=obs)
+    fallen = False
+    for k in range(int(7.0 / sim.dt)):
+        t = k * sim.dt
+        cmd = np.array([[0.2 if 1.0 <= t < 4.0 else 0.0, 0.0, 0.0, 0.72]])
+        out = worker.act(obs, cmd, sim.dt)
+        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+        obs = sim.step()
+        fallen |= bool(sim.fallen(obs)[0][0])
+        if abs(t - 6.0) < 1e-9:
+            feet_then = obs.foot_pos[0].copy()
+    assert not fallen
+    assert 0.35 < obs.base_pos[0, 0] < 0.9              # ~0.2 m/s for 3 s, then stops
+    assert not worker.loco.walking[0]
+    assert np.allclose(obs.foot_pos[0], feet_then, atol=2e-3)   # standing still: the feet no longer move
+    assert abs(obs.base_pos[0, 2] - 0.72) < 0.01
+    assert set(names.LEG_JOINTS) == set(worker.joint_names)
