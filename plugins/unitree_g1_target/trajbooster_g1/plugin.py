@@ -19,3 +19,11 @@ def trajbooster_register(registry) -> None:
     registry.add("ee_mapper", "dex3", Dex3Mapper, Dex3MapperConfig)
     registry.add("kinematics", "g1", G1Kinematics, G1KinematicsConfig)
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
+
+
+@hookimpl
+def trajbooster_cli(cli) -> None:
+    """Add ``trajbooster g1-render``."""
+    from trajbooster_g1.cli import g1_render
+
+    cli.add_command(g1_render)
