@@ -1,14 +1,11 @@
 """g1-render CLI: demo and npz replay produce mp4 files; bad npz input names file and field."""
 
-import os
 
 import numpy as np
 from click.testing import CliRunner
 from trajbooster_g1.cli import g1_render
 
 from trajbooster.core.video import Mp4Video
-
-os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def test_demo_then_replay(tmp_path):
