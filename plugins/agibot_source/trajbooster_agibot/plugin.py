@@ -1,0 +1,25 @@
+"""Entry point of the ``trajbooster-agibot`` distribution (group ``trajbooster``, name ``agibot``)."""
+
+from __future__ import annotations
+
+from trajbooster.core.hookspecs import hookimpl
+
+
+@hookimpl
+def trajbooster_register(registry) -> None:
+    """Register the ``agibot`` source and the ``agibot_to_target`` workspace mapper."""
+    from trajbooster_agibot.config import AgibotMapperConfig, AgibotSourceConfig
+    from trajbooster_agibot.mapper import AgibotToTarget
+    from trajbooster_agibot.source import AgibotSource
+
+    registry.add("source", "agibot", AgibotSource, AgibotSourceConfig)
+    registry.add("workspace_mapper", "agibot_to_target", AgibotToTarget, AgibotMapperConfig)
+
+
+@hookimpl
+def trajbooster_cli(cli) -> None:
+    """Add ``agibot-make-sample`` and ``agibot-inspect``."""
+    from trajbooster_agibot.cli import inspect_command, make_sample_command
+
+    cli.add_command(make_sample_command)
+    cli.add_command(inspect_command)
