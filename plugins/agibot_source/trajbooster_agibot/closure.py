@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from trajbooster.core.rotations import quat_multiply, quat_to_matrix
 from trajbooster.core.errors import EpisodeError
+from trajbooster.core.rotations import quat_multiply, quat_to_matrix
 from trajbooster_agibot.config import DexterousConfig
 
 
