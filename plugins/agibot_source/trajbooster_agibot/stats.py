@@ -161,8 +161,8 @@ def target_stats_from_dataset(root: Path, kinematics: Any, state_key: str, max_f
     if max_frames is not None and pos.shape[0] > max_frames:
         pos = pos[np.linspace(0, pos.shape[0] - 1, max_frames).round().astype(int)]
     ee_pos, _ = kinematics.ee_poses(JointTrajectory(joints.names, pos))
-    prov = {"kind": "lerobot_dataset", "root": str(root), "repo_id": info.get("repo_id"),
-            "codebase_version": info.get("codebase_version"), "robot_type": info.get("robot_type"),
+    prov = {"kind": "lerobot_dataset", "root": str(root), "codebase_version": info.get("codebase_version"),
+            "robot_type": info.get("robot_type"), "fps": info.get("fps"), "total_frames": info.get("total_frames"),
             "state_key": state_key, "kinematics": kinematics.config.model_dump(mode="json"),
             "frames_used": int(pos.shape[0]), "computed_at": now(), "versions": versions()}
     return HandStats.from_positions(np.asarray(ee_pos, float), n_eps, prov)
