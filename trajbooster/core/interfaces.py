@@ -22,7 +22,7 @@ from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TrainReport
 
 
-class Component(ABC):
+class Component(ABC):  # noqa: B024 - abstract by convention; subclasses add abstract methods
     """Common base: holds the validated config.
 
     Attributes:
@@ -180,6 +180,14 @@ class RetargetModel(Component):
             One :class:`TargetEpisode` per input, in order, at the source frame rate. A failure of one
             episode (fall, unreachable target) is reported in its ``valid``/``reason``, never raised.
         """
+
+    def render(self, episode: TargetEpisode, height: int = 240, width: int = 320) -> np.ndarray:
+        """Frames showing the retargeted motion, one per episode frame (capability ``"render"``).
+
+        Returns:
+            ``(T, height, width, 3)`` uint8 RGB.
+        """
+        raise NotImplementedError(f"{type(self).__name__} cannot render (no 'render' capability)")
 
 
 class PolicyBackend(Component):
