@@ -1,0 +1,105 @@
+"""Benchmark of the ``agibot`` source reader over the bundled sample (or any Agibot-World root).
+
+Measures, in one run (the machine is noisy, so ratios are against baselines timed alongside):
+
+* ``episodes_per_s`` / ``frames_per_s_proprio``: ``AgibotSource.load`` of every episode (HDF5 read,
+  all checks, task_info, video header probe), against a bare ``h5py`` read of the same datasets;
+* ``frames_per_s_video``: decoding the head video of every episode to RGB through the episode's camera
+  stream, against a bare PyAV decode loop.
+
+Usage: ``python benchmarks/source_read.py [--root DIR] [--repeats N]``; writes
+``benchmarks/results/source_read.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import av
+import h5py
+from rich.console import Console
+from rich.table import Table
+from trajbooster_agibot.config import AgibotSourceConfig
+from trajbooster_agibot.layout import proprio_path, video_path
+from trajbooster_agibot.source import AgibotSource
+
+RESULTS = Path(__file__).parent / "results" / "source_read.json"
+
+
+def _best(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--root", type=Path, default=None, help="Agibot-World root (default: bundled sample)")
+    ap.add_argument("--repeats", type=int, default=3, help="timed repetitions; the best is kept")
+    ap.add_argument("--video-repeats", type=int, default=1, help="timed repetitions of the video decode")
+    args = ap.parse_args()
+
+    src = AgibotSource(AgibotSourceConfig(root=args.root))
+    ids = src.episode_ids()
+    pairs = [tuple(i.split("-", 1)) for i in ids]
+    eps = list(src.episodes())
+    frames = sum(ep.num_frames for ep in eps)
+
+    def load_all() -> None:
+        for i in ids:
+            src.load(i)
+
+    def raw_h5() -> None:
+        for t, e in pairs:
+            with h5py.File(proprio_path(src.root, t, e), "r") as f:
+                f.visititems(lambda k, v: v[()] if isinstance(v, h5py.Dataset) else None)
+
+    def decode_all() -> None:
+        for ep in eps:
+            for _ in ep.cameras["head"].iter_frames():
+                pass
+
+    def raw_av() -> None:
+        for t, e in pairs:
+            with av.open(str(video_path(src.root, t, e, "head_color"))) as c:
+                for fr in c.decode(c.streams.video[0]):
+                    fr.to_ndarray(format="rgb24")
+
+    load_all()  # warm file caches
+    t_load = _best(load_all, args.repeats)
+    t_h5 = _best(raw_h5, args.repeats)
+    t_video = _best(decode_all, args.video_repeats)
+    t_av = _best(raw_av, args.video_repeats)
+    res = {
+        "episodes": len(ids), "frames": frames,
+        "episodes_per_s": len(ids) / t_load,
+        "frames_per_s_proprio": frames / t_load,
+        "frames_per_s_proprio_raw_h5py": frames / t_h5,
+        "proprio_ratio_vs_raw_h5py": t_h5 / t_load,
+        "frames_per_s_video": frames / t_video,
+        "frames_per_s_video_raw_pyav": frames / t_av,
+        "video_ratio_vs_raw_pyav": t_av / t_video,
+        "repeats": args.repeats,
+        "root": str(src.root),
+    }
+    table = Table(title=f"agibot source read: {len(ids)} episodes, {frames} frames")
+    for col in ("metric", "value", "baseline", "ratio"):
+        table.add_column(col, justify="right")
+    table.add_row("episodes/s (load)", f"{res['episodes_per_s']:.1f}", "", "")
+    table.add_row("frames/s proprio", f"{res['frames_per_s_proprio']:.0f}", f"{res['frames_per_s_proprio_raw_h5py']:.0f} (raw h5py)",
+                  f"{res['proprio_ratio_vs_raw_h5py']:.2f}")
+    table.add_row("frames/s head video", f"{res['frames_per_s_video']:.0f}", f"{res['frames_per_s_video_raw_pyav']:.0f} (raw PyAV)",
+                  f"{res['video_ratio_vs_raw_pyav']:.2f}")
+    Console().print(table)
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(res, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
