@@ -103,7 +103,8 @@ class AgibotMapperConfig(ComponentConfig):
     target_stats: Path | None = Field(None, description="JSON with target per-hand statistics")
     target_dataset: TargetDatasetConfig | None = None
     stats: Path | None = Field(None, description="a fitted statistics JSON (source and target) to load")
-    fit_max_episodes: int = Field(200, ge=1, description="source episodes used by fit")
+    fit_max_episodes: int | None = Field(
+        None, ge=1, description="fit on at most this many source episodes, in dataset order (None: all)")
     min_std: float = Field(1e-3, gt=0, description="floor on standard deviations, m")
 
     @model_validator(mode="after")

@@ -68,7 +68,8 @@ class AgibotToTarget(WorkspaceMapper):
         return np.einsum("ij,thj->thi", self._rot, np.asarray(ep.ee_pos, float))
 
     def fit(self, episodes: Iterable[SourceEpisode]) -> None:
-        """Source statistics from up to ``fit_max_episodes`` episodes; target statistics from the
+        """Source statistics from the episodes (the first ``fit_max_episodes`` when set; select a seeded
+        sample with the source's ``episodes_per_task`` to fit on fewer without bias); target statistics from the
         configured dataset (forward kinematics) when not loaded from a file already.
 
         Raises:

@@ -88,20 +88,32 @@ def now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
-def source_stats(episodes: Iterable[SourceEpisode], max_episodes: int) -> HandStats:
-    """Statistics of the EE positions of up to ``max_episodes`` episodes (in their own frame)."""
-    chunks, ids, frames = [], [], set()
+def source_stats(episodes: Iterable[SourceEpisode], max_episodes: int | None = None) -> HandStats:
+    """Statistics of the EE positions of the episodes (in their own frame), accumulated as running
+    sums so memory does not grow with the dataset.
+
+    Args:
+        episodes: Source episodes.
+        max_episodes: Stop after this many (None: all).
+    """
+    n, total, total_sq = 0, np.zeros((2, 3)), np.zeros((2, 3))
+    ids, frames = [], set()
     for ep in episodes:
-        chunks.append(np.asarray(ep.ee_pos, float))
+        pos = np.asarray(ep.ee_pos, float)
+        n += pos.shape[0]
+        total += pos.sum(axis=0)
+        total_sq += np.square(pos).sum(axis=0)
         ids.append(ep.episode_id)
         frames.add(ep.frame)
-        if len(ids) >= max_episodes:
+        if max_episodes is not None and len(ids) >= max_episodes:
             break
-    if not chunks:
+    if n < 2:
         raise ValueError("no source episodes to take statistics from")
+    mean = total / n
+    std = np.sqrt(np.maximum(total_sq / n - np.square(mean), 0.0))
     prov = {"kind": "source_episodes", "frame": sorted(frames), "episode_ids": ids, "computed_at": now(),
             "versions": versions()}
-    return HandStats.from_positions(np.concatenate(chunks), len(ids), prov)
+    return HandStats(mean, std, n, len(ids), prov)
 
 
 def _feature_names(info: Mapping[str, Any], key: str, path: Path) -> list[str]:
