@@ -231,3 +231,23 @@ def test_unsafe_episode_id_in_task_info(sample_copy, make_source):
     ids = [ep.episode_id for ep in src.episodes(on_error=errors.append)]
     assert len(ids) == 4
     assert len(errors) == 1 and errors[0].file == str(path) and "unsafe" in errors[0].message
+
+
+def test_random_byte_corruption_only_raises_episode_errors(sample_copy, make_source):
+    path = _h5(sample_copy)
+    orig = path.read_bytes()
+    rng = np.random.default_rng(0)
+    fields = set()
+    for _ in range(80):
+        data = bytearray(orig)
+        off = int(rng.integers(0, len(data) - 64))
+        data[off:off + 64] = rng.integers(0, 256, 64, dtype=np.uint8).tobytes()
+        path.write_bytes(bytes(data))
+        try:
+            make_source(sample_copy, task_ids=["102"], cameras=[]).load(BAD)
+        except EpisodeError as err:
+            assert err.episode == BAD and err.file == str(path) and err.field
+            fields.add(err.field)
+    assert len(fields) >= 3  # corruption is caught in several places, each named
+    path.write_bytes(orig)
+    assert len(list(make_source(sample_copy, task_ids=["102"]).episodes())) == 4

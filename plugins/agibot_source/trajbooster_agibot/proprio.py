@@ -173,29 +173,41 @@ def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, 
     except OSError as exc:
         raise EpisodeError(f"not a readable HDF5 file, truncated or corrupt ({exc})", episode=episode,
                            file=str(path), field="(file)") from None
-    with f:
-        r = _Reader(f, path, episode)
-        ts = r.array(TIMESTAMP, (None,))
-        if ts.dtype.kind == "f":
-            raise r.error(f"timestamps must be integer nanoseconds, got {ts.dtype}", TIMESTAMP)
-        _check_timestamps(r, ts, fps, fps_tolerance, max_gap_s)
-        n = ts.shape[0]
-        pos = r.array(END_POS, (None, 2, 3))
-        r.rows(END_POS, pos, n)
-        quat = r.array(END_QUAT, (None, 2, 4))
-        r.rows(END_QUAT, quat, n)
-        quat = _quats(r, quat, END_QUAT, quaternion_order, quat_norm_tolerance)
-        eff = r.array(EFFECTOR, (None, None))
-        r.rows(EFFECTOR, eff, n)
-        meta = {}
-        for name, (key, trailing) in META_KEYS.items():
-            shape = (None,) + (trailing if trailing is not None else (None,))
-            arr = r.array(key, shape, required=False)
-            if arr is not None:
-                r.rows(key, arr, n)
-                meta[name] = arr.astype(np.float64)
-        if "base_orientation" in meta:
-            meta["base_orientation"] = _quats(r, meta["base_orientation"][:, None], META_KEYS["base_orientation"][0],
-                                              quaternion_order, quat_norm_tolerance)[:, 0]
+    with f, np.errstate(over="ignore", invalid="ignore"):
+        try:
+            return _read(_Reader(f, path, episode), fps, fps_tolerance, max_gap_s, quaternion_order,
+                         quat_norm_tolerance, check_actions)
+        except (OSError, RuntimeError, KeyError) as exc:  # corrupt HDF5 structure found while walking it
+            raise EpisodeError(f"corrupt HDF5 structure ({exc})", episode=episode, file=str(path),
+                               field="(file)") from None
+
+
+def _read(r: _Reader, fps: float, fps_tolerance: float, max_gap_s: float, quaternion_order: str,
+          quat_norm_tolerance: float, check_actions: bool) -> Proprio:
+    ts = r.array(TIMESTAMP, (None,))
+    if ts.dtype.kind == "f":
+        raise r.error(f"timestamps must be integer nanoseconds, got {ts.dtype}", TIMESTAMP)
+    _check_timestamps(r, ts, fps, fps_tolerance, max_gap_s)
+    n = ts.shape[0]
+    pos = r.array(END_POS, (None, 2, 3))
+    r.rows(END_POS, pos, n)
+    quat = r.array(END_QUAT, (None, 2, 4))
+    r.rows(END_QUAT, quat, n)
+    quat = _quats(r, quat, END_QUAT, quaternion_order, quat_norm_tolerance)
+    eff = r.array(EFFECTOR, (None, None))
+    r.rows(EFFECTOR, eff, n)
+    meta = {}
+    for name, (key, trailing) in META_KEYS.items():
+        shape = (None,) + (trailing if trailing is not None else (None,))
+        arr = r.array(key, shape, required=False)
+        if arr is not None:
+            r.rows(key, arr, n)
+            meta[name] = arr.astype(np.float64)
+    if "base_orientation" in meta:
+        meta["base_orientation"] = _quats(r, meta["base_orientation"][:, None], META_KEYS["base_orientation"][0],
+                                          quaternion_order, quat_norm_tolerance)[:, 0]
+    try:
         action_index = _check_actions(r, n) if check_actions else {}
+    except (OSError, RuntimeError, KeyError) as exc:
+        raise r.error(f"corrupt HDF5 structure under /action ({exc})", "/action") from None
     return Proprio(ts.astype(np.int64), pos.astype(np.float64), quat, eff.astype(np.float64), meta, action_index)
