@@ -150,6 +150,16 @@ def test_garbage_video(sample_copy, make_source):
     _check(sample_copy, make_source, path, "videos/head_color.mp4", "cannot open video")
 
 
+def test_corrupt_video_data_found_by_decode_check(sample_copy, make_source):
+    path = video_path(sample_copy, TASK, EP, "head_color")
+    data = bytearray(path.read_bytes())
+    off = int(len(data) * 0.3)
+    data[off:off + 2000] = bytes(2000)  # the header stays intact: only decoding notices
+    path.write_bytes(bytes(data))
+    assert make_source(sample_copy, task_ids=["102"]).load(BAD).num_frames > 0  # probe passes
+    _check(sample_copy, make_source, path, "videos/head_color.mp4", "cannot decode video", check_video="decode")
+
+
 def test_video_of_another_length(sample_copy, make_source):
     path = video_path(sample_copy, TASK, EP, "head_color")
     path.write_bytes(video_path(sample_copy, "104", "1040000", "head_color").read_bytes())

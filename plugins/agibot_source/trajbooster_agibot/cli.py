@@ -54,7 +54,9 @@ def _mapper_for(stats: Path | None, source, console):
               show_default=True, help="folder for the heat maps and the statistics used")
 @click.option("--flange-to-ee", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
               help="EE origin in the flange frame, m")
-def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_ee: tuple[float, float, float]) -> None:
+@click.option("--decode-videos", is_flag=True, help="decode every head video to find corrupt ones (slower)")
+def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_ee: tuple[float, float, float],
+                    decode_videos: bool) -> None:
     """Per-task counts and durations of an Agibot-World ROOT (default: the bundled sample), and the
     Fig. 2 heat maps of hand positions in the Z-X plane before and after workspace mapping."""
     from rich.console import Console
@@ -65,7 +67,8 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_
     from trajbooster_agibot.source import AgibotSource
 
     console = Console()
-    source = AgibotSource(AgibotSourceConfig(root=root, flange_to_ee_pos=flange_to_ee))
+    source = AgibotSource(AgibotSourceConfig(root=root, flange_to_ee_pos=flange_to_ee,
+                                             check_video="decode" if decode_videos else "probe"))
     errors = []
     episodes = list(source.episodes(on_error=errors.append))
     task_of = {eid: eid.partition("-")[0] for eid in source.episode_ids()}

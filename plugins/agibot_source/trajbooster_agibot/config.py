@@ -72,8 +72,8 @@ class AgibotSourceConfig(ComponentConfig):
         "{task_name}", description="episode instruction; fields task_name and scene_text")
     cameras: list[Literal["head", "hand_left", "hand_right"]] = Field(
         default_factory=lambda: ["head"], description="camera streams to attach (opened lazily)")
-    check_video: Literal["none", "probe"] = Field(
-        "probe", description="probe each attached video's header at load time")
+    check_video: Literal["none", "probe", "decode"] = Field(
+        "probe", description="at load time: probe each attached video's header, or decode it all (audits)")
     video_frame_tolerance: int = Field(3, ge=0, description="allowed |video frames - state frames|")
     check_actions: bool = Field(True, description="check /action/* lengths against the state (or their index)")
     clip_subtasks: bool = Field(False, description="clip out-of-range subtask frames instead of failing")

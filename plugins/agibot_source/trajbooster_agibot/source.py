@@ -136,9 +136,11 @@ class AgibotSource(SourceDataset):
             path = video_path(self.root, task, ep, CAMERA_FILES[name])
             field = f"videos/{CAMERA_FILES[name]}.mp4"
             video = Mp4Video(path)
-            if self.config.check_video == "probe":
+            if self.config.check_video != "none":
                 try:
                     frames, _, _ = video.probe()
+                    if self.config.check_video == "decode":
+                        frames = video.num_frames()
                 except VideoError as exc:
                     raise EpisodeError(f"camera {name!r}: {exc}", episode=eid, file=str(path), field=field) from None
                 if frames and abs(frames - n) > self.config.video_frame_tolerance:
