@@ -8,6 +8,7 @@ import pytest
 from trajbooster_agibot.layout import proprio_path
 from trajbooster_agibot.sample.arm import TCP_OFFSET
 
+from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import quat_to_matrix, xyzw_to_wxyz
 from trajbooster.core.video import Mp4Video
 
@@ -118,5 +119,5 @@ def test_selection(make_source):
 
 
 def test_unknown_episode_id_lists_examples(make_source):
-    with pytest.raises(KeyError, match="101-1010000"):
+    with pytest.raises(EpisodeError, match="unknown episode '999-1'.*101-1010000"):
         make_source().load("999-1")

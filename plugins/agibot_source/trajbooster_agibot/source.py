@@ -52,6 +52,8 @@ class AgibotSource(SourceDataset):
     def __init__(self, config: AgibotSourceConfig):
         super().__init__(config)
         self.config: AgibotSourceConfig = config
+        if not config.cameras:  # no streams attached: do not claim the "video" capability
+            self.capabilities = frozenset()
         self.root = Path(config.root) if config.root is not None else sample_root()
         self._tasks: dict[str, TaskIndex] | None = None
         self._selected: list[tuple[str, str]] | None = None
@@ -90,8 +92,9 @@ class AgibotSource(SourceDataset):
         task, sep, ep = episode_id.partition("-")
         if sep and task in self.tasks and ep in self.tasks[task].episode_ids():
             return task, ep
-        raise KeyError(f"unknown episode {episode_id!r}; ids look like '<task>-<episode>', "
-                       f"e.g. {self.episode_ids()[:3]}")
+        raise EpisodeError(f"unknown episode {episode_id!r}; ids look like '<task>-<episode>', "
+                           f"e.g. {self.episode_ids()[:3]}", episode=episode_id, file=str(self.root),
+                           field="episode_id")
 
     # loading ------------------------------------------------------------------------------------
     def _entry(self, task: str, ep: str, eid: str) -> dict[str, Any]:
@@ -153,8 +156,8 @@ class AgibotSource(SourceDataset):
         """Read one episode (cameras stay lazy; their headers are probed when ``check_video`` asks).
 
         Raises:
-            EpisodeError: naming the file, the episode and the key that is wrong.
-            KeyError: ``episode_id`` is not an episode of this dataset.
+            EpisodeError: naming the file, the episode and the key that is wrong (also for an id that is
+                not an episode of this dataset).
         """
         c = self.config
         task, ep = self._split(episode_id)

@@ -1,0 +1,33 @@
+"""The contract kit on both components: the reader on the bundled sample, the mapper with test statistics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from trajbooster_agibot.config import AgibotMapperConfig, AgibotSourceConfig
+from trajbooster_agibot.mapper import AgibotToTarget
+from trajbooster_agibot.source import AgibotSource
+
+# The kit lands on main separately; until this branch has it, say so instead of failing collection.
+kit = pytest.importorskip("trajbooster.testing.runner", reason="contract kit (trajbooster.testing) not merged yet")
+
+STATS = Path(__file__).parent / "data" / "target_stats_example.json"
+
+
+def _source() -> AgibotSource:
+    return AgibotSource(AgibotSourceConfig())
+
+
+def _dexterous_source() -> AgibotSource:
+    """The dexterous-hand episode, without cameras (so without the "video" capability)."""
+    return AgibotSource(AgibotSourceConfig(episode_ids=["102-1020003"], cameras=[]))
+
+
+def _mapper() -> AgibotToTarget:
+    return AgibotToTarget(AgibotMapperConfig(target_stats=STATS))
+
+
+@kit.parametrize_with_checks([_source, _dexterous_source, _mapper])
+def test_contract(component, check):
+    check(component)
