@@ -9,7 +9,6 @@ from pydantic import Field
 
 from trajbooster.core import ComponentConfig, ConfigError, component, hookimpl
 from trajbooster.core.config import load_run_config, parse_run_config
-from trajbooster.core.plugins import load_plugins
 from trajbooster.core.registry import Registry
 
 from .test_registry import LinearHands
@@ -44,7 +43,14 @@ class Plugin:
 
 @pytest.fixture()
 def reg():
-    return load_plugins(extra=[Plugin()]).registry
+    """A registry holding only the core kinds and this module's plugin (installed plugins excluded)."""
+    from trajbooster.core.interfaces import INTERFACES
+
+    registry = Registry()
+    for kind, base in INTERFACES.items():
+        registry.add_kind(kind, base)
+    Plugin().trajbooster_register(registry)
+    return registry
 
 
 def base(**over):
