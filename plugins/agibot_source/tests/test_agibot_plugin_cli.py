@@ -51,6 +51,11 @@ def test_inspect_writes_both_heat_maps(tmp_path):
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     saved = json.loads((out / "workspace_stats.json").read_text())
     assert saved["target"]["left"]["x"]["mean"] == 0.3 and saved["source"]["episodes"] == 13
+    # A full statistics file is used as is (no refit): the same statistics come out again.
+    out2 = tmp_path / "again"
+    res = CliRunner().invoke(inspect_command, ["--stats", str(out / "workspace_stats.json"), "--out", str(out2)])
+    assert res.exit_code == 0, res.output
+    assert json.loads((out2 / "workspace_stats.json").read_text()) == saved
 
 
 def test_inspect_lists_skipped_episodes(sample_copy, tmp_path):
