@@ -3,7 +3,8 @@
 Measures, in one run (the machine is noisy, so ratios are against baselines timed alongside):
 
 * ``episodes_per_s`` / ``frames_per_s_proprio``: ``AgibotSource.load`` of every episode (HDF5 read,
-  all checks, task_info, video header probe), against a bare ``h5py`` read of the same datasets;
+  all checks, task_info, video header probe), against a bare ``h5py`` read of the same datasets (and
+  the same load without the video probe);
 * ``frames_per_s_video``: decoding the head video of every episode to RGB through the episode's camera
   stream, against a bare PyAV decode loop.
 
@@ -71,8 +72,15 @@ def main() -> None:
                 for fr in c.decode(c.streams.video[0]):
                     fr.to_ndarray(format="rgb24")
 
+    noprobe = AgibotSource(AgibotSourceConfig(root=args.root, check_video="none"))
+
+    def load_no_probe() -> None:
+        for i in ids:
+            noprobe.load(i)
+
     load_all()  # warm file caches
     t_load = _best(load_all, args.repeats)
+    t_noprobe = _best(load_no_probe, args.repeats)
     t_h5 = _best(raw_h5, args.repeats)
     t_video = _best(decode_all, args.video_repeats)
     t_av = _best(raw_av, args.video_repeats)
@@ -80,6 +88,7 @@ def main() -> None:
         "episodes": len(ids), "frames": frames,
         "episodes_per_s": len(ids) / t_load,
         "frames_per_s_proprio": frames / t_load,
+        "episodes_per_s_without_video_probe": len(ids) / t_noprobe,
         "frames_per_s_proprio_raw_h5py": frames / t_h5,
         "proprio_ratio_vs_raw_h5py": t_h5 / t_load,
         "frames_per_s_video": frames / t_video,
@@ -91,7 +100,8 @@ def main() -> None:
     table = Table(title=f"agibot source read: {len(ids)} episodes, {frames} frames")
     for col in ("metric", "value", "baseline", "ratio"):
         table.add_column(col, justify="right")
-    table.add_row("episodes/s (load)", f"{res['episodes_per_s']:.1f}", "", "")
+    table.add_row("episodes/s (load)", f"{res['episodes_per_s']:.1f}",
+                  f"{res['episodes_per_s_without_video_probe']:.1f} (no video probe)", "")
     table.add_row("frames/s proprio", f"{res['frames_per_s_proprio']:.0f}", f"{res['frames_per_s_proprio_raw_h5py']:.0f} (raw h5py)",
                   f"{res['proprio_ratio_vs_raw_h5py']:.2f}")
     table.add_row("frames/s head video", f"{res['frames_per_s_video']:.0f}", f"{res['frames_per_s_video_raw_pyav']:.0f} (raw PyAV)",
