@@ -32,8 +32,9 @@ def check_config_type(component) -> None:
 @check()
 def check_config_round_trip(component) -> None:
     """The config survives a JSON/YAML round trip unchanged (a run is one YAML file)."""
-    cfg = component.config
-    ensure(isinstance(cfg, ComponentConfig), "config is not a ComponentConfig")
+    cfg = getattr(component, "config", None)
+    if not isinstance(cfg, ComponentConfig):
+        return  # check_config_type's finding
     try:
         text = json.dumps(cfg.model_dump(mode="json"))
     except (TypeError, ValueError) as exc:

@@ -63,11 +63,13 @@ def check_ee_inverse_by_name(mapper) -> None:
     """``inverse`` matches joints by name: extra joints and another column order give the same closure."""
     c = closure_sweep()
     out = _mapped(mapper, c)
+    plain = np.asarray(mapper.inverse(out))
     rng = np.random.default_rng(0)
     names = (EXTRA_JOINT,) + tuple(reversed(out.names))
     cols = np.concatenate([rng.uniform(-1, 1, (c.shape[0], 1)), out.positions[:, ::-1]], axis=1)
     back = np.asarray(mapper.inverse(JointTrajectory(names, cols)))
-    ensure_close(back, c, "inverse of a shuffled superset of the joints vs closure", atol=INVERSE_ATOL)
+    ensure_close(back, plain, "inverse of a shuffled superset of the joints vs of map's own columns",
+                 atol=INVERSE_ATOL)
 
 
 @check("ee_mapper")

@@ -44,11 +44,16 @@ def check_kinematics_zero_pose(kin) -> None:
     _poses(kin, JointTrajectory(names, np.zeros((FRAMES, len(names)))))
 
 
+def _raw(kin, joints: JointTrajectory) -> tuple[np.ndarray, np.ndarray]:
+    pos, quat = kin.ee_poses(joints)
+    return np.asarray(pos), np.asarray(quat)
+
+
 @check("kinematics")
 def check_kinematics_deterministic(kin) -> None:
     """The same joints give identical poses twice."""
     joints = _random_config(kin)
-    (p1, q1), (p2, q2) = _poses(kin, joints), _poses(kin, joints)
+    (p1, q1), (p2, q2) = _raw(kin, joints), _raw(kin, joints)
     ensure_identical(p1, p2, "positions of two calls")
     ensure_identical(q1, q2, "quaternions of two calls")
 
@@ -59,7 +64,9 @@ def check_kinematics_by_name(kin) -> None:
     joints = _random_config(kin)
     names = (EXTRA_JOINT,) + tuple(reversed(joints.names))
     cols = np.concatenate([np.full((FRAMES, 1), 0.7), joints.positions[:, ::-1]], axis=1)
-    p1, q1 = _poses(kin, joints)
-    p2, q2 = _poses(kin, JointTrajectory(names, cols))
+    (p0, q0), (p1, q1) = _raw(kin, joints), _raw(kin, joints)
+    if not (np.array_equal(p0, p1) and np.array_equal(q0, q1)):
+        return  # nondeterminism is check_kinematics_deterministic's finding
+    p2, q2 = _raw(kin, JointTrajectory(names, cols))
     ensure_close(p2, p1, "positions from shuffled joints", atol=1e-9)
     ensure_close(q2, q1, "quaternions from shuffled joints", atol=1e-9)

@@ -84,6 +84,8 @@ def check_policy_save_load_round_trip(policy) -> None:
     trained(policy)
     obs = observation_batch(kit_dataset(), 2)
     before = _predict(policy, obs)
+    if not np.array_equal(before, _predict(policy, obs)):
+        return  # nondeterminism is check_policy_predict_deterministic's finding
     folder = scratch_dir("save") / "policy"
     policy.save(folder)
     ensure(folder.is_dir(), f"save({folder}) did not create the folder")

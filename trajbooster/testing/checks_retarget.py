@@ -95,6 +95,11 @@ def check_retarget_batched(model) -> None:
     out = model.retarget([a, b], hands, [SEED, SEED + 1])
     ensure(isinstance(out, list) and len(out) == 2, "retarget of 2 episodes did not return 2 episodes")
     ensure([o.episode_id for o in out] == [a.episode_id, b.episode_id], "batch results are not in input order")
-    same_episode(out[0], run_one(model, a, SEED), "first episode, batched vs alone", atol=BATCH_ATOL)
-    same_episode(out[1], run_one(model, b, SEED + 1), "second episode, batched vs alone", atol=BATCH_ATOL)
+    alone = [run_one(model, a, SEED), run_one(model, b, SEED + 1)]
+    try:
+        same_episode(alone[0], run_one(model, a, SEED), "")
+    except AssertionError:
+        return  # nondeterminism is check_retarget_deterministic's finding
+    same_episode(out[0], alone[0], "first episode, batched vs alone", atol=BATCH_ATOL)
+    same_episode(out[1], alone[1], "second episode, batched vs alone", atol=BATCH_ATOL)
 

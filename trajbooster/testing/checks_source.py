@@ -54,7 +54,8 @@ def check_source_load_valid(source) -> None:
         ep = source.load(eid)
         ensure(isinstance(ep, SourceEpisode), f"load({eid!r}) returned {type(ep).__name__}, expected SourceEpisode")
         ensure(ep.episode_id == eid, f"load({eid!r}) returned an episode with id {ep.episode_id!r}")
-        problems = validate_source_episode(ep)
+        # an unsafe id is check_source_episode_ids' finding (the id was compared with the listed one above)
+        problems = [p for p in validate_source_episode(ep) if not p.startswith("episode_id:")]
         ensure(not problems, f"episode {eid}: " + "; ".join(problems))
 
 

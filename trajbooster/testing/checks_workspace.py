@@ -12,7 +12,7 @@ import json
 import numpy as np
 
 from trajbooster.core.errors import EpisodeError
-from trajbooster.core.rotations import quat_angle_error
+from trajbooster.core.rotations import quat_angle_error, quat_multiply
 from trajbooster.core.types import SourceEpisode
 from trajbooster.testing.base import check, ensure, ensure_identical, fail
 from trajbooster.testing.fixtures import synthetic_episode
@@ -45,6 +45,14 @@ def _same_map(a: SourceEpisode, b: SourceEpisode, what: str) -> None:
     for name in ("ee_pos", "ee_quat", "closure", "timestamps"):
         ensure_identical(getattr(a, name), getattr(b, name), f"{what}: {name}")
     ensure_identical(np.asarray(a.clipped), np.asarray(b.clipped), f"{what}: clipped")
+
+
+def _identical_maps(a: SourceEpisode, b: SourceEpisode) -> bool:
+    try:
+        _same_map(a, b, "")
+    except AssertionError:
+        return False
+    return True
 
 
 @check("workspace_mapper", requires="fittable")
@@ -92,7 +100,10 @@ def check_mapper_state_dict_round_trip(mapper) -> None:
         fail(f"state_dict() is not JSON-serialisable: {exc}")
     fresh = type(mapper)(mapper.config)
     fresh.load_state_dict(json.loads(text))
-    _same_map(mapper.map(ep), fresh.map(ep), "map of the original vs a fresh instance given its state_dict")
+    first = mapper.map(ep)
+    if not _identical_maps(first, mapper.map(ep)):
+        return  # nondeterminism is check_mapper_deterministic's finding
+    _same_map(first, fresh.map(ep), "map of the original vs a fresh instance given its state_dict")
 
 
 @check("workspace_mapper")
@@ -113,21 +124,30 @@ def check_mapper_nan_input(mapper) -> None:
     fail("map(episode with NaN position) returned instead of raising EpisodeError")
 
 
+def _increments(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frame-to-frame rotations of ``(T, 2, 4)`` wxyz tracks: body-frame ``q_t^-1 q_t+1`` and world-frame
+    ``q_t+1 q_t^-1``, each ``(T - 1, 2, 4)``."""
+    conj = q * np.array([1.0, -1.0, -1.0, -1.0])
+    return quat_multiply(conj[:-1], q[1:]), quat_multiply(q[1:], conj[:-1])
+
+
 @check("workspace_mapper")
 def check_mapper_keeps_rotation_rates(mapper) -> None:
-    """Orientations change frame by constant rotations only: frame-to-frame rotation angles are kept.
+    """Orientations change by a constant frame rotation: the frame-to-frame rotations are kept.
 
-    This catches component-order mistakes (xyzw read as wxyz). A mapper that deliberately reshapes
-    orientations declares the capability ``"reorients"`` and skips this check.
+    A constant change of base frame (``q' = A q``) keeps the body-frame increments ``q_t^-1 q_t+1``, a
+    constant tool offset (``q' = q B``) keeps the world-frame ones; one of the two must be unchanged. This
+    catches component-order mistakes (xyzw read as wxyz), which keep the angles but not the axes. A mapper
+    that deliberately reshapes orientations declares the capability ``"reorients"`` to skip the check.
     """
     if "reorients" in mapper.capabilities:
         return
     ep = contract_input(mapper)
-    out = ready(mapper).map(ep)
-    before = quat_angle_error(ep.ee_quat[1:], ep.ee_quat[:-1])
-    after = quat_angle_error(np.asarray(out.ee_quat)[1:], np.asarray(out.ee_quat)[:-1])
-    ensure(after.shape == before.shape, f"mapped ee_quat has shape {np.shape(out.ee_quat)}")
-    worst = float(np.max(np.abs(after - before))) if before.size else 0.0
-    ensure(worst <= ROTATION_RATE_TOL,
-           f"frame-to-frame rotation angles change by up to {worst:.3g} rad under the mapping (expected only "
-           f"constant frame rotations; are quaternions wxyz?)")
+    out = np.asarray(ready(mapper).map(ep).ee_quat, dtype=np.float64)
+    if out.shape != ep.ee_quat.shape:
+        return  # a changed frame count is check_mapper_map_valid's finding, not this check's
+    before, after = _increments(np.asarray(ep.ee_quat, dtype=np.float64)), _increments(out)
+    worst = [float(np.max(quat_angle_error(a, b))) if a.size else 0.0 for a, b in zip(after, before, strict=True)]
+    ensure(min(worst) <= ROTATION_RATE_TOL,
+           f"frame-to-frame rotations change by up to {min(worst):.3g} rad under the mapping (neither a constant "
+           f"base-frame nor a constant tool-frame rotation; are quaternions wxyz?)")

@@ -24,15 +24,25 @@ from trajbooster.testing import (  # noqa: F401
 from trajbooster.testing.base import CATALOGUE, Check, CheckFailure, CheckSpec, component_label
 
 
+def component_kind(component: Any) -> str | None:
+    """The kind of the core interface ``component`` implements, else its ``kind`` attribute."""
+    from trajbooster.core.interfaces import INTERFACES
+
+    for name, base in INTERFACES.items():
+        if isinstance(component, base):
+            return name
+    return getattr(component, "kind", None)
+
+
 def _applies(spec: CheckSpec, component: Any) -> bool:
-    if spec.kind != "*" and spec.kind != getattr(component, "kind", None):
+    if spec.kind != "*" and spec.kind != component_kind(component):
         return False
     return spec.requires is None or spec.requires in getattr(component, "capabilities", frozenset())
 
 
 def iter_checks(component: Any) -> Iterator[Check]:
-    """Yield the checks that apply to ``component``: the common ones, then those of ``component.kind``
-    whose required capability (if any) is in ``component.capabilities``."""
+    """Yield the checks that apply to ``component``: the common ones, then those of its kind (the core
+    interface it implements, else ``component.kind``) whose required capability (if any) is in ``component.capabilities``."""
     from trajbooster.core.interfaces import INTERFACES
 
     order = {kind: i + 1 for i, kind in enumerate(INTERFACES)}
