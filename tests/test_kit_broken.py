@@ -4,8 +4,8 @@ the correct reference components."""
 from __future__ import annotations
 
 import pytest
-from broken import common, hands, mappers, sources
 
+from tests.broken import common, hands, mappers, policies, retarget, sources
 from trajbooster.testing import CATALOGUE, CheckFailure, check_component, iter_checks
 
 REFERENCES = {
@@ -13,9 +13,12 @@ REFERENCES = {
     "workspace_mapper": mappers.REFERENCE,
     "ee_mapper": hands.REFERENCE,
     "kinematics": hands.KIN_REFERENCE,
+    "retarget": retarget.REFERENCE,
+    "policy": policies.REFERENCE,
 }
 CORRECT = list(REFERENCES.values()) + mappers.ALSO_CORRECT
-BROKEN = sources.BROKEN + mappers.BROKEN + hands.BROKEN + hands.KIN_BROKEN + common.BROKEN
+BROKEN = (sources.BROKEN + mappers.BROKEN + hands.BROKEN + hands.KIN_BROKEN + retarget.BROKEN + policies.BROKEN
+          + common.BROKEN)
 
 
 def failing_checks(make) -> dict[str, str]:

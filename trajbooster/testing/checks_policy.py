@@ -40,6 +40,10 @@ def trained(policy) -> TrainReport:
     return _trained[policy]
 
 
+def _raw_predict(policy, obs) -> np.ndarray:
+    return np.asarray(policy.predict(obs, seed=SEED))
+
+
 def _predict(policy, obs) -> np.ndarray:
     out = policy.predict(obs, seed=SEED)
     b, h, a = len(obs["task"]), policy.action_horizon, action_dim(kit_dataset())
@@ -75,7 +79,7 @@ def check_policy_predict_deterministic(policy) -> None:
     """The same observations and seed give identical action chunks."""
     trained(policy)
     obs = observation_batch(kit_dataset(), 2)
-    ensure_identical(_predict(policy, obs), _predict(policy, obs), "two predictions with the same seed")
+    ensure_identical(_raw_predict(policy, obs), _raw_predict(policy, obs), "two predictions with the same seed")
 
 
 @check("policy", requires="trainable")
@@ -83,15 +87,15 @@ def check_policy_save_load_round_trip(policy) -> None:
     """save -> a fresh instance from the same config -> load gives the same predictions for the same seed."""
     trained(policy)
     obs = observation_batch(kit_dataset(), 2)
-    before = _predict(policy, obs)
-    if not np.array_equal(before, _predict(policy, obs)):
+    before = _raw_predict(policy, obs)
+    if not np.array_equal(before, _raw_predict(policy, obs)):
         return  # nondeterminism is check_policy_predict_deterministic's finding
     folder = scratch_dir("save") / "policy"
     policy.save(folder)
     ensure(folder.is_dir(), f"save({folder}) did not create the folder")
     fresh = type(policy)(policy.config)
     fresh.load(folder)
-    ensure_close(_predict(fresh, obs), before, "predictions after save/load vs before", atol=SAVE_LOAD_ATOL)
+    ensure_close(_raw_predict(fresh, obs), before, "predictions after save/load vs before", atol=SAVE_LOAD_ATOL)
 
 
 @check("policy")

@@ -99,9 +99,13 @@ def observation_batch(root: Path, size: int = 2) -> dict[str, Any]:
         ``{"observation.state": (B, S) float32, "observation.images.<cam>": (B, H, W, 3) uint8,
         "task": list of B strings}`` with ``B = size``.
     """
+    import warnings
+
     ds = open_dataset(root)
     idx = np.linspace(0, len(ds) - 1, size).round().astype(int)
-    items = [ds[int(i)] for i in idx]
+    with warnings.catch_warnings():  # torchvision's deprecation notice for its PyAV video reader
+        warnings.simplefilter("ignore", UserWarning)
+        items = [ds[int(i)] for i in idx]
     obs: dict[str, Any] = {}
     for key, feat in ds.meta.features.items():
         if key == "observation.state":
