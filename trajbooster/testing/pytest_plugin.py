@@ -80,11 +80,11 @@ def run_config_factory(tmp_path, trajbooster_registry):
     def make(data: dict[str, Any] | None = None, **sections: Any):
         base = {"name": "test", "output_dir": str(tmp_path / "run"), "seed": 0, "export": {"image_size": [32, 32]}}
         cfg = _merge(_merge(base, data or {}), sections)
-        missing = [k for k in REQUIRED if k not in cfg]
-        if missing:
-            raise ConfigError([(k, "section missing; installed types: "
-                                + (", ".join(trajbooster_registry.names(k)) or "(none)")) for k in missing],
-                              "run_config_factory")
-        return parse_run_config(cfg, trajbooster_registry, "run_config_factory")
+        try:
+            return parse_run_config(cfg, trajbooster_registry, "run_config_factory")
+        except ConfigError as exc:
+            problems = [(path, f"{msg}; installed types: {', '.join(trajbooster_registry.names(path)) or '(none)'}"
+                         if path in REQUIRED and path not in cfg else msg) for path, msg in exc.problems]
+            raise ConfigError(problems, "run_config_factory") from None
 
     return make
