@@ -42,7 +42,7 @@ SOURCE_DEFECTS = {
 
 def test_clean_source_episode_has_no_problems():
     assert validate_source_episode(synthetic_episode(3)) == []
-    assert validate_source_episode(synthetic_episode(0, num_frames=2)) == []
+    assert validate_source_episode(synthetic_episode(0, num_frames=1)) == []
 
 
 @pytest.mark.parametrize("field", list(SOURCE_DEFECTS))

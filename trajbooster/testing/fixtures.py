@@ -68,7 +68,7 @@ def synthetic_episode(seed: int = 0, num_frames: int = 60, fps: float = 30.0, fr
         fps=fps,
         end_effector="gripper",
         subtasks=(Subtask(0, half - 1, "reach the cube", "Reach"),
-                  Subtask(half, num_frames - 1, "grasp the cube", "Pick")),
+                  Subtask(half, num_frames - 1, "grasp the cube", "Pick")) if num_frames >= 2 else (),
         cameras=cameras,
     )
 

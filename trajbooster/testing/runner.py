@@ -40,13 +40,18 @@ def _applies(spec: CheckSpec, component: Any) -> bool:
     return spec.requires is None or spec.requires in getattr(component, "capabilities", frozenset())
 
 
-def iter_checks(component: Any) -> Iterator[Check]:
-    """Yield the checks that apply to ``component``: the common ones, then those of its kind (the core
-    interface it implements, else ``component.kind``) whose required capability (if any) is in ``component.capabilities``."""
+def ordered_catalogue() -> list[CheckSpec]:
+    """The catalogue with common checks first, then by core interface (source, mapper, ... order)."""
     from trajbooster.core.interfaces import INTERFACES
 
     order = {kind: i + 1 for i, kind in enumerate(INTERFACES)}
-    for spec in sorted(CATALOGUE, key=lambda s: order.get(s.kind, 0)):
+    return sorted(CATALOGUE, key=lambda s: order.get(s.kind, 0))
+
+
+def iter_checks(component: Any) -> Iterator[Check]:
+    """Yield the checks that apply to ``component``: the common ones, then those of its kind (the core
+    interface it implements, else ``component.kind``) whose required capability (if any) is in ``component.capabilities``."""
+    for spec in ordered_catalogue():
         if _applies(spec, component):
             yield spec.func
 
