@@ -21,6 +21,7 @@ TINY_EPISODES = 4
 TINY_FRAMES = 40
 TINY_IMAGE = (32, 32)
 _cache: dict[str, Path] = {}
+_obs_cache: dict[str, dict[str, Any]] = {}
 
 
 def tiny_export_config(**overrides: Any) -> ExportConfig:
@@ -97,8 +98,15 @@ def observation_batch(root: Path, size: int = 2) -> dict[str, Any]:
 
     Returns:
         ``{"observation.state": (B, S) float32, "observation.images.<cam>": (B, H, W, 3) uint8,
-        "task": list of B strings}`` with ``B = size``.
+        "task": list of B strings}`` with ``B = size`` (fresh copies; the frames are read once per process).
     """
+    key = f"obs:{Path(root).resolve()}:{size}"
+    if key not in _obs_cache:
+        _obs_cache[key] = _read_observations(Path(root), size)
+    return {k: (v.copy() if isinstance(v, np.ndarray) else list(v)) for k, v in _obs_cache[key].items()}
+
+
+def _read_observations(root: Path, size: int) -> dict[str, Any]:
     import warnings
 
     ds = open_dataset(root)
