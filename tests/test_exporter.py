@@ -69,3 +69,25 @@ def test_interrupted_shard_is_ignored_and_aggregate_has_each_episode_once(tmp_pa
     # Each episode's frames come back in its own slot.
     ep_idx = np.array([int(ds.hf_dataset[i]["episode_index"]) for i in range(len(ds))])
     assert np.bincount(ep_idx).tolist() == [20, 20, 20, 20]
+
+
+def test_video_breaking_mid_episode_drops_only_that_episode(tmp_path):
+    from trajbooster.core.video import VideoError
+
+    class Breaks(ArrayVideo):
+        def iter_frames(self):
+            for i, f in enumerate(self.frames):
+                if i == 7:
+                    raise VideoError(f"{self.uri}: corrupt packet")
+                yield f
+
+    good = synthetic_target_episode(0, num_frames=20)
+    bad = synthetic_target_episode(1, num_frames=20)
+    bad = type(bad)(**{**bad.__dict__, "cameras": {"head": Breaks(bad.cameras["head"].read(), "broken")}})
+    errors = []
+    root = write_lerobot_dataset([good, bad, synthetic_target_episode(2, num_frames=20)], tmp_path / "ds", CFG,
+                                 on_error=errors.append)
+    assert len(errors) == 1 and errors[0].episode == "synthetic_1" and "frame 7" in str(errors[0])
+    ds = load(root)
+    assert ds.num_episodes == 2 and ds.num_frames == 40
+    np.testing.assert_allclose(ds[25]["action"].numpy(), synthetic_target_episode(2, num_frames=20).action[5], rtol=1e-6)

@@ -23,9 +23,8 @@ sys.path[:0] = [str(REPO / "tests" / "toy_plugin"), str(REPO / "docs" / "example
 import trajbooster_toy  # noqa: E402
 from trajbooster_npz_source.source import NpzSource, NpzSourceConfig  # noqa: E402
 
-KNOWN_DEFECTS = {
-    "ToyHands(toy_hands)-check_ee_bad_closure": "toy_hands maps a NaN closure instead of raising ValueError",
-}
+KNOWN_DEFECTS: dict[str, str] = {}
+"""Test id -> reason, for a component defect that is known and not yet fixed (strict xfail)."""
 
 
 @lru_cache(maxsize=1)

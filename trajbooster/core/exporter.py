@@ -17,7 +17,7 @@ import json
 import logging
 import os
 import shutil
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -87,26 +87,49 @@ def _resize(frames: np.ndarray, hw: tuple[int, int] | None) -> np.ndarray:
     return np.stack([np.asarray(Image.fromarray(f).resize((w, h), Image.BILINEAR)) for f in frames])
 
 
-def episode_frames(ep: TargetEpisode, camera: str, hw: tuple[int, int] | None) -> np.ndarray:
-    """Decode ``camera`` of ``ep`` and align it to the episode's frames by timestamp.
+def aligned_frames(ep: TargetEpisode, camera: str, hw: tuple[int, int] | None) -> Iterator[np.ndarray]:
+    """Check ``camera`` of ``ep`` and return an iterator over its frames aligned to the episode by timestamp.
+
+    Frames are decoded and resized one at a time (a whole episode's video would not fit in memory).
+    The frame count is checked before the iterator is returned, so a short video is refused before
+    anything is written.
 
     Raises:
-        EpisodeError: missing camera, unreadable video, or a video much shorter than the episode.
+        EpisodeError: missing camera, unreadable video, or a frame count that does not match the episode.
     """
     if camera not in ep.cameras:
         raise EpisodeError(f"no camera {camera!r}; cameras are {sorted(ep.cameras)}",
                            episode=ep.episode_id, field=f"cameras.{camera}")
     stream = ep.cameras[camera]
     try:
-        frames = stream.read()
+        n = stream.num_frames()
     except VideoError as exc:
         raise EpisodeError(str(exc), episode=ep.episode_id, file=stream.uri, field=f"cameras.{camera}") from None
-    n = frames.shape[0]
     if n < ep.num_frames - 1 or n > ep.num_frames + 1:
         raise EpisodeError(f"video has {n} frames but the episode has {ep.num_frames}",
                            episode=ep.episode_id, file=stream.uri, field=f"cameras.{camera}")
     idx = np.clip(np.round((ep.timestamps - ep.timestamps[0]) * ep.fps).astype(int), 0, n - 1)
-    return _resize(frames[idx], hw)
+
+    def frames() -> Iterator[np.ndarray]:
+        it = iter(stream.iter_frames())
+        current, pos = None, -1
+        try:
+            for want in idx:
+                while pos < want:
+                    current, pos = next(it), pos + 1
+                yield _resize(current[None], hw)[0]
+        except (VideoError, StopIteration) as exc:
+            raise EpisodeError(f"video ended or broke at frame {pos + 1}: {exc}", episode=ep.episode_id,
+                               file=stream.uri, field=f"cameras.{camera}") from None
+
+    return frames()
+
+
+def _source_hw(ep: TargetEpisode, camera: str | None) -> tuple[int, int]:
+    if camera is None:
+        return (0, 0)
+    first = ep.cameras[camera].read([0])
+    return int(first.shape[1]), int(first.shape[2])
 
 
 def episode_summary(ep: TargetEpisode) -> dict[str, Any]:
@@ -168,7 +191,7 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
     cams = dict(config.cameras)
     for ep in episodes:
         try:
-            frames = {suffix: episode_frames(ep, cam, config.image_size) for cam, suffix in cams.items()}
+            frames = {suffix: aligned_frames(ep, cam, config.image_size) for cam, suffix in cams.items()}
         except EpisodeError as exc:
             if on_error is None:
                 raise
@@ -176,7 +199,7 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
             continue
         if dataset is None:
             layouts = (ep.state_layout, ep.action_layout)
-            hw = next(iter(frames.values())).shape[1:3] if frames else (0, 0)
+            hw = config.image_size or _source_hw(ep, next(iter(cams), None))
             features = lerobot_features(ep.state_layout, ep.action_layout, list(cams.values()), hw, config.use_videos)
             dataset = LeRobotDataset.create(
                 repo_id=config.repo_id, fps=int(round(ep.fps)), features=features, root=partial,
@@ -188,15 +211,22 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
                 raise exc
             on_error(exc)
             continue
-        for i in range(ep.num_frames):
-            frame: dict[str, Any] = {
-                "observation.state": np.asarray(ep.state[i], dtype=np.float32),
-                "action": np.asarray(ep.action[i], dtype=np.float32),
-                "task": ep.instruction,
-            }
-            for suffix, f in frames.items():
-                frame[image_key(suffix)] = f[i]
-            dataset.add_frame(frame)
+        try:
+            for i in range(ep.num_frames):
+                frame: dict[str, Any] = {
+                    "observation.state": np.asarray(ep.state[i], dtype=np.float32),
+                    "action": np.asarray(ep.action[i], dtype=np.float32),
+                    "task": ep.instruction,
+                }
+                for suffix, it in frames.items():
+                    frame[image_key(suffix)] = next(it)
+                dataset.add_frame(frame)
+        except EpisodeError as exc:  # the video broke mid-episode: drop the partial episode buffer
+            dataset.clear_episode_buffer()
+            if on_error is None:
+                raise
+            on_error(exc)
+            continue
         dataset.save_episode()
         manifest.append(episode_summary(ep))
     if dataset is None:

@@ -39,16 +39,25 @@ class VideoStream(ABC):
         Returns:
             ``(N, H, W, 3)`` uint8 array.
         """
-        frames = list(self.iter_frames())
-        if not frames:
-            raise VideoError(f"{self.uri}: no frames decoded")
         if indices is None:
+            frames = list(self.iter_frames())
+            if not frames:
+                raise VideoError(f"{self.uri}: no frames decoded")
             return np.stack(frames)
-        n = len(frames)
-        bad = [i for i in indices if not 0 <= i < n]
+        # Decode once, front to back, keeping only the requested frames (a whole episode can be GBs).
+        wanted = sorted(set(int(i) for i in indices))
+        kept: dict[int, np.ndarray] = {}
+        pos, n = 0, 0
+        for n, frame in enumerate(self.iter_frames(), start=1):
+            if pos < len(wanted) and wanted[pos] == n - 1:
+                kept[n - 1] = frame
+                pos += 1
+            if pos == len(wanted):
+                break
+        bad = [i for i in indices if int(i) not in kept]
         if bad:
-            raise VideoError(f"{self.uri}: frame indices {bad[:5]} out of range [0, {n})")
-        return np.stack([frames[i] for i in indices])
+            raise VideoError(f"{self.uri}: frame indices {bad[:5]} out of range (video has {n} frames)")
+        return np.stack([kept[int(i)] for i in indices])
 
     def num_frames(self) -> int:
         """Number of frames (decodes headers or the stream)."""
@@ -84,6 +93,11 @@ class Mp4Video(VideoStream):
                     yield frame.to_ndarray(format="rgb24")
         except av.error.FFmpegError as exc:  # corrupt or truncated file
             raise VideoError(f"{self.path}: cannot decode video ({exc})") from exc
+
+    def num_frames(self) -> int:
+        """Frame count from the container header (decodes only when the header has none)."""
+        frames, _, _ = self.probe()
+        return frames if frames > 0 else super().num_frames()
 
     def probe(self) -> tuple[int, float, tuple[int, int]]:
         """Return ``(frames, fps, (H, W))`` from the container header without decoding frames.

@@ -101,8 +101,8 @@ class ToyHands(EndEffectorMapper):
 
     def map(self, closure):
         closure = np.asarray(closure, float)
-        if closure.ndim != 2 or closure.shape[1] != 2 or np.any((closure < 0) | (closure > 1)):
-            raise ValueError("closure must be (T, 2) in [0, 1]")
+        if closure.ndim != 2 or closure.shape[1] != 2 or not np.all((closure >= 0) & (closure <= 1)):
+            raise ValueError("closure must be (T, 2), finite, in [0, 1]")
         return JointTrajectory(self.joint_names, closure.copy())
 
     def inverse(self, joints):
