@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import pytest
 from trajbooster_agibot.config import AgibotMapperConfig, AgibotSourceConfig
 from trajbooster_agibot.mapper import AgibotToTarget
 from trajbooster_agibot.source import AgibotSource
 
-# The kit lands on main separately; until this branch has it, say so instead of failing collection.
-kit = pytest.importorskip("trajbooster.testing.runner", reason="contract kit (trajbooster.testing) not merged yet")
+from trajbooster.testing import parametrize_with_checks
 
 STATS = Path(__file__).parent / "data" / "target_stats_example.json"
 
@@ -28,6 +26,6 @@ def _mapper() -> AgibotToTarget:
     return AgibotToTarget(AgibotMapperConfig(target_stats=STATS))
 
 
-@kit.parametrize_with_checks([_source, _dexterous_source, _mapper])
+@parametrize_with_checks([_source, _dexterous_source, _mapper])
 def test_contract(component, check):
     check(component)

@@ -11,6 +11,7 @@ from trajbooster_agibot.sample.arm import TCP_OFFSET
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import quat_to_matrix, xyzw_to_wxyz
 from trajbooster.core.video import Mp4Video
+from trajbooster.testing import validate_source_episode
 
 TCP = (TCP_OFFSET, 0.0, 0.0)
 
@@ -28,6 +29,7 @@ def test_sample_reads_end_to_end(make_source):
     tasks = {ep.task_id for ep in eps}
     assert tasks == {"101", "102", "103", "104"}
     for ep in eps:
+        assert validate_source_episode(ep) == [], ep.episode_id
         n = ep.num_frames
         assert ep.frame == "agibot_base" and ep.fps == 30.0
         assert ep.ee_pos.shape == (n, 2, 3) and ep.ee_quat.shape == (n, 2, 4) and ep.closure.shape == (n, 2)

@@ -143,7 +143,7 @@ class AgibotSource(SourceDataset):
                 try:
                     frames, _, _ = video.probe()
                     if self.config.check_video == "decode":
-                        frames = video.num_frames()
+                        frames = sum(1 for _ in video.iter_frames())  # decodes every frame
                 except VideoError as exc:
                     raise EpisodeError(f"camera {name!r}: {exc}", episode=eid, file=str(path), field=field) from None
                 if frames and abs(frames - n) > self.config.video_frame_tolerance:
