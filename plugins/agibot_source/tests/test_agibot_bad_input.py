@@ -167,9 +167,13 @@ def test_video_of_another_length(sample_copy, make_source):
 
 
 def test_optional_wrist_camera_missing(sample_copy, make_source):
-    src = make_source(sample_copy, task_ids=["101"], cameras=["head", "hand_left"])
-    with pytest.raises(EpisodeError, match="hand_left_color.mp4.*video file missing"):
-        src.load("101-1010000")
+    cams = ["head", "hand_left", "hand_right"]
+    ok = make_source(sample_copy, task_ids=["101"], cameras=cams).load("101-1010000")
+    assert sorted(ok.cameras) == sorted(cams)
+    path = video_path(sample_copy, TASK, EP, "hand_left_color")
+    path.unlink()
+    _check(sample_copy, make_source, path, "videos/hand_left_color.mp4", "video file missing", cameras=cams)
+    assert make_source(sample_copy, task_ids=["102"]).load(BAD).num_frames > 0  # head only: fine
 
 
 def _edit_task_info(root: Path, fn) -> Path:

@@ -35,7 +35,8 @@ def test_regenerated_task_matches_committed_sample(tmp_path):
         assert sorted(a) == sorted(b)
         for key in a:
             np.testing.assert_array_equal(a[key], b[key], err_msg=key)
-        va = Mp4Video(video_path(out, task, eid, "head_color")).read()
-        vb = Mp4Video(video_path(ref, task, eid, "head_color")).read()
-        assert va.shape == vb.shape == (a["timestamp"].shape[0], 480, 640, 3)
-        assert np.abs(va.astype(np.int16) - vb.astype(np.int16)).mean() < 1.0
+        for stem in ("head_color", "hand_left_color", "hand_right_color"):
+            va = Mp4Video(video_path(out, task, eid, stem)).read()
+            vb = Mp4Video(video_path(ref, task, eid, stem)).read()
+            assert va.shape == vb.shape == (a["timestamp"].shape[0], 480, 640, 3), stem
+            assert np.abs(va.astype(np.int16) - vb.astype(np.int16)).mean() < 1.0, stem

@@ -20,9 +20,10 @@ import numpy as np
 from trajbooster.core import progress
 from trajbooster.core.rotations import matrix_to_quat, wxyz_to_xyzw
 from trajbooster.core.seeding import derive_seed
+from trajbooster_agibot.config import CAMERA_FILES
 from trajbooster_agibot.layout import proprio_path, task_info_path, video_path
 from trajbooster_agibot.sample import arm
-from trajbooster_agibot.sample.scene import SceneRenderer
+from trajbooster_agibot.sample.scene import CAMERAS, SceneRenderer
 from trajbooster_agibot.sample.tasks import OPEN_MM, TASKS, EpisodeScript, TaskSpec, min_jerk
 
 log = logging.getLogger(__name__)
@@ -98,7 +99,8 @@ def _episode(spec: TaskSpec, k: int, dexterous: bool, seed: int, t0_ns: int, out
     t = (ts_ns - ts_ns[0]) * 1e-9
     tr = _tracks(script, t)
     scene = SceneRenderer(script, *IMAGE_HW) if render else None
-    frames, tcp = [], tr["flange"] + tr["rot"][:, :, :, 0] * arm.TCP_OFFSET
+    frames: dict[str, list[np.ndarray]] = {c: [] for c in CAMERAS}
+    tcp = tr["flange"] + tr["rot"][:, :, :, 0] * arm.TCP_OFFSET
     obj = _object_track(script, t, tcp)
     if scene is not None:
         for i in range(n):
@@ -109,9 +111,11 @@ def _episode(spec: TaskSpec, k: int, dexterous: bool, seed: int, t0_ns: int, out
                 rerr = float(np.abs(scene.flange_rotations() - tr["rot"][i]).max())
                 if err > 1e-6 or rerr > 1e-6:
                     raise RuntimeError(f"sample arm FK mismatch {err:.2e} m / {rerr:.2e} at frame {i} of {eid}")
-            frames.append(scene.render())
+            for cam in CAMERAS:
+                frames[cam].append(scene.render(cam))
         scene.close()
-        _encode(video_path(out, spec.task_id, eid, "head_color"), frames, FPS)
+        for cam in CAMERAS:
+            _encode(video_path(out, spec.task_id, eid, CAMERA_FILES[cam]), frames[cam], FPS)
     quat_xyzw = wxyz_to_xyzw(matrix_to_quat(tr["rot"]))
     closure = np.clip(1.0 - tr["opening"] / OPEN_MM, 0.0, 1.0)
     if dexterous:
@@ -161,7 +165,7 @@ def generate(out: str | Path, seed: int = 0, task_ids: list[str] | None = None, 
         out: Root folder.
         seed: Generator seed.
         task_ids: Generate only these tasks (all of :data:`TASKS` when None).
-        render: Render and encode the head videos (MuJoCo, ``MUJOCO_GL=egl``).
+        render: Render and encode the head and wrist videos (MuJoCo, ``MUJOCO_GL=egl``).
 
     Returns:
         The root written.

@@ -2,7 +2,7 @@
 
 The torso sits at a fixed lift per episode; both arms are 7-hinge chains (see :mod:`.arm`) whose joint
 angles are set directly and rendered after ``mj_forward``; the object is a mocap body. The head camera
-looks forward, pitched down. Rendering is offscreen (set ``MUJOCO_GL=egl``) without shadows.
+looks forward, pitched down; a wrist camera above each gripper looks along it. Rendering is offscreen (set ``MUJOCO_GL=egl``) without shadows or multisampling (3x faster with llvmpipe).
 """
 
 from __future__ import annotations
@@ -16,6 +16,10 @@ HEAD_ABOVE_SHOULDER = 0.32
 """Head camera height above the shoulders, m."""
 HEAD_FOVY = 75.0
 """Head camera vertical field of view, degrees."""
+WRIST_FOVY = 80.0
+"""Wrist cameras' vertical field of view, degrees (above the gripper, looking along it, tilted down)."""
+CAMERAS = ("head", "hand_left", "hand_right")
+"""Rendered cameras, named as the reader's camera names."""
 SIDES = ("l", "r")
 
 
@@ -37,8 +41,10 @@ def _arm(side: int) -> str:
         <body name="{s}_fore" pos="{UPPER_ARM} 0 0"><joint name="{s}_elbow" type="hinge" axis="0 1 0"/>
           <geom type="capsule" fromto="0 0 0 {FOREARM} 0 0" size="0.035" rgba="0.85 0.85 0.9 1"/>
           <body name="{s}_wrist" pos="{FOREARM} 0 0">{wrist}
-            <site name="{s}_flange" size="0.01"/>
-            <site name="{s}_tcp" pos="{TCP_OFFSET} 0 0" size="0.005"/>
+            <site name="{s}_flange" size="0.01" group="4"/>
+            <camera name="hand_{"left" if side == 0 else "right"}" pos="-0.02 0 0.07" fovy="{WRIST_FOVY}"
+              xyaxes="0 -1 0 0.26 0 0.97"/>
+            <site name="{s}_tcp" pos="{TCP_OFFSET} 0 0" size="0.005" group="4"/>
             <geom type="box" size="0.03 0.055 0.03" pos="0.02 0 0" rgba="0.3 0.3 0.35 1"/>
             {fingers}
           </body>
@@ -55,7 +61,7 @@ def scene_xml(script: EpisodeScript) -> str:
         for c, h in script.boards)
     ox, oy, oz = script.obj_size
     return f"""<mujoco model="agibot_sample">
-  <visual><quality shadowsize="0"/><headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5"/></visual>
+  <visual><quality shadowsize="0" offsamples="0"/><headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5"/></visual>
   <asset><texture name="grid" type="2d" builtin="checker" width="64" height="64" rgb1="0.75 0.75 0.72"
     rgb2="0.6 0.6 0.58"/><material name="floor" texture="grid" texrepeat="8 8"/></asset>
   <worldbody>
@@ -118,9 +124,9 @@ class SceneRenderer:
         """``(2, 3, 3)`` flange rotations in the base frame after :meth:`set_state`."""
         return np.stack([self.data.site_xmat[i].reshape(3, 3).copy() for i in self.flange_site])
 
-    def render(self) -> np.ndarray:
-        """``(H, W, 3)`` uint8 head-camera image."""
-        self.renderer.update_scene(self.data, "head")
+    def render(self, camera: str = "head") -> np.ndarray:
+        """``(H, W, 3)`` uint8 image of ``camera`` (one of :data:`CAMERAS`)."""
+        self.renderer.update_scene(self.data, camera)
         return self.renderer.render().copy()
 
     def close(self) -> None:
