@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+from trajbooster.core.rotations import matrix_to_quat
 from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.pin_model import G1Pinocchio
-
-from trajbooster.core.rotations import matrix_to_quat
 
 
 def sample_targets(n: int, frac: float, seed: int) -> tuple[np.ndarray, np.ndarray]:

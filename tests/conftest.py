@@ -18,7 +18,6 @@ def toy_registry():
     """A registry with the installed plugins plus the toy components (in-process)."""
     sys.path.insert(0, str(TOY))
     import trajbooster_toy
-
     from trajbooster.core.plugins import load_plugins
 
     return load_plugins(extra=[trajbooster_toy]).registry

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
+
+from trajbooster.core.types import JointTrajectory
 from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
 from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
 from trajbooster_g1.robot import assets, names
 from trajbooster_g1.robot.mj_model import MjModelOptions
 from trajbooster_g1.sim import SimConfig, VecSim
-
-from trajbooster.core.types import JointTrajectory
 
 
 def test_dex3_round_trip_and_limits():

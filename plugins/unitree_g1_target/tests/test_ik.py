@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+
+from trajbooster.core.rotations import matrix_to_quat
 from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.pin_model import G1Pinocchio
-
-from trajbooster.core.rotations import matrix_to_quat
 
 
 def _targets(n, seed, frac=0.6):

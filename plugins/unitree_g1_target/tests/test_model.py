@@ -3,11 +3,11 @@
 import mujoco
 import numpy as np
 import pytest
+
+from trajbooster.core.rotations import matrix_to_quat, quat_angle_error
 from trajbooster_g1.robot import assets, names
 from trajbooster_g1.robot.mj_model import MjModelOptions, compiled_model, effort_limits
 from trajbooster_g1.robot.pin_model import G1Pinocchio
-
-from trajbooster.core.rotations import matrix_to_quat, quat_angle_error
 
 
 def test_joint_names_and_limits_agree():

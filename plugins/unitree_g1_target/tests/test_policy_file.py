@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import torch
+
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers import CommandError

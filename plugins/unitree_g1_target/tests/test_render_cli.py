@@ -3,9 +3,9 @@
 
 import numpy as np
 from click.testing import CliRunner
-from trajbooster_g1.cli import g1_render
 
 from trajbooster.core.video import Mp4Video
+from trajbooster_g1.cli import g1_render
 
 
 def test_demo_then_replay(tmp_path):

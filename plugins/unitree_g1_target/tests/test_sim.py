@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.mj_model import MjModelOptions
 from trajbooster_g1.sim import SimConfig, VecSim
