@@ -23,6 +23,7 @@ import av
 import h5py
 from rich.console import Console
 from rich.table import Table
+
 from trajbooster_agibot.config import AgibotSourceConfig
 from trajbooster_agibot.layout import proprio_path, video_path
 from trajbooster_agibot.source import AgibotSource

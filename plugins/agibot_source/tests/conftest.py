@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import pytest
+
 from trajbooster_agibot.config import AgibotSourceConfig
 from trajbooster_agibot.source import AgibotSource, sample_root
 

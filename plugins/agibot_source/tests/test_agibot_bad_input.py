@@ -12,9 +12,9 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from trajbooster_agibot.layout import proprio_path, task_info_path, video_path
 
 from trajbooster.core.errors import EpisodeError
+from trajbooster_agibot.layout import proprio_path, task_info_path, video_path
 
 TASK, EP = "102", "1020001"
 BAD = f"{TASK}-{EP}"

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from trajbooster.testing import parametrize_with_checks
 from trajbooster_agibot.config import AgibotMapperConfig, AgibotSourceConfig
 from trajbooster_agibot.mapper import AgibotToTarget
 from trajbooster_agibot.source import AgibotSource
-
-from trajbooster.testing import parametrize_with_checks
 
 STATS = Path(__file__).parent / "data" / "target_stats_example.json"
 

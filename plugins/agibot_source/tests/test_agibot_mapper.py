@@ -9,8 +9,6 @@ from typing import Literal
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from trajbooster_agibot.config import AgibotMapperConfig
-from trajbooster_agibot.mapper import AgibotToTarget
 
 from trajbooster.core import plugins
 from trajbooster.core.config import ComponentConfig
@@ -20,6 +18,8 @@ from trajbooster.core.interfaces import Kinematics
 from trajbooster.core.rotations import quat_multiply
 from trajbooster.core.types import JointTrajectory
 from trajbooster.testing.fixtures import synthetic_episode
+from trajbooster_agibot.config import AgibotMapperConfig
+from trajbooster_agibot.mapper import AgibotToTarget
 
 TARGET = {"left": {"x": {"mean": 0.30, "std": 0.05}, "y": {"mean": 0.15, "std": 0.05}, "z": {"mean": 0.9, "std": 0.1}},
           "right": {"x": {"mean": 0.32, "std": 0.04}, "y": {"mean": -0.15, "std": 0.05}, "z": {"mean": 0.9, "std": 0.1}},

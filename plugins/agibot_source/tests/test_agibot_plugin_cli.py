@@ -7,13 +7,13 @@ import json
 import click
 import numpy as np
 from click.testing import CliRunner
+
+from trajbooster.core import plugins
 from trajbooster_agibot.cli import inspect_command, make_sample_command
 from trajbooster_agibot.config import AgibotSourceConfig
 from trajbooster_agibot.mapper import AgibotToTarget
 from trajbooster_agibot.plugin import trajbooster_cli
 from trajbooster_agibot.source import AgibotSource, sample_root
-
-from trajbooster.core import plugins
 
 
 def test_registered_through_entry_point():

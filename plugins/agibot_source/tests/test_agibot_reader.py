@@ -5,13 +5,13 @@ from __future__ import annotations
 import h5py
 import numpy as np
 import pytest
-from trajbooster_agibot.layout import proprio_path
-from trajbooster_agibot.sample.arm import TCP_OFFSET
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import quat_to_matrix, xyzw_to_wxyz
 from trajbooster.core.video import Mp4Video
 from trajbooster.testing import validate_source_episode
+from trajbooster_agibot.layout import proprio_path
+from trajbooster_agibot.sample.arm import TCP_OFFSET
 
 TCP = (TCP_OFFSET, 0.0, 0.0)
 

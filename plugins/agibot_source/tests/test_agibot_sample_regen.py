@@ -7,11 +7,11 @@ import os
 
 import h5py
 import numpy as np
+
+from trajbooster.core.video import Mp4Video
 from trajbooster_agibot.layout import proprio_path, task_info_path, video_path
 from trajbooster_agibot.sample.generate import generate
 from trajbooster_agibot.source import sample_root
-
-from trajbooster.core.video import Mp4Video
 
 
 def _arrays(path):
