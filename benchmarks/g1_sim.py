@@ -31,6 +31,8 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+from trajbooster.core.rotations import matrix_to_quat  # noqa: E402
 from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig  # noqa: E402
 from trajbooster_g1.robot import names  # noqa: E402
 from trajbooster_g1.robot.mj_model import MjModelOptions  # noqa: E402
@@ -38,8 +40,6 @@ from trajbooster_g1.robot.pin_model import G1Pinocchio  # noqa: E402
 from trajbooster_g1.sim import SimConfig, VecSim  # noqa: E402
 from trajbooster_g1.workers.model_based import ModelBasedWorker  # noqa: E402
 from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets  # noqa: E402
-
-from trajbooster.core.rotations import matrix_to_quat  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "g1_sim.json"
 

@@ -31,6 +31,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
 from trajbooster_g1.robot import names  # noqa: E402
 from trajbooster_g1.sim import VecSim  # noqa: E402
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker  # noqa: E402

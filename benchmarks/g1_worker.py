@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import SimConfig, VecSim
 from trajbooster_g1.workers.model_based import ModelBasedWorker

@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
+
+from trajbooster.core.plugins import get_registry
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandError, WorkerBase
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker
 from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets, sine_arm_targets
-
-from trajbooster.core.plugins import get_registry
 
 
 def _run(sim, worker, obs, seconds, height, arms=None, on_step=None):

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandError, WorkerBase
