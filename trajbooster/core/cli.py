@@ -42,6 +42,11 @@ class RichReporter:
         pass
 
 
+def _error(exc: Exception) -> None:
+    """Print an error unwrapped (one problem per line, greppable), in red on a terminal."""
+    click.secho(str(exc), fg="red", err=True)
+
+
 def _progress() -> Progress:
     return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                     TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=console)
@@ -148,7 +153,7 @@ def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
         if problems:
             raise ConfigError(problems, config)
     except ConfigError as exc:
-        console.print(f"[red]{exc}")
+        _error(exc)
         sys.exit(2)
     click.echo(f"{config}: OK")
 
@@ -170,7 +175,7 @@ def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool,
         if problems:
             raise ConfigError(problems, config)
     except ConfigError as exc:
-        console.print(f"[red]{exc}")
+        _error(exc)
         sys.exit(2)
     pipe = Pipeline(cfg, registry, force=force)
     _setup_logging(ctx.obj["verbose"], pipe.paths.log)
@@ -218,7 +223,7 @@ def build_cli() -> click.Group:
     try:
         get_plugins().manager.hook.trajbooster_cli(cli=cli)
     except TrajBoosterError as exc:  # a broken plugin must not hide the core commands
-        console.print(f"[red]plugin error: {exc}")
+        click.secho(f"plugin error: {exc}", fg="red", err=True)
     return cli
 
 
@@ -227,5 +232,5 @@ def main() -> None:
     try:
         build_cli()(standalone_mode=True)
     except TrajBoosterError as exc:
-        console.print(f"[red]{exc}")
+        _error(exc)
         sys.exit(2)
