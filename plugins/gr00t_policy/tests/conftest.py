@@ -1,0 +1,34 @@
+"""Shared fixtures: one small triplet dataset (LeRobot v3, video) for the whole session."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+
+
+@pytest.fixture(scope="session")
+def triplet_dataset(tmp_path_factory):
+    """8 episodes x 40 frames, 32 x 48 video, two tasks; episodes 6 and 7 are held out in tests."""
+    from trajbooster_gr00t.synthetic import synthetic_triplets, write_dataset
+
+    root = tmp_path_factory.mktemp("gr00t") / "triplets"
+    return write_dataset(synthetic_triplets(8, seed=3), root)
+
+
+def tiny_config(**overrides):
+    """A gr00t_flow config small and quick enough for unit tests."""
+    cfg = {"type": "gr00t_flow", "preset": "tiny", "device": "cpu", "image_size": [32, 32],
+           "ppt": {"steps": 4, "batch_size": 8, "log_every": 2},
+           "post_train": {"steps": 3, "batch_size": 8, "log_every": 1}}
+    cfg.update(overrides)
+    return cfg
+
+
+def make_policy(**overrides):
+    """Build the policy through the registry, as a run would."""
+    from trajbooster.core.plugins import get_registry
+
+    return get_registry().create("policy", tiny_config(**overrides))

@@ -1,0 +1,1 @@
+"""Vision-language backbones of the ``gr00t_flow`` policy."""

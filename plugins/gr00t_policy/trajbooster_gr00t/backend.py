@@ -1,0 +1,193 @@
+"""``gr00t_flow``: the PolicyBackend built on lerobot's GR00T N1.5 flow-matching action head."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+from trajbooster.core.interfaces import PolicyBackend
+from trajbooster.core.types import TrainReport
+from trajbooster_gr00t import checkpoint
+from trajbooster_gr00t.augment import ImageTransform
+from trajbooster_gr00t.backbones.base import Backbone
+from trajbooster_gr00t.config import Gr00tFlowConfig
+from trajbooster_gr00t.data import STATE_KEY, DataSpec, as_numpy, image_key
+from trajbooster_gr00t.model import FlowPolicyModel
+from trajbooster_gr00t.normalize import pad_last
+from trajbooster_gr00t.presets import MAX_ACTION_DIM, MAX_STATE_DIM, PRESETS
+
+log = logging.getLogger(__name__)
+
+
+def resolve_device(name: str) -> torch.device:
+    """``"auto"`` -> CUDA when available, else CPU."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("device 'cuda' requested but torch sees no CUDA device")
+    return torch.device(name)
+
+
+class Gr00tFlowPolicy(PolicyBackend):
+    """GR00T N1.5 flow-matching action head (lerobot) over a registered vision-language backbone.
+
+    Predicts ``(B, horizon, A)`` chunks in physical units from LeRobot-style observations. States are
+    min-max normalised to ``[-1, 1]`` and zero-padded to 64, actions likewise to 32, with the statistics
+    of the training dataset stored in the checkpoint.
+    """
+
+    capabilities: ClassVar[frozenset[str]] = frozenset({"trainable"})
+
+    def __init__(self, config: Gr00tFlowConfig):
+        super().__init__(config)
+        self.config: Gr00tFlowConfig = config
+        self.spec: DataSpec | None = None
+        self.model: FlowPolicyModel | None = None
+        self.device = resolve_device(config.device)
+
+    # construction ------------------------------------------------------------------------------
+    @classmethod
+    def check_config(cls, config: Gr00tFlowConfig) -> list[tuple[str, str]]:
+        """The backbone's problems (e.g. eagle weights or flash-attn missing), under ``backbone.``."""
+        from trajbooster.core.plugins import get_registry
+
+        entry = get_registry().get("gr00t.backbone", config.backbone.type)
+        return [(f"backbone.{f}", m) for f, m in entry.cls.check_config(config.backbone)]
+
+    @property
+    def action_horizon(self) -> int:
+        """Steps per predicted chunk (16 by default)."""
+        return self.config.action_horizon
+
+    def backbone_component(self) -> Backbone:
+        """The configured backbone component."""
+        from trajbooster.core.plugins import get_registry
+
+        return get_registry().create("gr00t.backbone", self.config.backbone)
+
+    def build_model(self) -> FlowPolicyModel:
+        """A freshly initialised model for this config (seeded with ``config.seed``)."""
+        preset = PRESETS[self.config.preset]
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(self.config.seed)
+            vl = self.backbone_component().build(preset.vl_dim, self.config.cameras, self.config.image_size)
+            model = FlowPolicyModel(vl, preset, self.config.action_horizon, self.config.num_inference_steps)
+        return model.to(self.device)
+
+    def setup(self, spec: DataSpec) -> None:
+        """Adopt a data spec and build the model if there is none yet.
+
+        Raises:
+            ValueError: the state or action is wider than the head's 64 / 32 dimensions.
+        """
+        if spec.state.dim > MAX_STATE_DIM:
+            raise ValueError(f"observation.state has {spec.state.dim} dimensions; the head takes at most {MAX_STATE_DIM}")
+        if spec.action.dim > MAX_ACTION_DIM:
+            raise ValueError(f"action has {spec.action.dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
+        self.spec = spec
+        if self.model is None:
+            self.model = self.build_model()
+
+    def _require(self) -> tuple[FlowPolicyModel, DataSpec]:
+        if self.model is None or self.spec is None:
+            raise RuntimeError("gr00t_flow policy has no weights or statistics yet: call train() or load() first")
+        return self.model, self.spec
+
+    # tensors ------------------------------------------------------------------------------------
+    def embodiment(self, batch: int) -> torch.Tensor:
+        """``(B,)`` embodiment ids."""
+        return torch.full((batch,), self.config.embodiment_id, dtype=torch.long, device=self.device)
+
+    def norm_state(self, state: torch.Tensor) -> torch.Tensor:
+        """Raw ``(B, S)`` -> normalised, padded ``(B, 64)``."""
+        _, spec = self._require()
+        return pad_last(spec.state.normalize(state), MAX_STATE_DIM, STATE_KEY)
+
+    def norm_action(self, action: torch.Tensor, is_pad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Raw ``(B, H, A)`` and ``(B, H)`` pad flags -> padded normalised action and loss mask ``(B, H, 32)``."""
+        _, spec = self._require()
+        a = pad_last(spec.action.normalize(action), MAX_ACTION_DIM, "action")
+        mask = torch.zeros_like(a)
+        mask[..., : spec.action.dim] = 1.0
+        return a, mask * (~is_pad.bool()).unsqueeze(-1).to(a.dtype)
+
+    def images_from_observation(self, observation: Mapping[str, Any], batch: int) -> torch.Tensor:
+        """``(B, K, 3, h, w)`` float images from ``observation.images.<camera>`` ``(B, H, W, 3)`` uint8."""
+        tf = ImageTransform(self.config.image_size, train=False)
+        out = []
+        for cam in self.config.cameras:
+            key = image_key(cam)
+            if key not in observation:
+                raise KeyError(f"observation lacks {key!r} (cameras: {list(self.config.cameras)})")
+            img = torch.as_tensor(np.asarray(observation[key]))
+            if img.ndim != 4 or img.shape[0] != batch or img.shape[-1] != 3:
+                raise ValueError(f"{key} must be (B={batch}, H, W, 3) uint8, got {tuple(img.shape)}")
+            if img.dtype != torch.uint8:
+                raise ValueError(f"{key} must be uint8, got {img.dtype}")
+            out.append(tf(img.to(self.device).permute(0, 3, 1, 2).float() / 255.0))
+        return torch.stack(out, dim=1)
+
+    # inference -----------------------------------------------------------------------------------
+    def predict_normalized(self, images: torch.Tensor, texts: list[str], state_raw: torch.Tensor,
+                           seed: int | None = None) -> torch.Tensor:
+        """``(B, H, A)`` normalised chunks from prepared tensors (used by predict and evaluate)."""
+        model, spec = self._require()
+        model.eval()
+        out = model.sample(images, texts, self.norm_state(state_raw), self.embodiment(len(texts)), seed=seed)
+        return out[..., : spec.action.dim]
+
+    def predict(self, observation: Mapping[str, Any], seed: int | None = None) -> np.ndarray:
+        """``(B, horizon, A)`` float32 chunks in physical units.
+
+        Args:
+            observation: ``observation.state`` ``(B, S)``, ``observation.images.<camera>``
+                ``(B, H, W, 3)`` uint8 for every configured camera, ``task`` a list of B strings.
+            seed: Seeds the initial noise; the same seed and weights give the same chunk.
+        """
+        _, spec = self._require()
+        state = torch.as_tensor(np.asarray(observation[STATE_KEY], dtype=np.float32), device=self.device)
+        if state.ndim != 2 or state.shape[1] != spec.state.dim:
+            raise ValueError(f"{STATE_KEY} must be (B, {spec.state.dim}), got {tuple(state.shape)}")
+        tasks = observation.get("task")
+        if isinstance(tasks, str) or tasks is None or len(tasks) != state.shape[0]:
+            raise ValueError(f"'task' must be a list of {state.shape[0]} instructions, got {tasks!r}")
+        images = self.images_from_observation(observation, state.shape[0])
+        chunk = spec.action.unnormalize(self.predict_normalized(images, list(tasks), state, seed=seed))
+        return as_numpy(chunk)
+
+    # persistence -----------------------------------------------------------------------------------
+    def save(self, path: Path) -> None:
+        """Write ``model.safetensors`` and ``policy.json`` (config, data spec) to folder ``path``."""
+        model, spec = self._require()
+        checkpoint.write(Path(path), model, {"config": self.config.model_dump(mode="json"), "spec": spec.to_json()})
+
+    def load(self, path: Path) -> None:
+        """Restore a checkpoint written by :meth:`save`; the architecture comes from its config."""
+        meta = checkpoint.read_meta(Path(path))
+        cfg = Gr00tFlowConfig.model_validate(meta["config"])
+        arch = ("preset", "backbone", "cameras", "image_size", "action_horizon")
+        if any(getattr(cfg, k) != getattr(self.config, k) for k in arch) or self.model is None:
+            self.config = self.config.model_copy(update={k: getattr(cfg, k) for k in arch})
+            self.model = self.build_model()
+        self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps})
+        self.model.head.num_inference_timesteps = cfg.num_inference_steps
+        checkpoint.load_into(self.model, Path(path))
+        self.spec = DataSpec.from_json(meta["spec"])
+
+    # training / evaluation ---------------------------------------------------------------------------
+    def train(self, dataset_root: Path, *, stage: str, output_dir: Path, init_from: Path | None = None) -> TrainReport:
+        """Train one stage (``"ppt"`` or ``"post_train"``); see :mod:`trajbooster_gr00t.training`."""
+        from trajbooster_gr00t.training import run_stage
+
+        return run_stage(self, Path(dataset_root), stage, Path(output_dir), Path(init_from) if init_from else None)
+
+    def evaluate(self, dataset_root: Path, episodes: Sequence[int] | None = None) -> dict[str, float]:
+        """Offline metrics on held-out episodes; see :mod:`trajbooster_gr00t.evaluation`."""
+        from trajbooster_gr00t.evaluation import evaluate
+
+        return evaluate(self, Path(dataset_root), episodes)

@@ -1,0 +1,72 @@
+"""Configuration of the ``gr00t_flow`` policy backend and its training stages."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from trajbooster.core.config import ComponentConfig, component
+from trajbooster_gr00t.presets import MAX_EMBODIMENTS, NEW_EMBODIMENT_ID, PRESETS
+
+FREEZABLE = ("backbone", "backbone.vision", "backbone.text", "vl_self_attention", "dit", "projector",
+             "future_tokens")
+"""Parts that a stage can freeze: the whole backbone or its image/text encoders, the VL self-attention
+(with its LayerNorm), the DiT, the projector (state/action encoders, decoder, position embedding) and the
+future tokens."""
+
+
+class StageConfig(BaseModel):
+    """Optimisation settings of one training stage.
+
+    The learning rate warms up linearly for ``warmup_ratio * steps`` steps, then decays with a cosine to
+    ``min_lr_ratio * lr`` (GR00T's recipe: AdamW, betas (0.95, 0.999), weight decay 1e-5, 5 % warm-up).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    steps: int = Field(300, ge=1, description="optimiser steps of the stage")
+    batch_size: int = Field(16, ge=1, description="samples per step (per process)")
+    lr: float = Field(1e-3, gt=0, description="peak learning rate")
+    weight_decay: float = Field(1e-5, ge=0)
+    betas: tuple[float, float] = (0.95, 0.999)
+    warmup_ratio: float = Field(0.05, ge=0, lt=1)
+    min_lr_ratio: float = Field(0.1, ge=0, le=1, description="final lr as a fraction of lr")
+    grad_clip: float | None = Field(1.0, gt=0, description="max gradient norm; None disables clipping")
+    save_every: int = Field(0, ge=0, description="checkpoint every N steps (0: only at the end)")
+    log_every: int = Field(10, ge=1, description="loss-curve row every N steps")
+    num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
+    freeze: tuple[str, ...] = Field((), description=f"parts kept fixed; any of {', '.join(FREEZABLE)}")
+    augment: bool = Field(True, description="crop 0.95 + resize + colour jitter on training images")
+    episodes: tuple[int, ...] | None = Field(None, description="train on these episode indices only")
+
+    @field_validator("freeze")
+    @classmethod
+    def _known_parts(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        bad = [v for v in value if v not in FREEZABLE]
+        if bad:
+            raise ValueError(f"unknown part(s) {bad}; freezable parts: {', '.join(FREEZABLE)}")
+        return value
+
+
+class Gr00tFlowConfig(ComponentConfig):
+    """Config of the ``gr00t_flow`` backend (GR00T N1.5 flow-matching head from lerobot)."""
+
+    type: Literal["gr00t_flow"] = "gr00t_flow"
+    preset: Literal["tiny", "n1_5"] = Field("tiny", description=f"head sizes: {', '.join(PRESETS)}")
+    backbone: component("gr00t.backbone") = Field(  # type: ignore[valid-type]
+        default_factory=lambda: {"type": "small"}, validate_default=True,
+        description="vision-language backbone giving the tokens the head cross-attends to")
+    cameras: tuple[str, ...] = Field(("ego_view",), min_length=1,
+                                     description="camera suffixes: observation.images.<camera>")
+    image_size: tuple[int, int] = Field((64, 64), description="(H, W) images are resized to for the backbone")
+    action_horizon: int = Field(16, ge=1, le=64)
+    num_inference_steps: int = Field(4, ge=1, description="forward-Euler denoising steps")
+    embodiment_id: int = Field(NEW_EMBODIMENT_ID, ge=0, lt=MAX_EMBODIMENTS,
+                               description="slot of the category-specific encoders (31 = new_embodiment)")
+    ppt: StageConfig = Field(default_factory=StageConfig)
+    post_train: StageConfig = Field(default_factory=lambda: StageConfig(steps=200, lr=5e-4))
+    seed: int = 0
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    mixed_precision: Literal["no", "bf16", "fp16"] = Field("no", description="accelerate mixed precision")
+    eval_stride: int = Field(1, ge=1, description="evaluate every N-th frame of held-out episodes")

@@ -1,0 +1,186 @@
+"""Reading LeRobot v3 datasets for training and evaluation: feature names, groups, statistics, chunks.
+
+Action chunks come from LeRobot's ``delta_timestamps`` (``action`` at ``t, t + 1/fps, ...``); steps
+past an episode's end are flagged in ``action_is_pad`` and masked out of the loss and the metrics.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from trajbooster.core.errors import EpisodeError
+from trajbooster_gr00t.augment import ImageTransform
+from trajbooster_gr00t.normalize import MinMax
+
+STATE_KEY, ACTION_KEY = "observation.state", "action"
+
+
+def image_key(camera: str) -> str:
+    """LeRobot feature key of a camera suffix."""
+    return f"observation.images.{camera}"
+
+
+@dataclass(frozen=True)
+class DataSpec:
+    """What the policy knows about its data: names, groups, normalisation statistics, rate.
+
+    Attributes:
+        state_names: ``S`` state channel names.
+        action_names: ``A`` action channel names.
+        action_groups: Group name -> ``(start, end)`` column span of the action (from ``modality.json``).
+        state: Min-max statistics of the state.
+        action: Min-max statistics of the action.
+        fps: Frame rate of the dataset (Hz); chunk steps are ``1 / fps`` apart.
+    """
+
+    state_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    action_groups: dict[str, tuple[int, int]]
+    state: MinMax
+    action: MinMax
+    fps: float
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON form (stored in checkpoints)."""
+        return {"state_names": list(self.state_names), "action_names": list(self.action_names),
+                "action_groups": {k: list(v) for k, v in self.action_groups.items()},
+                "state": self.state.to_json(), "action": self.action.to_json(), "fps": self.fps}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> DataSpec:
+        """Inverse of :meth:`to_json`."""
+        return cls(tuple(data["state_names"]), tuple(data["action_names"]),
+                   {k: (int(v[0]), int(v[1])) for k, v in data["action_groups"].items()},
+                   MinMax.from_json(data["state"]), MinMax.from_json(data["action"]), float(data["fps"]))
+
+
+def _read_json(path: Path, root: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise EpisodeError(f"LeRobot dataset {root} has no {path.relative_to(root)}", file=str(path)) from None
+    except json.JSONDecodeError as exc:
+        raise EpisodeError(f"not valid JSON: {exc}", file=str(path)) from None
+
+
+def _names(feature: dict[str, Any], key: str, dim: int) -> tuple[str, ...]:
+    names = feature.get("names")
+    if isinstance(names, dict):  # {"motors": [...]} style
+        names = next(iter(names.values()), None)
+    if isinstance(names, list) and len(names) == dim and all(isinstance(n, str) for n in names):
+        return tuple(names)
+    return tuple(f"{key}_{i}" for i in range(dim))
+
+
+def _groups(modality: dict[str, Any] | None, dim: int, path: Path) -> dict[str, tuple[int, int]]:
+    if not modality or "action" not in modality:
+        return {"all": (0, dim)}
+    groups = {}
+    for name, span in modality["action"].items():
+        start, end = int(span["start"]), int(span["end"])
+        if not 0 <= start < end <= dim:
+            raise EpisodeError(f"action group {name!r} spans [{start}, {end}) outside the {dim} action columns",
+                               file=str(path), field=f"action.{name}")
+        groups[name] = (start, end)
+    return groups
+
+
+def read_spec(root: Path, cameras: Sequence[str]) -> DataSpec:
+    """Names, groups and statistics of the dataset at ``root``; checks the cameras exist.
+
+    Raises:
+        EpisodeError: the folder, a metadata file or a feature is missing or malformed; the message
+            names the file and the field.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise EpisodeError(f"dataset folder {root} does not exist", file=str(root))
+    info_path = root / "meta" / "info.json"
+    info = _read_json(info_path, root)
+    feats = info.get("features", {})
+    for key in (STATE_KEY, ACTION_KEY, *(image_key(c) for c in cameras)):
+        if key not in feats:
+            raise EpisodeError(f"feature {key!r} is missing; the dataset has {sorted(feats)}",
+                               file=str(info_path), field=key)
+    stats_path = root / "meta" / "stats.json"
+    stats = _read_json(stats_path, root)
+    try:
+        state_mm = MinMax.from_stats(stats.get(STATE_KEY, {}), STATE_KEY)
+        action_mm = MinMax.from_stats(stats.get(ACTION_KEY, {}), ACTION_KEY)
+    except ValueError as exc:
+        raise EpisodeError(str(exc), file=str(stats_path), field=str(exc).split("'")[1]) from None
+    mod_path = root / "meta" / "modality.json"
+    modality = _read_json(mod_path, root) if mod_path.exists() else None
+    return DataSpec(
+        state_names=_names(feats[STATE_KEY], "state", state_mm.dim),
+        action_names=_names(feats[ACTION_KEY], "action", action_mm.dim),
+        action_groups=_groups(modality, action_mm.dim, mod_path),
+        state=state_mm, action=action_mm, fps=float(info["fps"]))
+
+
+def open_lerobot(root: Path, horizon: int, fps: float, episodes: Sequence[int] | None = None):
+    """A ``LeRobotDataset`` giving ``horizon``-step action chunks (offline, PyAV video decoding)."""
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    delta = {ACTION_KEY: [i / fps for i in range(horizon)]}
+    try:
+        return LeRobotDataset(Path(root).name, root=root, delta_timestamps=delta, video_backend="pyav",
+                              episodes=list(episodes) if episodes is not None else None)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        raise EpisodeError(f"cannot open the LeRobot dataset: {exc}", file=str(root)) from exc
+
+
+def num_episodes(root: Path) -> int:
+    """Episode count from ``meta/info.json``."""
+    return int(_read_json(Path(root) / "meta" / "info.json", Path(root))["total_episodes"])
+
+
+class ChunkDataset(torch.utils.data.Dataset):
+    """Training samples: images ``(K, 3, h, w)`` float, ``task`` str, raw ``state`` ``(S,)``, raw
+    ``action`` ``(horizon, A)`` and ``action_is_pad`` ``(horizon,)``.
+
+    Args:
+        lerobot_ds: From :func:`open_lerobot`.
+        cameras: Camera suffixes, in order.
+        transform: Image preprocessing (random for training).
+    """
+
+    def __init__(self, lerobot_ds, cameras: Sequence[str], transform: ImageTransform):
+        self.ds, self.cameras, self.transform = lerobot_ds, tuple(cameras), transform
+
+    def __len__(self) -> int:
+        return len(self.ds)
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        item = self.ds[i]
+        where = {"episode": str(int(item["episode_index"])), "file": str(self.ds.root)}
+        for key in (STATE_KEY, ACTION_KEY):
+            if not torch.isfinite(item[key]).all():
+                raise EpisodeError(f"non-finite values at frame {int(item['frame_index'])}", field=key, **where)
+        images = torch.stack([self.transform(item[image_key(c)].float()) for c in self.cameras])
+        return {"images": images, "task": item["task"], "state": item[STATE_KEY].float(),
+                "action": item[ACTION_KEY].float(), "action_is_pad": item["action_is_pad"],
+                "episode_index": item["episode_index"], "frame_index": item["frame_index"]}
+
+
+def check_dims(spec: DataSpec, other: DataSpec, where: str) -> None:
+    """Raise when two specs disagree on the state or action names (e.g. eval data vs checkpoint)."""
+    for what, a, b in (("observation.state", spec.state_names, other.state_names),
+                       ("action", spec.action_names, other.action_names)):
+        if a != b:
+            raise EpisodeError(f"{what} channels {list(b)} differ from the policy's {list(a)}", file=where,
+                               field=what)
+
+
+def as_numpy(x: torch.Tensor) -> np.ndarray:
+    """float32 numpy copy of a tensor."""
+    return x.detach().float().cpu().numpy().astype(np.float32)

@@ -1,0 +1,178 @@
+"""One training stage (``ppt`` or ``post_train``) with accelerate, checkpoints, resume and loss curves.
+
+The same call runs on one CPU, one GPU or many (``accelerate launch`` / torchrun set up the processes;
+each takes ``batch_size`` samples per step). Layout of ``output_dir``::
+
+    checkpoint/        final policy (model.safetensors + policy.json), loadable by ``load``
+    last/              latest resumable state (policy files + train_state.pt)
+    loss.csv, loss.png loss curve (step, loss averaged over ``log_every`` steps, learning rate)
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import shutil
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import torch
+
+from trajbooster.core import progress
+from trajbooster.core.types import TrainReport
+from trajbooster_gr00t import checkpoint
+from trajbooster_gr00t.augment import ImageTransform
+from trajbooster_gr00t.config import StageConfig
+from trajbooster_gr00t.data import ChunkDataset, DataSpec, open_lerobot, read_spec
+from trajbooster_gr00t.plots import plot_loss
+
+if TYPE_CHECKING:
+    from trajbooster_gr00t.backend import Gr00tFlowPolicy
+
+log = logging.getLogger(__name__)
+STAGES = ("ppt", "post_train")
+
+
+def lr_factor(step: int, total: int, warmup_ratio: float, min_ratio: float) -> float:
+    """Linear warm-up then cosine decay from 1 to ``min_ratio`` (multiplier of the peak lr)."""
+    warm = int(warmup_ratio * total)
+    if step < warm:
+        return (step + 1) / warm
+    progress_ = (step - warm) / max(1, total - warm)
+    return min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress_)))
+
+
+def _loader(ds: ChunkDataset, cfg: StageConfig, seed: int) -> torch.utils.data.DataLoader:
+    gen = torch.Generator().manual_seed(seed)
+    return torch.utils.data.DataLoader(ds, batch_size=cfg.batch_size, shuffle=True, drop_last=len(ds) >= cfg.batch_size,
+                                       num_workers=cfg.num_workers, generator=gen,
+                                       persistent_workers=cfg.num_workers > 0)
+
+
+def _batches(loader, start_epoch: int):
+    epoch = start_epoch
+    while True:
+        loader.generator.manual_seed(hash((loader.generator.initial_seed(), epoch)) & 0x7FFFFFFF)
+        yield from loader
+        epoch += 1
+
+
+def _save(policy: Gr00tFlowPolicy, model, path: Path) -> None:
+    checkpoint.write(path, model, {"config": policy.config.model_dump(mode="json"), "spec": policy.spec.to_json()})
+
+
+def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_dir: Path,
+              init_from: Path | None) -> TrainReport:
+    """Train ``policy`` in place for one stage; see the module docstring for what is written.
+
+    Args:
+        policy: The backend (its config holds the stage settings).
+        dataset_root: LeRobot v3 dataset.
+        stage: ``"ppt"`` or ``"post_train"``.
+        output_dir: Output folder; a ``last/`` state there is resumed.
+        init_from: Checkpoint whose weights start the stage (ignored when resuming).
+    """
+    from accelerate import Accelerator
+
+    if stage not in STAGES:
+        raise ValueError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
+    cfg: StageConfig = getattr(policy.config, stage)
+    pc = policy.config
+    spec: DataSpec = read_spec(dataset_root, pc.cameras)
+    last = output_dir / "last"
+    resume = (last / checkpoint.TRAIN_STATE).is_file()
+    if resume:
+        policy.load(last)
+        log.info("resuming %s from %s", stage, last)
+    elif init_from is not None:
+        policy.load(init_from)
+        log.info("%s starts from %s", stage, init_from)
+    elif stage == "post_train":
+        log.warning("post_train without init_from: training from scratch (the no-PPT baseline)")
+    policy.setup(spec)  # statistics of the dataset being trained on
+    model = policy.model
+    frozen = model.freeze(cfg.freeze)
+    params = [p for p in model.parameters() if p.requires_grad]
+    if not params:
+        raise ValueError(f"{stage}.freeze {list(cfg.freeze)} leaves no trainable parameters")
+    opt = torch.optim.AdamW(params, lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: lr_factor(s, cfg.steps, cfg.warmup_ratio, cfg.min_lr_ratio))
+    step = 0
+    if resume:
+        state = checkpoint.read_train_state(last)
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        step = int(state["step"])
+        torch.set_rng_state(state["rng"])
+    else:
+        torch.manual_seed(pc.seed)
+
+    acc = Accelerator(cpu=policy.device.type == "cpu", mixed_precision=pc.mixed_precision)
+    lr_ds = open_lerobot(dataset_root, pc.action_horizon, spec.fps, cfg.episodes)
+    ds = ChunkDataset(lr_ds, pc.cameras, ImageTransform(pc.image_size, train=cfg.augment))
+    loader = _loader(ds, cfg, pc.seed + acc.process_index)
+    model, opt, sched = acc.prepare(model, opt, sched)
+    policy.device = acc.device
+    output_dir.mkdir(parents=True, exist_ok=True)
+    csv_path, png_path = output_dir / "loss.csv", output_dir / "loss.png"
+    if not resume or not csv_path.exists():
+        csv_path.write_text("step,loss,lr\n")
+    start_step, window, last_loss = step, [], float("nan")
+    t0, seen = time.perf_counter(), 0
+    batches = _batches(loader, start_epoch=step // max(1, len(loader)))
+    with progress.task(f"gr00t {stage}", total=cfg.steps) as bar:
+        bar.advance(step)
+        while step < cfg.steps:
+            batch = next(batches)
+            model.train()
+            for m in frozen:
+                m.eval()
+            state_n = policy.norm_state(batch["state"].to(acc.device))
+            action_n, mask = policy.norm_action(batch["action"].to(acc.device), batch["action_is_pad"].to(acc.device))
+            images = batch["images"].to(acc.device)
+            with acc.autocast():
+                loss = model(images, list(batch["task"]), state_n, action_n, mask, policy.embodiment(len(batch["task"])))
+            opt.zero_grad(set_to_none=True)
+            acc.backward(loss)
+            if cfg.grad_clip is not None:
+                acc.clip_grad_norm_(params, cfg.grad_clip)
+            opt.step()
+            sched.step()
+            step += 1
+            seen += len(batch["task"]) * acc.num_processes
+            window.append(float(loss.detach()))
+            bar.advance(1, loss=round(window[-1], 4))
+            if step % cfg.log_every == 0 or step == cfg.steps:
+                last_loss = sum(window) / len(window)
+                if acc.is_main_process:
+                    with csv_path.open("a", newline="") as f:
+                        csv.writer(f).writerow([step, f"{last_loss:.6g}", f"{sched.get_last_lr()[0]:.6g}"])
+                window = []
+            if acc.is_main_process and (step == cfg.steps or (cfg.save_every and step % cfg.save_every == 0)):
+                unwrapped = acc.unwrap_model(model)
+                _save(policy, unwrapped, last)
+                checkpoint.write_train_state(last, {"optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                                                    "step": step, "rng": torch.get_rng_state()})
+    elapsed = time.perf_counter() - t0
+    acc.wait_for_everyone()
+    policy.model = acc.unwrap_model(model)
+    final = output_dir / "checkpoint"
+    if acc.is_main_process:
+        if final.exists():
+            shutil.rmtree(final)
+        _save(policy, policy.model, final)
+        plot_loss(csv_path, png_path, title=f"gr00t_flow {stage}")
+    if math.isnan(last_loss):
+        last_loss = _last_logged(csv_path)
+    ran = step - start_step
+    metrics = {"samples_per_s": seen / elapsed if ran else 0.0, "seconds": elapsed, "total_steps": float(step)}
+    return TrainReport(checkpoint=str(final), steps=ran, final_loss=last_loss, metrics=metrics,
+                       artifacts={"loss_csv": str(csv_path), "loss_png": str(png_path), "resume_state": str(last)})
+
+
+def _last_logged(csv_path: Path) -> float:
+    rows = csv_path.read_text().strip().splitlines()[1:]
+    return float(rows[-1].split(",")[1]) if rows else float("nan")
