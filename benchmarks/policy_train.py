@@ -43,7 +43,7 @@ def main() -> dict:
     ap.add_argument("--lr", type=float, default=2e-3)
     ap.add_argument("--preset", default="tiny", choices=["tiny", "n1_5"])
     ap.add_argument("--image", type=int, nargs=2, default=(32, 32), help="backbone image size (H, W)")
-    ap.add_argument("--threads", type=int, default=0, help="torch threads (0: torch default)")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (0: torch default; 1 is fastest on a shared machine)")
     ap.add_argument("--workers", type=int, default=0, help="DataLoader workers")
     ap.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     ap.add_argument("--out", type=Path, default=RESULTS)

@@ -9,6 +9,17 @@ import pytest
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _one_thread():
+    """One torch thread: on a shared 2-core machine more threads make the tiny model far slower."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.fixture(scope="session")
 def triplet_dataset(tmp_path_factory):
     """8 episodes x 40 frames, 32 x 48 video, two tasks; episodes 6 and 7 are held out in tests."""

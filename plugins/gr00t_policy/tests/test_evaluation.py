@@ -19,7 +19,9 @@ def test_dtw_is_zero_for_identical_and_tolerates_time_shift():
     shifted = np.concatenate([a[:1].repeat(5, 0), a[:-5]])
     euclid = np.linalg.norm(shifted - a, axis=1).mean()
     assert dtw_distance(shifted, a) < 0.3 * euclid
-    assert dtw_distance(a + 0.5, a) == pytest.approx(0.5 * np.sqrt(2), rel=1e-6)
+    line = np.stack([t, np.zeros_like(t)], axis=1)
+    # an offset orthogonal to the motion cannot be warped away: every aligned pair is 0.5 apart
+    assert dtw_distance(line + [0.0, 0.5], line) == pytest.approx(0.5, rel=1e-6)
 
 
 def test_joint_columns_pick_arm_and_hand_groups():

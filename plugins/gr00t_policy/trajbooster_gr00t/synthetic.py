@@ -19,34 +19,54 @@ from trajbooster.core.types import TargetEpisode
 from trajbooster.testing.fixtures import synthetic_target_episode
 
 TASKS = ("pick up the cube", "place the cube on the shelf", "pass the water bottle")
-"""Instructions of the synthetic tasks; each shifts the base commands and hand motion differently."""
+"""Instructions of the synthetic tasks; each has its own motion rate and base velocity."""
 
 
 def synthetic_triplets(num_episodes: int, seed: int = 0, tasks: Sequence[int] = (0, 1), num_frames: int = 40,
-                       image_hw: tuple[int, int] = (32, 48)) -> list[TargetEpisode]:
-    """Target episodes whose actions depend on the state, the time and the task.
+                       image_hw: tuple[int, int] = (32, 48), fps: float = 30.0) -> list[TargetEpisode]:
+    """Target episodes whose action chunks are determined by the observation and the instruction.
 
-    Episode ``i`` gets task ``tasks[i % len(tasks)]`` of :data:`TASKS`; its base command block gets a
-    task-specific offset, so a policy must read the instruction to predict it.
+    Each episode follows a phase ``phi(t) = phi0 + w_k t`` with a task-specific rate ``w_k``; the state
+    (toy layout: 2 arm joints per arm, 1 hand joint per hand) holds ``sin``/``cos`` of the phase, so the
+    state fixes the phase and the instruction fixes the rate; the action is the next state plus base
+    commands ``(vx_k, 0, 0.2 sin phi, 0.7 + 0.02 cos phi)`` with a task-specific ``vx_k``. The camera shows
+    a bar whose position follows the phase over a task-coloured background.
 
     Args:
         num_episodes: How many episodes.
-        seed: Base seed (episode ``i`` uses ``seed * 1000 + i``).
-        tasks: Indices into :data:`TASKS`.
+        seed: Base seed (episode ``i`` draws its start phase and amplitude from ``seed * 1000 + i``).
+        tasks: Indices into :data:`TASKS`; episode ``i`` gets ``tasks[i % len(tasks)]``.
         num_frames: Frames per episode.
         image_hw: Camera frame size.
+        fps: Frame rate (Hz).
     """
+    from trajbooster.core.video import ArrayVideo
+
     out = []
+    h, w = image_hw
     for i in range(num_episodes):
         task = tasks[i % len(tasks)]
-        ep = synthetic_target_episode(seed * 1000 + i, num_frames=num_frames, image_hw=image_hw)
-        action = ep.action.copy()
-        base = ep.action_layout.slice("base")
-        action[:, base] += np.float32(0.3 * (task - 1))
-        t = ep.timestamps.astype(np.float32)
-        action[:, base.start] += np.float32(0.2) * np.sin((task + 1) * t)
-        out.append(dataclasses.replace(ep, action=action, instruction=TASKS[task], task_id=f"task_{task}",
-                                       episode_id=f"syn_{seed}_{i}"))
+        rng = np.random.default_rng(seed * 1000 + i)
+        ep = synthetic_target_episode(seed * 1000 + i, num_frames=num_frames, fps=fps, image_hw=image_hw)
+        t = np.arange(num_frames + 1) / fps
+        rate = 2 * np.pi * (0.4 + 0.35 * task)
+        phi = rng.uniform(0, 2 * np.pi) + rate * t
+        amp = 0.8 + 0.1 * rng.standard_normal()
+        full = np.stack([amp * np.sin(phi), amp * np.cos(phi), amp * np.sin(phi + np.pi / 3),
+                         amp * np.cos(phi + np.pi / 3), 0.5 + 0.5 * np.sin(phi), 0.5 + 0.5 * np.cos(phi)], axis=1)
+        state = full[:-1]
+        base = np.stack([np.full(num_frames, 0.1 + 0.15 * task), np.zeros(num_frames), 0.2 * np.sin(phi[:-1]),
+                         0.7 + 0.02 * np.cos(phi[:-1])], axis=1)
+        action = np.concatenate([full[1:], base], axis=1)
+        frames = np.empty((num_frames, h, w, 3), dtype=np.uint8)
+        frames[...] = np.array([60 + 80 * task, 90, 200 - 70 * task], dtype=np.uint8)
+        cols = ((0.5 + 0.45 * np.sin(phi[:-1])) * (w - 4)).astype(int)
+        for f, c in enumerate(cols):
+            frames[f, :, c:c + 4] = 255
+        out.append(dataclasses.replace(
+            ep, state=state.astype(np.float32), action=action.astype(np.float32), instruction=TASKS[task],
+            task_id=f"task_{task}", episode_id=f"syn_{seed}_{i}",
+            cameras={"head": ArrayVideo(frames, f"syn_{seed}_{i}_head")}))
     return out
 
 
