@@ -1,0 +1,29 @@
+"""Entry point of the ``trajbooster-unitree-g1`` distribution (group ``trajbooster``, name ``unitree_g1``)."""
+
+from __future__ import annotations
+
+from trajbooster.core.hookspecs import hookimpl
+from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
+from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
+from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
+from trajbooster_g1.workers.base import WorkerBase
+from trajbooster_g1.workers.policy_file import PolicyFileWorker, PolicyFileWorkerConfig
+
+
+@hookimpl
+def trajbooster_register(registry) -> None:
+    """Declare the ``g1.worker`` / ``g1.arm_ik`` kinds and register the plugin's components."""
+    registry.add_kind("g1.worker", WorkerBase, "G1 lower-body worker: (vx, vy, vyaw, h) -> 12 leg joint targets")
+    registry.add_kind("g1.arm_ik", ArmIKBase, "G1 arm policy: both wrist poses (pelvis frame) -> arm joints")
+    registry.add("g1.arm_ik", "dls", DlsArmIK, DlsArmIKConfig)
+    registry.add("ee_mapper", "dex3", Dex3Mapper, Dex3MapperConfig)
+    registry.add("kinematics", "g1", G1Kinematics, G1KinematicsConfig)
+    registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
+
+
+@hookimpl
+def trajbooster_cli(cli) -> None:
+    """Add ``trajbooster g1-render``."""
+    from trajbooster_g1.cli import g1_render
+
+    cli.add_command(g1_render)
