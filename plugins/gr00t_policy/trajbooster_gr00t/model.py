@@ -42,7 +42,24 @@ def build_head(preset: HeadPreset, action_horizon: int, num_inference_steps: int
 
     with _quiet():
         cfg = FlowmatchingActionHeadConfig(**head_config_kwargs(preset, action_horizon, num_inference_steps))
-        return FlowmatchingActionHead(cfg)
+        head = FlowmatchingActionHead(cfg)
+    rescale_category_linears(head)
+    return head
+
+
+def rescale_category_linears(head: nn.Module) -> None:
+    """Initialise the per-embodiment linear layers with std ``1 / sqrt(fan_in)``.
+
+    lerobot draws them with a fixed std of 0.02, which is about ``1 / sqrt(fan_in)`` at N1.5's widths
+    (1024-1536) but shrinks the signal ~6x per layer at the tiny preset's widths (32-128), so the state,
+    noisy action and decoder paths start near zero and training crawls. Biases stay zero.
+    """
+    from lerobot.policies.groot.action_head.flow_matching_action_head import CategorySpecificLinear
+
+    for mod in head.modules():
+        if isinstance(mod, CategorySpecificLinear):
+            with torch.no_grad():
+                mod.W.normal_(0.0, mod.W.shape[1] ** -0.5)
 
 
 def _batch(data: dict[str, torch.Tensor]):
