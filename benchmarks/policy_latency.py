@@ -2,7 +2,9 @@
 
 Measures ``predict()`` end to end (image preprocessing, backbone, 4 Euler steps of the DiT head,
 un-normalisation) after a warm-up, plus two baselines from the same run: the backbone alone and one DiT
-forward (one Euler step), so ``chunk / (backbone + 4 * step)`` shows the per-chunk overhead.
+forward (one Euler step), so ``chunk / (backbone + 4 * step)`` shows the per-chunk overhead. Both wall
+time and the thread's CPU time are recorded: on a shared machine the wall time includes waiting for a
+core (the 1-minute load average is stored alongside).
 
 Usage::
 
@@ -38,16 +40,19 @@ def _spec(state_dim: int, action_dim: int):
                     {"all": (0, action_dim)}, mm(state_dim), mm(action_dim), 20.0)
 
 
-def _times(fn, n: int, warmup: int) -> np.ndarray:
+def _times(fn, n: int, warmup: int, cpu: list | None = None) -> np.ndarray:
+    """Wall-clock ms of ``n`` calls after ``warmup``; appends this thread's CPU ms per call to ``cpu``."""
     for _ in range(warmup):
         fn()
     out = np.empty(n)
     for i in range(n):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         fn()
         if torch.cuda.is_available():
             torch.cuda.synchronize()
         out[i] = (time.perf_counter() - t) * 1e3
+        if cpu is not None:
+            cpu.append((time.thread_time() - c) * 1e3)
     return out
 
 
@@ -75,7 +80,9 @@ def main() -> dict:
     obs = {"observation.state": rng.uniform(-1, 1, (b, args.state_dim)).astype(np.float32),
            "observation.images.ego_view": rng.integers(0, 255, (b, *args.image, 3), dtype=np.uint8),
            "task": ["pick up the red cup and place it on the plate"] * b}
-    chunk = _times(lambda: pol.predict(obs, seed=0), args.chunks, args.warmup)
+    load_before = os.getloadavg()[0]
+    chunk_cpu: list[float] = []
+    chunk = _times(lambda: pol.predict(obs, seed=0), args.chunks, args.warmup, chunk_cpu)
 
     model = pol.model.eval()
     images = pol.images_from_observation(obs, b)
@@ -101,20 +108,27 @@ def main() -> dict:
     res = {
         "chunk_ms_p50": float(np.percentile(chunk, 50)),
         "chunk_ms_p95": float(np.percentile(chunk, 95)),
+        "chunk_cpu_ms_p50": float(np.percentile(chunk_cpu, 50)),
+        "chunk_cpu_ms_p95": float(np.percentile(chunk_cpu, 95)),
         "backbone_ms_p50": float(np.percentile(vl_ms, 50)),
         "head_step_ms_p50": float(np.percentile(step_ms, 50)),
         "overhead_ratio": float(np.percentile(chunk, 50) / (np.percentile(vl_ms, 50)
                                                            + pol.config.num_inference_steps * np.percentile(step_ms, 50))),
         "parameters": float(params),
+        "load_average_1min": float(max(load_before, os.getloadavg()[0])),
+        "cpu_count": float(os.cpu_count() or 0),
         "preset": args.preset, "batch": b, "threads": args.threads, "device": args.device,
         "denoising_steps": pol.config.num_inference_steps, "horizon": pol.action_horizon, "chunks": args.chunks,
         "image_hw": list(args.image),
     }
     print(f"{'metric':<20}{'value':>12}")
-    for k in ("chunk_ms_p50", "chunk_ms_p95", "backbone_ms_p50", "head_step_ms_p50", "overhead_ratio", "parameters"):
+    for k in ("chunk_ms_p50", "chunk_ms_p95", "chunk_cpu_ms_p50", "chunk_cpu_ms_p95", "backbone_ms_p50",
+              "head_step_ms_p50", "overhead_ratio", "parameters", "load_average_1min"):
         print(f"{k:<20}{res[k]:>12.3f}")
     print(f"preset {args.preset}, batch {b}, {args.threads} thread(s), {args.device}, "
-          f"{pol.config.num_inference_steps} Euler steps, horizon {pol.action_horizon}; target p50 <= 20 ms")
+          f"{pol.config.num_inference_steps} Euler steps, horizon {pol.action_horizon}; target p50 <= 20 ms. "
+          f"chunk_ms is wall clock; chunk_cpu_ms is this thread's CPU time, which excludes waiting for a core "
+          f"when the machine is shared (1-min load {res['load_average_1min']:.1f} on {os.cpu_count()} cores)")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(res, indent=2))
     return res

@@ -39,6 +39,7 @@ class StageConfig(BaseModel):
     freeze: tuple[str, ...] = Field((), description=f"parts kept fixed; any of {', '.join(FREEZABLE)}")
     augment: bool = Field(True, description="crop 0.95 + resize + colour jitter on training images")
     episodes: tuple[int, ...] | None = Field(None, description="train on these episode indices only")
+    cache: bool = Field(False, description="keep decoded samples in RAM after the first epoch (small datasets)")
 
     @field_validator("freeze")
     @classmethod

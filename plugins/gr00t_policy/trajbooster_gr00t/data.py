@@ -152,24 +152,43 @@ class ChunkDataset(torch.utils.data.Dataset):
         lerobot_ds: From :func:`open_lerobot`.
         cameras: Camera suffixes, in order.
         transform: Image preprocessing (random for training).
+        cache: Keep decoded samples in memory (uint8 frames) so later epochs skip video decoding; for
+            datasets that fit in RAM. Each DataLoader worker holds its own cache.
     """
 
-    def __init__(self, lerobot_ds, cameras: Sequence[str], transform: ImageTransform):
+    def __init__(self, lerobot_ds, cameras: Sequence[str], transform: ImageTransform, cache: bool = False):
         self.ds, self.cameras, self.transform = lerobot_ds, tuple(cameras), transform
+        self._cache: dict[int, dict[str, Any]] | None = {} if cache else None
 
     def __len__(self) -> int:
         return len(self.ds)
 
-    def __getitem__(self, i: int) -> dict[str, Any]:
+    def _raw(self, i: int) -> dict[str, Any]:
+        if self._cache is not None and i in self._cache:
+            return self._cache[i]
         item = self.ds[i]
+        if self._cache is not None:
+            item = dict(item)
+            for c in self.cameras:
+                item[image_key(c)] = (item[image_key(c)] * 255).round().to(torch.uint8)
+            self._cache[i] = item
+        return item
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        item = self._raw(i)
         where = {"episode": str(int(item["episode_index"])), "file": str(self.ds.root)}
         for key in (STATE_KEY, ACTION_KEY):
             if not torch.isfinite(item[key]).all():
                 raise EpisodeError(f"non-finite values at frame {int(item['frame_index'])}", field=key, **where)
-        images = torch.stack([self.transform(item[image_key(c)].float()) for c in self.cameras])
+        images = torch.stack([self.transform(_unit(item[image_key(c)])) for c in self.cameras])
         return {"images": images, "task": item["task"], "state": item[STATE_KEY].float(),
                 "action": item[ACTION_KEY].float(), "action_is_pad": item["action_is_pad"],
                 "episode_index": item["episode_index"], "frame_index": item["frame_index"]}
+
+
+def _unit(img: torch.Tensor) -> torch.Tensor:
+    """``(3, H, W)`` float in ``[0, 1]`` from LeRobot's float frames or cached uint8 ones."""
+    return img.float() / 255.0 if img.dtype == torch.uint8 else img.float()
 
 
 def check_dims(spec: DataSpec, other: DataSpec, where: str) -> None:

@@ -130,7 +130,7 @@ class FlowPolicyModel(nn.Module):
                          "action_mask": action_mask, "embodiment_id": embodiment_id})
         return self.head(vl, inputs)["loss"]
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def sample(self, images: torch.Tensor, texts: list[str], state: torch.Tensor, embodiment_id: torch.Tensor,
                seed: int | None = None) -> torch.Tensor:
         """``(B, horizon, 32)`` normalised action chunks by forward-Euler integration from noise.

@@ -112,7 +112,7 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
 
     acc = Accelerator(cpu=policy.device.type == "cpu", mixed_precision=pc.mixed_precision)
     lr_ds = open_lerobot(dataset_root, pc.action_horizon, spec.fps, cfg.episodes)
-    ds = ChunkDataset(lr_ds, pc.cameras, ImageTransform(pc.image_size, train=cfg.augment))
+    ds = ChunkDataset(lr_ds, pc.cameras, ImageTransform(pc.image_size, train=cfg.augment), cache=cfg.cache)
     loader = _loader(ds, cfg, pc.seed + acc.process_index)
     model, opt, sched = acc.prepare(model, opt, sched)
     policy.device = acc.device
