@@ -38,13 +38,14 @@ def main() -> dict:
     ap.add_argument("--dataset", type=Path, default=None, help="LeRobot v3 dataset (default: a synthetic one)")
     ap.add_argument("--episodes", type=int, default=12, help="synthetic episodes to write")
     ap.add_argument("--heldout", type=float, default=0.25, help="fraction of episodes held out")
-    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--lr", type=float, default=2e-3)
     ap.add_argument("--preset", default="tiny", choices=["tiny", "n1_5"])
     ap.add_argument("--image", type=int, nargs=2, default=(32, 32), help="backbone image size (H, W)")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (0: torch default; 1 is fastest on a shared machine)")
     ap.add_argument("--workers", type=int, default=0, help="DataLoader workers")
+    ap.add_argument("--no-cache", action="store_true", help="decode video every epoch (for datasets beyond RAM)")
     ap.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args()
@@ -67,7 +68,7 @@ def main() -> dict:
     cfg = {"type": "gr00t_flow", "preset": args.preset, "device": args.device, "image_size": list(args.image),
            "eval_stride": 2,
            "ppt": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr, "log_every": 25,
-                   "episodes": train_eps, "num_workers": args.workers}}
+                   "episodes": train_eps, "num_workers": args.workers, "cache": not args.no_cache}}
     pol = get_registry().create("policy", cfg)
     rep = pol.train(root, stage="ppt", output_dir=work / "ppt")
     t = time.perf_counter()

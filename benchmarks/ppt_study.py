@@ -90,6 +90,7 @@ def main() -> dict:
     ap.add_argument("--preset", default="tiny", choices=["tiny", "n1_5"])
     ap.add_argument("--image", type=int, nargs=2, default=(32, 32))
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--no-cache", action="store_true", help="decode video every epoch (for datasets beyond RAM)")
     ap.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     ap.add_argument("--work", type=Path, default=None, help="output folder (default: a temporary one)")
     ap.add_argument("--out", type=Path, default=RESULTS)
@@ -120,7 +121,7 @@ def main() -> dict:
         sys.exit(f"ppt_study: {post_root} has too few episodes per seen task to hold any out")
 
     def cfg(post_steps: int) -> dict:
-        stage = {"batch_size": args.batch, "log_every": 25}
+        stage = {"batch_size": args.batch, "log_every": 25, "cache": not args.no_cache}
         return {"type": "gr00t_flow", "preset": args.preset, "device": args.device, "image_size": list(args.image),
                 "eval_stride": 2, "ppt": {**stage, "steps": args.ppt_steps, "lr": 2e-3},
                 "post_train": {**stage, "steps": post_steps, "lr": 1e-3, "episodes": train_eps}}
