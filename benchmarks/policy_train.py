@@ -53,10 +53,9 @@ def main() -> dict:
 
     if args.threads:
         torch.set_num_threads(args.threads)
+    from trajbooster.core.plugins import get_registry
     from trajbooster_gr00t.data import num_episodes
     from trajbooster_gr00t.synthetic import synthetic_triplets, write_dataset
-
-    from trajbooster.core.plugins import get_registry
 
     work = Path(tempfile.mkdtemp(prefix="gr00t_bench_"))
     root = args.dataset

@@ -112,6 +112,10 @@ def main() -> dict:
 
     post_tasks, ppt_tasks = episode_tasks(post_root), set(episode_tasks(ppt_root).values())
     candidates = sorted(set(post_tasks.values()) & ppt_tasks)
+    if args.synthetic and args.zero_shot_task is None:
+        from trajbooster_gr00t.synthetic import TASKS
+
+        args.zero_shot_task = TASKS[2]  # "pass the water bottle", after the paper's zero-shot task
     zero_shot = args.zero_shot_task or (candidates[-1] if len(candidates) > 1 else None)
     if zero_shot is None or zero_shot not in ppt_tasks or zero_shot not in post_tasks.values():
         sys.exit(f"ppt_study: the zero-shot task must be in both datasets and leave another task to post-train on; "

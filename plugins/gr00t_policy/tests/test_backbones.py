@@ -1,9 +1,9 @@
 import pytest
 import torch
-from trajbooster_gr00t.backbones.base import BackboneUnavailableError
-from trajbooster_gr00t.backbones.small import encode_bytes
 
 from trajbooster.core.plugins import get_registry
+from trajbooster_gr00t.backbones.base import BackboneUnavailableError
+from trajbooster_gr00t.backbones.small import encode_bytes
 
 
 def test_small_backbone_tokens():

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from conftest import make_policy
+
 from trajbooster_gr00t.cli import evaluate_command, parse_episodes
 from trajbooster_gr00t.evaluation import dtw_distance, joint_columns
 

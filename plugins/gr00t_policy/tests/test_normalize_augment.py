@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 import torch
+
 from trajbooster_gr00t.augment import ImageTransform, color_jitter
 from trajbooster_gr00t.normalize import MinMax, pad_last
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 from conftest import make_policy
-from trajbooster_gr00t.checkpoint import read_meta
 
 from trajbooster.core.errors import EpisodeError
+from trajbooster_gr00t.checkpoint import read_meta
 
 
 def observation(batch: int = 2, state_dim: int = 6, hw=(32, 48), seed: int = 0):
