@@ -31,7 +31,7 @@ def test_eagle_missing_weights_names_folder_and_package(tmp_path):
     msg = str(info.value)
     assert str(folder) in msg and "does not exist" in msg
     assert "flash-attn" in msg  # flash-attn is not installed on the CPU test machines
-    assert "eagle_processor" in msg
+    assert "eagle2hg-processor-groot-n1p5" in msg  # lerobot's Eagle asset folder
 
 
 def test_eagle_check_config_lists_each_problem(tmp_path):
@@ -41,7 +41,7 @@ def test_eagle_check_config_lists_each_problem(tmp_path):
     cfg = get_registry().parse_config("gr00t.backbone", {"type": "eagle", "weights_dir": str(folder)})
     problems = dict(get_registry().get("gr00t.backbone", "eagle").cls.check_config(cfg))
     assert "no *.safetensors weights" in problems["weights_dir"]
-    assert "vocab.json" in problems["processor_dir"]
+    assert "vocab.json" in problems["(processor assets)"]
 
 
 def test_policy_validate_reports_backbone_problems(tmp_path):

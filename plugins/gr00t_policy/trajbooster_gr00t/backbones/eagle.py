@@ -4,7 +4,8 @@ Needs (and never downloads):
 
 * a local folder ``weights_dir`` holding a GR00T N1.5 checkpoint (``config.json`` and
   ``*.safetensors``, e.g. a copy of ``nvidia/GR00T-N1.5-3B``);
-* the Eagle processor assets (tokenizer ``vocab.json``, ``merges.txt``, ... ) in ``processor_dir``;
+* the Eagle processor assets (``config.json``, tokenizer ``vocab.json``, ``merges.txt``, ...) where
+  lerobot's Eagle backbone reads them, ``$HF_LEROBOT_HOME/lerobot/eagle2hg-processor-groot-n1p5``;
 * the packages ``flash-attn`` and ``dm-tree`` (``pip install 'trajbooster-gr00t[eagle]'``).
 
 When any of these is missing, :meth:`EagleBackbone.build` (and ``trajbooster validate``) fail with a
@@ -27,9 +28,10 @@ from trajbooster_gr00t.backbones.base import Backbone, BackboneUnavailableError,
 
 EAGLE_DIM = 2048
 """Width of the Eagle 2.5 LLM hidden states used as VL tokens."""
-PROCESSOR_FILES = ("vocab.json", "merges.txt", "tokenizer_config.json", "processor_config.json",
+PROCESSOR_FILES = ("config.json", "vocab.json", "merges.txt", "tokenizer_config.json", "processor_config.json",
                    "preprocessor_config.json")
 PACKAGES = {"flash_attn": "flash-attn", "tree": "dm-tree"}
+EAGLE_ASSETS_REPO = "lerobot/eagle2hg-processor-groot-n1p5"
 INSTALL_HINT = "pip install 'trajbooster-gr00t[eagle]' (flash-attn needs --no-build-isolation and CUDA)"
 
 
@@ -39,16 +41,16 @@ class EagleBackboneConfig(ComponentConfig):
     type: Literal["eagle"] = "eagle"
     weights_dir: Path = Field(Path("models/GR00T-N1.5-3B"),
                               description="local folder with the GR00T N1.5 checkpoint (config.json, *.safetensors)")
-    processor_dir: Path | None = Field(
-        None, description="Eagle processor/tokenizer assets; default: <weights_dir>/eagle_processor")
     tune_llm: bool = False
     tune_visual: bool = False
     select_layer: int = Field(12, description="LLM layer whose hidden states are the VL tokens")
 
     @property
     def resolved_processor_dir(self) -> Path:
-        """``processor_dir`` or its default."""
-        return self.processor_dir if self.processor_dir is not None else self.weights_dir / "eagle_processor"
+        """Where lerobot's Eagle backbone reads the processor assets (set by ``HF_LEROBOT_HOME``)."""
+        from lerobot.utils.constants import HF_LEROBOT_HOME
+
+        return HF_LEROBOT_HOME / EAGLE_ASSETS_REPO
 
 
 def missing_requirements(cfg: EagleBackboneConfig) -> list[tuple[str, str]]:
@@ -67,7 +69,8 @@ def missing_requirements(cfg: EagleBackboneConfig) -> list[tuple[str, str]]:
     pdir = cfg.resolved_processor_dir
     absent = [f for f in PROCESSOR_FILES if not (pdir / f).is_file()]
     if absent:
-        problems.append(("processor_dir", f"Eagle processor folder {pdir} lacks {', '.join(absent)}"))
+        problems.append(("(processor assets)", f"Eagle processor folder {pdir} lacks {', '.join(absent)} (copy the "
+                                          f"files of {EAGLE_ASSETS_REPO} there; nothing is downloaded)"))
     for module, dist in PACKAGES.items():
         if importlib.util.find_spec(module) is None:
             problems.append(("(packages)", f"package {dist!r} (module {module}) is not installed: {INSTALL_HINT}"))
@@ -83,7 +86,8 @@ class EagleVLModule(VLModule):
         from transformers import AutoProcessor
 
         with contextlib.redirect_stdout(io.StringIO()):
-            full = GR00TN15.from_pretrained(str(cfg.weights_dir), tune_llm=cfg.tune_llm,
+            # an absolute path is never mistaken for a hub repo id, so nothing is fetched
+            full = GR00TN15.from_pretrained(str(cfg.weights_dir.resolve()), tune_llm=cfg.tune_llm,
                                             tune_visual=cfg.tune_visual, local_files_only=True)
         self.eagle = full.backbone
         self.vision = torch.nn.ModuleList([self.eagle.eagle_model.vision_model, self.eagle.eagle_model.mlp1])
