@@ -6,6 +6,8 @@ from trajbooster.core.hookspecs import hookimpl
 from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
 from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
+from trajbooster_g1.managers import ManagerBase, PlannerManager, PlannerManagerConfig
+from trajbooster_g1.retarget import G1HierarchicalConfig, G1HierarchicalRetarget
 from trajbooster_g1.workers.base import WorkerBase
 from trajbooster_g1.workers.policy_file import PolicyFileWorker, PolicyFileWorkerConfig
 
@@ -19,3 +21,7 @@ def trajbooster_register(registry) -> None:
     registry.add("ee_mapper", "dex3", Dex3Mapper, Dex3MapperConfig)
     registry.add("kinematics", "g1", G1Kinematics, G1KinematicsConfig)
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
+    # hierarchical retargeting (branch g1-retarget)
+    registry.add_kind("g1.manager", ManagerBase, "G1 manager: wrist references + body state -> (vx, vy, vyaw, h)")
+    registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
+    registry.add("retarget", "g1_hierarchical", G1HierarchicalRetarget, G1HierarchicalConfig)

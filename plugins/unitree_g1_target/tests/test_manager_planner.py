@@ -1,0 +1,83 @@
+"""The planner manager: stays put for reachable targets, squats for low ones, walks and turns for far ones."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from trajbooster_g1.managers import PlannerManager, PlannerManagerConfig
+from trajbooster_g1.managers.base import heading
+from trajbooster_g1.retarget.reference import Reference, yaw_quat
+from trajbooster_g1.sim import VecSim
+from trajbooster_g1.workers.base import CommandLimits
+
+LIMITS = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+HOME = np.array([[0.30, 0.15, 0.86], [0.30, -0.15, 0.86]])
+
+
+def _ref(pos: np.ndarray, yaw: np.ndarray | None = None) -> Reference:
+    k = pos.shape[0]
+    q = np.repeat(yaw_quat(np.zeros(k) if yaw is None else yaw)[:, None], 2, 1)
+    return Reference(dt=0.02, pos=pos, quat=q, hands=np.zeros((k, 0)), hand_names=(), traj_start=0,
+                     source_times=np.arange(k) * 0.02)
+
+
+def _ramp(delta: np.ndarray, k: int = 300) -> np.ndarray:
+    s = np.clip(np.linspace(-0.2, 1.2, k), 0, 1)[:, None, None]
+    return HOME[None] + s * delta
+
+
+@pytest.fixture(scope="module")
+def obs():
+    return VecSim(1).observe()
+
+
+def _plan(obs, pos, yaw=None, **cfg):
+    m = PlannerManager(PlannerManagerConfig(**cfg))
+    m.reset(1, [0], [_ref(pos, yaw)], obs, LIMITS)
+    return m, m.plans[0]
+
+
+def test_reachable_targets_keep_the_base_still(obs):
+    _, plan = _plan(obs, _ramp(np.array([0.08, 0.0, 0.05])))
+    np.testing.assert_allclose(plan[:, :3], 0.0, atol=1e-9)
+    np.testing.assert_allclose(plan[:, 3], LIMITS.height[1])
+
+
+def test_low_targets_squat_by_what_the_arms_cannot_cover(obs):
+    _, plan = _plan(obs, _ramp(np.array([0.0, 0.0, -0.5])), smooth_s=0.0)
+    cfg = PlannerManagerConfig()
+    expect = 0.36 - cfg.comfort_dz + cfg.height_band
+    assert plan[-1, 3] == pytest.approx(expect)
+    assert np.all(np.diff(plan[:, 3]) <= 1e-12)
+
+
+def test_far_targets_walk_the_base_with_a_leash(obs):
+    m, plan = _plan(obs, _ramp(np.array([1.0, 0.0, 0.0])), smooth_s=0.0)
+    cfg = m.config
+    assert plan[-1, 0] == pytest.approx(HOME[0, 0] + 1.0 - cfg.comfort_x - cfg.reach_band)
+    assert np.abs(plan[:, 1]).max() < 1e-9
+    cmd = m.act(np.array([150]), obs)
+    assert cmd[0, 0] > 0.1 and abs(cmd[0, 1]) < 1e-6
+
+
+def test_turned_hands_turn_the_heading(obs):
+    k = 300
+    yaw = np.clip(np.linspace(-0.2, 1.2, k), 0, 1) * np.pi / 2
+    c, s = np.cos(yaw), np.sin(yaw)
+    pos = np.empty((k, 2, 3))
+    for h, side in enumerate((0.15, -0.15)):  # rotate the home wrists about the pelvis
+        pos[:, h] = np.c_[0.3 * c - side * s, 0.3 * s + side * c, np.full(k, 0.86)]
+    m, plan = _plan(obs, pos, yaw, smooth_s=0.0)
+    assert plan[-1, 2] == pytest.approx(np.pi / 2 - m.config.yaw_band, abs=1e-6)
+    assert heading(obs.base_quat)[0] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_commands_are_clipped_and_rate_checked(obs):
+    m, _ = _plan(obs, _ramp(np.array([3.0, 0.0, 0.0]), k=60), smooth_s=0.0)
+    cmd = m.act(np.array([30]), obs)
+    assert LIMITS.vx[0] <= cmd[0, 0] <= LIMITS.vx[1]
+    assert m.decimation(0.02) == 5
+    with pytest.raises(ValueError, match="whole fraction"):
+        PlannerManager(PlannerManagerConfig(rate_hz=7.0)).decimation(0.02)
+    with pytest.raises(RuntimeError, match="reset"):
+        PlannerManager(PlannerManagerConfig()).act(np.array([0]), obs)

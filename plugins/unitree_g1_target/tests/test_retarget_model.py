@@ -1,0 +1,83 @@
+"""The g1_hierarchical retarget model on a welded pelvis: output layout, accuracy, validity, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_retarget_support import FIXED, registry
+from trajbooster_g1.robot import names
+
+from trajbooster.core.errors import EpisodeError
+from trajbooster.core.types import JointTrajectory
+
+
+@pytest.fixture(scope="module")
+def model():
+    return registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 2, "sim": FIXED,
+                                          "worker": {"type": "test_stand_still"}, "hold_s": 0.2, "blend_s": 0.3})
+
+
+def _hands(ep, value=0.0):
+    return JointTrajectory(names.HAND_JOINTS, np.full((ep.num_frames, 14), value))
+
+
+def test_contract_episode_is_tracked_at_the_source_rate(model):
+    ep = model.contract_episode()
+    out = model.retarget([ep], [_hands(ep, 0.1)], [3])[0]
+    assert out.ok and out.reason is None
+    np.testing.assert_array_equal(out.timestamps, ep.timestamps)
+    assert out.state.shape == (ep.num_frames, 47) and out.state.dtype == np.float32
+    assert out.action.shape == (ep.num_frames, 32) and out.action.dtype == np.float32
+    assert out.action_layout.group("base").names == ("vx", "vy", "vyaw", "height")
+    assert [g.name for g in out.state_layout.groups] == ["left_arm", "right_arm", "left_hand", "right_hand",
+                                                         "legs", "base_pose"]
+    np.testing.assert_allclose(out.ee_target_pos, ep.ee_pos, atol=1e-9)
+    assert out.pos_err.mean() < 0.01 and out.pos_err.max() < 0.02
+    assert np.rad2deg(out.rot_err.mean()) < 2.0
+    # achieved wrist = FK of the recorded state: pos_err is the distance to the target
+    np.testing.assert_allclose(out.pos_err, np.linalg.norm(out.ee_pos - out.ee_target_pos, axis=-1), atol=1e-12)
+    # hand targets reach the action and the (slow) Dex-3 servos start to follow
+    hand = out.action_layout.slice("left_hand")
+    np.testing.assert_allclose(out.action[-1, hand], 0.1, atol=1e-6)
+    pose = out.state[:, out.state_layout.slice("base_pose")]
+    np.testing.assert_allclose(pose[:, :3], [[0, 0, names.NOMINAL_PELVIS_HEIGHT]] * ep.num_frames, atol=1e-6)
+
+
+def test_batched_equals_alone_and_seeded(model):
+    ep = model.contract_episode()
+    ep2 = ep.replace(episode_id="other", ee_pos=ep.ee_pos + [0.02, 0.0, -0.02])
+    both = model.retarget([ep, ep2], [_hands(ep), _hands(ep2)], [5, 6])
+    alone = model.retarget([ep2], [_hands(ep2)], [6])[0]
+    assert [o.episode_id for o in both] == [ep.episode_id, "other"]
+    np.testing.assert_allclose(both[1].state, alone.state, atol=1e-6)
+    np.testing.assert_allclose(both[1].pos_err, alone.pos_err, atol=1e-9)
+
+
+def test_unreachable_target_is_invalid_with_a_reason(model):
+    ep = model.contract_episode()
+    far = ep.ee_pos.copy()
+    far[10:, 0] += [0.5, 0.3, 0.0]  # left wrist 58 cm away: beyond the arm, base welded
+    out = model.retarget([ep.replace(ee_pos=far)], [_hands(ep)], [1])[0]
+    assert not out.ok and not out.valid[-1] and out.valid[0]
+    assert "left wrist" in out.reason and ("target too far" in out.reason or "joint limits" in out.reason)
+
+
+def test_bad_episode_raises_naming_the_field(model):
+    ep = model.contract_episode()
+    bad = ep.ee_quat.copy()
+    bad[3, 1] = [2.0, 0, 0, 0]
+    with pytest.raises(EpisodeError) as err:
+        model.retarget([ep.replace(ee_quat=bad)], [_hands(ep)], [0])
+    assert err.value.field == "ee_quat" and err.value.episode == ep.episode_id
+    with pytest.raises(EpisodeError, match="hands"):
+        model.retarget([ep], [JointTrajectory(names.HAND_JOINTS, np.zeros((3, 14)))], [0])
+
+
+def test_config_defaults_and_registry():
+    from trajbooster_g1.retarget import G1HierarchicalConfig
+
+    cfg = registry().parse_config("retarget", {"type": "g1_hierarchical", "worker": {"type": "test_stand_still"}})
+    assert isinstance(cfg, G1HierarchicalConfig) and cfg.manager.type == "planner"
+    with pytest.raises(ValueError, match="known"):
+        registry().parse_config("retarget", {"type": "g1_hierarchical", "manager": {"type": "nope"},
+                                             "worker": {"type": "test_stand_still"}})

@@ -1,0 +1,113 @@
+"""The ``planner`` manager: an offline, privileged base planner over the whole reference.
+
+It sees every environment's full wrist reference at reset and plans a base path ``[x, y, yaw, h]`` on the
+control grid so both wrists stay in a comfortable region in front of the pelvis:
+
+* height: the pelvis stays at standing height while the lower wrist target is within ``height_band`` of the
+  comfortable wrist height ``h + comfort_dz``; below that it squats so the wrist sits ``height_band`` below
+  the comfortable height (clipped to the worker's height range);
+* heading: the normal of the line from the right to the left wrist target; the heading only follows it
+  once it is more than ``yaw_band`` away (a leash), so static tasks do not turn, and ignores directions
+  more than 2 rad away (crossed hands);
+* position: the wrist midpoint should sit ``comfort_x`` ahead of the pelvis; the pelvis only follows once
+  it is more than ``reach_band`` from that spot (a leash);
+* the leashed path is smoothed with a zero-phase Gaussian (``smooth_s``), which also starts motions before
+  they are needed, since the planner knows the future.
+
+Commands: ``v = R(yaw)^T db/dt (k + lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the heading
+frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+from scipy.ndimage import gaussian_filter1d
+
+from trajbooster_g1.managers.base import ManagerBase, ManagerConfigBase, heading, to_heading_frame, wrap_angle
+from trajbooster_g1.retarget.reference import Reference
+from trajbooster_g1.sim.observation import Observation
+
+
+class PlannerManagerConfig(ManagerConfigBase):
+    """Settings of the offline planner (lengths in m, angles in rad, times in s)."""
+
+    type: Literal["planner"] = "planner"
+    comfort_x: float = Field(0.30, description="comfortable forward distance of the wrist midpoint from the pelvis")
+    comfort_dz: float = Field(0.10, description="comfortable wrist height above the pelvis")
+    height_band: float = Field(0.12, ge=0, description="how far below the comfortable height the arms alone reach")
+    reach_band: float = Field(0.12, ge=0, description="horizontal leash of the pelvis to its comfortable spot")
+    yaw_band: float = Field(0.35, ge=0, description="heading leash")
+    smooth_s: float = Field(0.4, ge=0, description="Gaussian smoothing sigma of the plan")
+    lookahead_s: float = Field(0.3, ge=0, description="how far ahead velocity and height commands look")
+    kp_pos: float = Field(1.0, ge=0, description="position feedback gain (1/s)")
+    kp_yaw: float = Field(1.0, ge=0, description="heading feedback gain (1/s)")
+
+
+class PlannerManager(ManagerBase):
+    """Offline privileged planner: keeps both wrist targets reachable with a comfortable arm posture."""
+
+    def __init__(self, config: PlannerManagerConfig):
+        super().__init__(config)
+        self.plans: list[np.ndarray | None] = []
+        self.dt = 0.02
+
+    def _reset(self, num_envs: int, env_ids: list[int], obs: Observation) -> None:
+        if len(self.plans) != num_envs:
+            self.plans = [None] * num_envs
+        yaw0 = heading(obs.base_quat)
+        for i in env_ids:
+            self.plans[i] = self.plan(self.refs[i], obs.base_pos[i, :2], float(yaw0[i]))
+
+    def plan(self, ref: Reference, base_xy: np.ndarray, yaw0: float) -> np.ndarray:
+        """``(K, 4)`` base plan ``[x, y, yaw, h]`` for one reference, starting at the measured pelvis."""
+        c = self.config
+        self.dt = ref.dt
+        lo, hi = self.limits.height
+        stand = hi
+        pos = ref.pos
+        k_steps = pos.shape[0]
+        out = np.empty((k_steps, 4))
+        b = np.asarray(base_xy, float).copy()
+        yaw = yaw0
+        for k in range(k_steps):
+            side = pos[k, 0, :2] - pos[k, 1, :2]
+            if np.linalg.norm(side) > 1e-3:
+                yaw_des = np.arctan2(-side[0], side[1])
+                err = wrap_angle(yaw_des - yaw)
+                if c.yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
+                    yaw = yaw + err - np.sign(err) * c.yaw_band
+            fwd = np.array([np.cos(yaw), np.sin(yaw)])
+            spot = pos[k, :, :2].mean(0) - c.comfort_x * fwd
+            d = spot - b
+            dist = np.linalg.norm(d)
+            if dist > c.reach_band:
+                b = b + d * (1.0 - c.reach_band / dist)
+            z = pos[k, :, 2].min()
+            h = min(stand, z - c.comfort_dz + c.height_band)
+            out[k] = (b[0], b[1], yaw, np.clip(h, lo, hi))
+        if c.smooth_s > 0 and k_steps > 1:
+            out[:, 2] = np.unwrap(out[:, 2])
+            out = gaussian_filter1d(out, c.smooth_s / ref.dt, axis=0, mode="nearest")
+            out[:, 3] = np.clip(out[:, 3], lo, hi)
+        return out
+
+    def _act(self, step: np.ndarray, obs: Observation) -> np.ndarray:
+        c = self.config
+        n = obs.num_envs
+        cmd = np.empty((n, 4))
+        yaw_m = heading(obs.base_quat)
+        la = int(round(c.lookahead_s / self.dt))
+        for i in range(n):
+            p = self.plans[i]
+            k = min(int(step[i]), p.shape[0] - 1)
+            ka = min(k + la, p.shape[0] - 1)
+            k0, k1 = max(ka - 1, 0), min(ka + 1, p.shape[0] - 1)
+            vel = (p[k1] - p[k0]) / (max(k1 - k0, 1) * self.dt)
+            err_xy = p[k, :2] - obs.base_pos[i, :2]
+            v = to_heading_frame(vel[:2] + c.kp_pos * err_xy, yaw_m[i])
+            vyaw = vel[2] + c.kp_yaw * wrap_angle(p[k, 2] - yaw_m[i])
+            cmd[i] = (v[0], v[1], vyaw, p[ka, 3])
+        return cmd

@@ -1,0 +1,185 @@
+"""N environments of the hierarchical model: arm IK + worker in the vectorised G1 simulation.
+
+The manager is not part of the environment: callers (the retarget model, the trainer) run it at its own
+rate and pass the held command to :meth:`HierarchicalEnv.step`. Everything per environment stays per
+environment: one IK solver and output filter each (inside the arm IK component), worker state indexed by
+environment, one MjData and RNG each (inside :class:`~trajbooster_g1.sim.VecSim`).
+
+One control step of environment ``i`` at reference step ``k``:
+
+1. the worker turns the command into 12 leg targets (and feed-forward torques);
+2. the wrist targets of step ``k + 1`` (the pose to be reached at the end of this step) are expressed in
+   the measured pelvis frame and the arm IK turns them into 14 arm joint targets; the measured waist is
+   held fixed in the IK model;
+3. hand targets of step ``k + 1`` are set by name; arm and hand joints get a gravity / Coriolis
+   feed-forward torque from the environment's own MjData (``qfrc_bias``), optional;
+4. the simulation advances one control period; falls (pelvis low, tilt, torso contact) and wrists more
+   than ``terminate_distance`` from their targets end the environment's episode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from trajbooster.core.rotations import quat_multiply, quat_to_matrix
+from trajbooster_g1.ik.arm_ik import ArmIKBase
+from trajbooster_g1.retarget.reference import Reference
+from trajbooster_g1.robot import names
+from trajbooster_g1.sim import SimConfig, VecSim
+from trajbooster_g1.sim.observation import Observation
+from trajbooster_g1.workers.base import WorkerBase
+
+_CONJ = np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def world_to_pelvis(pos: np.ndarray, quat: np.ndarray, base_pos: np.ndarray, base_quat: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Express ``(N, 2, 3)`` / ``(N, 2, 4)`` world wrist poses in the pelvis frames ``(N, 3)`` / ``(N, 4)``."""
+    rot = quat_to_matrix(base_quat)
+    rel = np.einsum("nji,nhj->nhi", rot, pos - base_pos[:, None])
+    q = quat_multiply((base_quat * _CONJ)[:, None], quat)
+    return rel, q
+
+
+class HierarchicalEnv:
+    """Arm IK + worker + simulation for ``num_envs`` environments, each following its own reference.
+
+    Args:
+        num_envs: Number of environments ``N``.
+        sim_config: Simulation settings (control period, model options).
+        arm_ik: The arm policy (one solver per environment is created on reset).
+        worker: The lower-body worker.
+        gravity_compensation: Add ``qfrc_bias`` feed-forward torques to arm and hand joints.
+        terminate_distance: A wrist farther than this from its target ends the episode (m).
+
+    Attributes:
+        k: ``(N,)`` current reference step of each environment.
+        done: ``(N,)`` the episode ended (reference finished, fall or wrist too far).
+        fell: ``(N,)`` the episode ended by a fall.
+        end_reason: Per environment, why the episode ended early (None while running or when finished).
+        arm_target: ``(N, 14)`` arm joint targets sent last (``names.ARM_JOINTS`` order).
+        hand_target: ``(N, J)`` hand joint targets sent last.
+        command: ``(N, 4)`` command used last.
+    """
+
+    def __init__(self, num_envs: int, sim_config: SimConfig, arm_ik: ArmIKBase, worker: WorkerBase,
+                 gravity_compensation: bool = True, terminate_distance: float = 0.9):
+        self.sim = VecSim(num_envs, sim_config)
+        self.arm_ik, self.worker = arm_ik, worker
+        self.gravity_compensation = gravity_compensation
+        self.terminate_distance = terminate_distance
+        n = num_envs
+        self.refs: list[Reference | None] = [None] * n
+        self.k = np.zeros(n, np.int64)
+        self.done = np.ones(n, bool)
+        self.fell = np.zeros(n, bool)
+        self.end_reason: list[str | None] = [None] * n
+        self.arm_names = names.ARM_JOINTS
+        ik_names = tuple(arm_ik.joint_names)
+        missing = set(self.arm_names) - set(ik_names)
+        if missing:
+            raise ValueError(f"arm IK does not solve {sorted(missing)}")
+        self._ik_arm_cols = np.array([ik_names.index(j) for j in self.arm_names])
+        self._ik_names = ik_names
+        self._waist_fixed = [w for w in names.WAIST_JOINTS if w not in ik_names]
+        self.hand_names = names.HAND_JOINTS
+        self.arm_target = np.tile(names.default_pose(self.arm_names), (n, 1))
+        self.hand_target = np.zeros((n, len(self.hand_names)))
+        self.command = np.zeros((n, 4))
+        self._ff_joints = self.arm_names + self.hand_names
+        m = self.sim.model
+        self._ff_dofs = np.array([m.joint(j).dofadr[0] for j in self._ff_joints])
+        self.arm_ik.reset(n)
+        self.worker.reset(n)
+        self.obs = self.sim.observe()
+
+    @property
+    def num_envs(self) -> int:
+        """Number of environments."""
+        return self.sim.num_envs
+
+    @property
+    def dt(self) -> float:
+        """Control period (s)."""
+        return self.sim.dt
+
+    def reset(self, env_ids: Sequence[int], seeds: Sequence[int]) -> Observation:
+        """Reset environments (standing, at rest); call :meth:`begin` with their references next.
+
+        Returns:
+            The observation of all environments; the reset ones' wrist poses start their references.
+        """
+        ids = list(env_ids)
+        obs = self.sim.reset(seeds=list(seeds), env_ids=ids)
+        self.k[ids] = 0
+        self.done[ids] = False
+        self.fell[ids] = False
+        for i in ids:
+            self.refs[i] = None
+            self.end_reason[i] = None
+        self.arm_ik.reset(self.num_envs, ids, obs.q(self._ik_names)[ids])
+        self.worker.reset(self.num_envs, ids, obs)
+        self.arm_target[ids] = obs.q(self.arm_names)[ids]
+        self.hand_target[ids] = obs.q(self.hand_names)[ids]
+        self.command[ids] = (0.0, 0.0, 0.0, self.worker.command_limits.height[1])
+        self.obs = obs
+        return obs
+
+    def begin(self, env_ids: Sequence[int], refs: Sequence[Reference]) -> None:
+        """Give freshly reset environments their references."""
+        for i, r in zip(env_ids, refs, strict=True):
+            self.refs[i] = r
+
+    def targets(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World wrist targets ``(N, 2, 3)``, ``(N, 2, 4)`` and hand targets ``(N, J)`` at steps ``k``."""
+        n = self.num_envs
+        pos, quat = np.empty((n, 2, 3)), np.empty((n, 2, 4))
+        hands = self.hand_target.copy()
+        for i, r in enumerate(self.refs):
+            if r is None:
+                pos[i], quat[i] = self.obs.ee_pos[i], self.obs.ee_quat[i]
+                continue
+            kk = min(int(k[i]), r.num_steps - 1)
+            pos[i], quat[i] = r.pos[kk], r.quat[kk]
+            if r.hands.shape[1]:
+                hands[i, [self.hand_names.index(j) for j in r.hand_names]] = r.hands[kk]
+        return pos, quat, hands
+
+    def step(self, command: np.ndarray) -> Observation:
+        """Advance all environments by one control period with the held ``(N, 4)`` manager command."""
+        obs, sim = self.obs, self.sim
+        self.command = np.asarray(command, float).copy()
+        out = self.worker.act(obs, self.command, sim.dt)
+        sim.set_targets(out.q_target, joint_names=self.worker.joint_names, tau_ff=out.tau_ff)
+        pos, quat, hands = self.targets(self.k + 1)
+        rel_pos, rel_quat = world_to_pelvis(pos, quat, obs.base_pos, obs.base_quat)
+        fixed = {w: obs.q([w])[:, 0] for w in self._waist_fixed}
+        q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None)
+        self.arm_target = q_ik[:, self._ik_arm_cols]
+        self.hand_target = hands
+        upper = np.concatenate([self.arm_target, hands], 1)
+        tau = None
+        if self.gravity_compensation:
+            tau = np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
+        sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
+        obs = sim.step()
+        self.obs = obs
+        running = ~self.done
+        self.k[running] += 1
+        fallen, reasons = sim.fallen(obs)
+        tpos, _, _ = self.targets(self.k)
+        far = np.linalg.norm(obs.ee_pos - tpos, axis=-1).max(axis=1) > self.terminate_distance
+        for i in np.flatnonzero(running):
+            r = self.refs[i]
+            if fallen[i]:
+                self.done[i], self.fell[i] = True, True
+                self.end_reason[i] = f"fall at t={self.k[i] * sim.dt:.2f} s: {reasons[i]}"
+            elif far[i]:
+                self.done[i] = True
+                self.end_reason[i] = (f"target too far: a wrist is more than {self.terminate_distance} m from "
+                                      f"its target at t={self.k[i] * sim.dt:.2f} s")
+            elif r is not None and self.k[i] >= r.num_steps - 1:
+                self.done[i] = True
+        return obs

@@ -1,0 +1,167 @@
+"""The ``g1_hierarchical`` retarget model: arm IK + manager + worker in N parallel MuJoCo environments.
+
+Input: mapped episodes (``"target_workspace"``: the sim world frame with the robot starting at the origin,
+facing +x) and Dex-3 hand targets. Per batch of up to ``num_envs`` episodes it resets one environment per
+episode (seeded from the episode's seed), builds each reference (hold, blend, 30 -> 50 Hz resampling,
+:mod:`.reference`), runs the manager at its own rate and the arm IK and worker at the control rate until
+every reference ends or its environment fails, and samples the result back at the source timestamps
+(:mod:`.output`). Failures (fall, wrist target too far, joint limits) go into ``valid`` / ``reason``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar, Literal
+
+import numpy as np
+from pydantic import Field
+
+from trajbooster.core.config import ComponentConfig, component
+from trajbooster.core.errors import EpisodeError
+from trajbooster.core.interfaces import RetargetModel
+from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode
+from trajbooster_g1.retarget.contract import contract_episode
+from trajbooster_g1.retarget.env import HierarchicalEnv
+from trajbooster_g1.retarget.output import ACTION_LAYOUT, STATE_LAYOUT, Trace, to_target_episode
+from trajbooster_g1.retarget.reference import Reference, build_reference, check_episode
+from trajbooster_g1.robot import names
+from trajbooster_g1.sim import SimConfig
+
+
+class G1HierarchicalConfig(ComponentConfig):
+    """Settings of the hierarchical G1 retarget model."""
+
+    type: Literal["g1_hierarchical"] = "g1_hierarchical"
+    num_envs: int = Field(16, ge=1, description="parallel environments = episodes per retarget() call")
+    arm_ik: component("g1.arm_ik") = Field(
+        default_factory=lambda: {"type": "dls", "iterations_per_step": 2}, validate_default=True)
+    manager: component("g1.manager") = Field(default_factory=lambda: {"type": "planner"}, validate_default=True)
+    worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True)
+    sim: SimConfig = Field(default_factory=SimConfig)
+    hold_s: float = Field(1.0, ge=0, description="hold at the start pose before the blend (s)")
+    blend_s: float = Field(1.0, ge=0, description="blend from the start pose to the first frame (s)")
+    z_offset: float = Field(0.0, description="added to every wrist target height (m)")
+    gravity_compensation: bool = Field(True, description="gravity / Coriolis feed-forward on arm and hand joints")
+    terminate_distance: float = Field(0.9, gt=0, description="a wrist this far from its target ends the episode (m)")
+    max_pos_err: float = Field(0.10, gt=0, description="a wrist farther than this from its target invalidates a frame (m)")
+    limit_tolerance: float = Field(0.02, ge=0, description="arm joint target this close to a limit is at the limit (rad)")
+
+
+class G1HierarchicalRetarget(RetargetModel):
+    """Hierarchical whole-body retargeting of the Unitree G1 (arm IK + manager + worker, MuJoCo)."""
+
+    capabilities: ClassVar[frozenset[str]] = frozenset({"batched"})
+
+    def __init__(self, config: G1HierarchicalConfig, registry=None):
+        super().__init__(config)
+        if registry is None:
+            from trajbooster.core.plugins import get_registry
+
+            registry = get_registry()
+        self.registry = registry
+        self.manager = registry.create("g1.manager", config.manager)
+        self._env: HierarchicalEnv | None = None
+
+    @property
+    def state_layout(self) -> Layout:
+        return STATE_LAYOUT
+
+    @property
+    def action_layout(self) -> Layout:
+        return ACTION_LAYOUT
+
+    @property
+    def hand_joint_names(self) -> tuple[str, ...]:
+        return names.HAND_JOINTS
+
+    @property
+    def batch_size(self) -> int:
+        return int(self.config.num_envs)
+
+    def contract_episode(self) -> SourceEpisode:
+        """A 1.5 s mapped episode the standing G1 reaches: both wrists sway a few cm around a pose in front."""
+        return contract_episode(self.config.sim)
+
+    def make_env(self, num_envs: int) -> HierarchicalEnv:
+        """A fresh environment set with new arm IK and worker components."""
+        c = self.config
+        return HierarchicalEnv(num_envs, c.sim, self.registry.create("g1.arm_ik", c.arm_ik),
+                               self.registry.create("g1.worker", c.worker),
+                               gravity_compensation=c.gravity_compensation, terminate_distance=c.terminate_distance)
+
+    def _environment(self, n: int) -> HierarchicalEnv:
+        if self._env is None or self._env.num_envs != n:
+            self._env = self.make_env(n)
+        return self._env
+
+    def retarget(self, episodes: Sequence[SourceEpisode], hands: Sequence[JointTrajectory],
+                 seeds: Sequence[int]) -> list[TargetEpisode]:
+        if not len(episodes) == len(hands) == len(seeds):
+            raise ValueError(f"got {len(episodes)} episodes, {len(hands)} hand trajectories, {len(seeds)} seeds")
+        out: list[TargetEpisode] = []
+        step = self.batch_size
+        for s in range(0, len(episodes), step):
+            out.extend(self._batch(episodes[s:s + step], hands[s:s + step], seeds[s:s + step]))
+        return out
+
+    def _batch(self, episodes: Sequence[SourceEpisode], hands: Sequence[JointTrajectory],
+               seeds: Sequence[int]) -> list[TargetEpisode]:
+        c = self.config
+        n = len(episodes)
+        env = self._environment(n)
+        obs = env.reset(list(range(n)), list(seeds))
+        refs: list[Reference] = []
+        for i, (ep, h) in enumerate(zip(episodes, hands, strict=True)):
+            try:
+                hv = check_episode(ep, h, names.HAND_JOINTS)
+            except EpisodeError as exc:
+                raise EpisodeError(exc.message, episode=ep.episode_id, field=exc.field) from None
+            refs.append(build_reference(
+                ep, hv, names.HAND_JOINTS, obs.ee_pos[i], obs.ee_quat[i], obs.q(names.HAND_JOINTS)[i],
+                dt=env.dt, hold_s=c.hold_s, blend_s=c.blend_s, z_offset=c.z_offset))
+        env.begin(list(range(n)), refs)
+        traces = run_episodes(env, self.manager, refs, obs)
+        arm_cols = env.sim.joint_index(names.ARM_JOINTS)
+        lower, upper = env.sim.lower[arm_cols], env.sim.upper[arm_cols]
+        return [to_target_episode(ep, r, tr, env.dt, z_offset=c.z_offset, max_pos_err=c.max_pos_err, limit_tolerance=c.limit_tolerance,
+                                  lower=lower, upper=upper)
+                for ep, r, tr in zip(episodes, refs, traces, strict=True)]
+
+
+def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) -> list[Trace]:
+    """Run freshly reset and begun environments (all of them) to the end of their references.
+
+    Returns:
+        One :class:`Trace` per environment, cut where its episode ended.
+    """
+    n = env.num_envs
+    manager.reset(n, list(range(n)), refs, obs, env.worker.command_limits)
+    dec = manager.decimation(env.dt)
+    rec_obs = [_snap(obs)]
+    issued: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    end_step = np.full(n, -1)
+    cmd = env.command.copy()
+    s = 0
+    while not env.done.all():
+        if s % dec == 0:
+            cmd = manager.act(env.k, obs)
+        obs = env.step(cmd)
+        issued.append((env.command.copy(), env.arm_target.copy(), env.hand_target.copy()))
+        rec_obs.append(_snap(obs))
+        s += 1
+        end_step[(end_step < 0) & env.done] = s
+    traces = []
+    for i in range(n):
+        e = int(end_step[i])
+        cols = {k: np.stack([o[k][i] for o in rec_obs[:e + 1]]) for k in rec_obs[0]}
+        traces.append(Trace(
+            joint_pos=cols["joint_pos"], base_pos=cols["base_pos"], base_quat=cols["base_quat"],
+            base_lin_vel=cols["base_lin_vel"], ee_pos=cols["ee_pos"], ee_quat=cols["ee_quat"],
+            command=np.stack([x[0][i] for x in issued[:e]]), arm_target=np.stack([x[1][i] for x in issued[:e]]),
+            hand_target=np.stack([x[2][i] for x in issued[:e]]), end_reason=env.end_reason[i]))
+    return traces
+
+
+def _snap(obs) -> dict[str, np.ndarray]:
+    return {"joint_pos": obs.joint_pos, "base_pos": obs.base_pos, "base_quat": obs.base_quat,
+            "base_lin_vel": obs.base_lin_vel, "ee_pos": obs.ee_pos, "ee_quat": obs.ee_quat}
