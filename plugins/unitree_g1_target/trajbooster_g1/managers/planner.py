@@ -36,8 +36,8 @@ class PlannerManagerConfig(ManagerConfigBase):
 
     type: Literal["planner"] = "planner"
     comfort_x: float = Field(0.30, description="comfortable forward distance of the wrist midpoint from the pelvis")
-    comfort_dz: float = Field(0.10, description="comfortable wrist height above the pelvis")
-    height_band: float = Field(0.12, ge=0, description="how far below the comfortable height the arms alone reach")
+    comfort_dz: float = Field(0.12, description="comfortable wrist height above the pelvis")
+    height_band: float = Field(0.0, ge=0, description="how far below the comfortable height the arms alone reach")
     reach_band: float = Field(0.12, ge=0, description="horizontal leash of the pelvis to its comfortable spot")
     yaw_band: float = Field(0.35, ge=0, description="heading leash")
     smooth_s: float = Field(0.4, ge=0, description="Gaussian smoothing sigma of the plan")

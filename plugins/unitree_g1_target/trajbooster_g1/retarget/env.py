@@ -9,8 +9,9 @@ One control step of environment ``i`` at reference step ``k``:
 
 1. the worker turns the command into 12 leg targets (and feed-forward torques);
 2. the wrist targets of step ``k + 1`` (the pose to be reached at the end of this step) are expressed in
-   the measured pelvis frame and the arm IK turns them into 14 arm joint targets; the measured waist is
-   held fixed in the IK model;
+   the measured pelvis frame and the arm IK turns them into 14 arm joint targets (and waist targets when
+   the IK solves the waist); waist joints the IK does not solve are held at their measured values in the
+   IK model;
 3. hand targets of step ``k + 1`` are set by name; arm and hand joints get a gravity / Coriolis
    feed-forward torque from the environment's own MjData (``qfrc_bias``), optional;
 4. the simulation advances one control period; falls (pelvis low, tilt, torso contact) and wrists more
@@ -88,7 +89,9 @@ class HierarchicalEnv:
         self.arm_target = np.tile(names.default_pose(self.arm_names), (n, 1))
         self.hand_target = np.zeros((n, len(self.hand_names)))
         self.command = np.zeros((n, 4))
-        self._ff_joints = self.arm_names + self.hand_names
+        self._waist_solved = tuple(w for w in names.WAIST_JOINTS if w in ik_names)
+        self._ik_waist_cols = np.array([ik_names.index(j) for j in self._waist_solved], dtype=np.int64)
+        self._ff_joints = self.arm_names + self.hand_names + self._waist_solved
         m = self.sim.model
         self._ff_dofs = np.array([m.joint(j).dofadr[0] for j in self._ff_joints])
         self.arm_ik.reset(n)
@@ -159,7 +162,7 @@ class HierarchicalEnv:
         q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None)
         self.arm_target = q_ik[:, self._ik_arm_cols]
         self.hand_target = hands
-        upper = np.concatenate([self.arm_target, hands], 1)
+        upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)
         tau = None
         if self.gravity_compensation:
             tau = np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
