@@ -11,7 +11,7 @@ from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandLimits
 
 LIMITS = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
-HOME = np.array([[0.30, 0.15, 0.86], [0.30, -0.15, 0.86]])
+HOME = np.array([[0.30, 0.15, 0.90], [0.30, -0.15, 0.90]])
 
 
 def _ref(pos: np.ndarray, yaw: np.ndarray | None = None) -> Reference:
@@ -44,9 +44,9 @@ def test_reachable_targets_keep_the_base_still(obs):
 
 
 def test_low_targets_squat_by_what_the_arms_cannot_cover(obs):
-    _, plan = _plan(obs, _ramp(np.array([0.0, 0.0, -0.5])), smooth_s=0.0)
+    _, plan = _plan(obs, _ramp(np.array([0.0, 0.0, -0.4])), smooth_s=0.0)
     cfg = PlannerManagerConfig()
-    expect = 0.36 - cfg.comfort_dz + cfg.height_band
+    expect = 0.50 - cfg.comfort_dz + cfg.height_band
     assert plan[-1, 3] == pytest.approx(expect)
     assert np.all(np.diff(plan[:, 3]) <= 1e-12)
 
@@ -66,7 +66,7 @@ def test_turned_hands_turn_the_heading(obs):
     c, s = np.cos(yaw), np.sin(yaw)
     pos = np.empty((k, 2, 3))
     for h, side in enumerate((0.15, -0.15)):  # rotate the home wrists about the pelvis
-        pos[:, h] = np.c_[0.3 * c - side * s, 0.3 * s + side * c, np.full(k, 0.86)]
+        pos[:, h] = np.c_[0.3 * c - side * s, 0.3 * s + side * c, np.full(k, 0.90)]
     m, plan = _plan(obs, pos, yaw, smooth_s=0.0)
     assert plan[-1, 2] == pytest.approx(np.pi / 2 - m.config.yaw_band, abs=1e-6)
     assert heading(obs.base_quat)[0] == pytest.approx(0.0, abs=1e-6)
