@@ -7,6 +7,7 @@ from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
 from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
 from trajbooster_g1.managers import ManagerBase, PlannerManager, PlannerManagerConfig
+from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
 from trajbooster_g1.retarget import G1HierarchicalConfig, G1HierarchicalRetarget
 from trajbooster_g1.workers.base import WorkerBase
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker
@@ -26,4 +27,5 @@ def trajbooster_register(registry) -> None:
     # hierarchical retargeting (branch g1-retarget)
     registry.add_kind("g1.manager", ManagerBase, "G1 manager: wrist references + body state -> (vx, vy, vyaw, h)")
     registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
+    registry.add("g1.manager", "learned", LearnedManager, LearnedManagerConfig)
     registry.add("retarget", "g1_hierarchical", G1HierarchicalRetarget, G1HierarchicalConfig)

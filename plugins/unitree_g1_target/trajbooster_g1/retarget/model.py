@@ -34,7 +34,7 @@ class G1HierarchicalConfig(ComponentConfig):
     type: Literal["g1_hierarchical"] = "g1_hierarchical"
     num_envs: int = Field(16, ge=1, description="parallel environments = episodes per retarget() call")
     arm_ik: component("g1.arm_ik") = Field(
-        default_factory=lambda: {"type": "dls", "iterations_per_step": 2, "waist": "all"}, validate_default=True)
+        default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True)
     manager: component("g1.manager") = Field(default_factory=lambda: {"type": "planner"}, validate_default=True)
     worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True)
     sim: SimConfig = Field(default_factory=SimConfig)

@@ -1,0 +1,145 @@
+"""Whole-body tracking of the G1 hierarchical model: the paper's Table I, measured here.
+
+Every learned-manager variant is trained with the same budget (iterations x envs x T manager steps) by
+:class:`trajbooster_g1.training.ManagerTrainer`, then all methods (and the offline ``planner``) track the
+same held-out references (generated from seeds never used in training) with the real ``model_based``
+worker. Ep = mean over both hands of ``|p - p*|`` (cm), Er = mean over both hands of
+``2 acos |<q, q*>|`` (deg), over every control step after the blend until the reference ends or the robot
+falls (the fall rate is reported beside). Mobile references need a worker that walks; with a worker
+without the ``walk`` capability the mobile columns are reported as null.
+
+    python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
+    python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer
+    python benchmarks/tracking.py --save-default    # also copy the M = 10 manager to the package checkpoint
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+from trajbooster_g1.managers.learned import default_checkpoint
+from trajbooster_g1.retarget.env import HierarchicalEnv
+from trajbooster_g1.robot.pin_model import G1Pinocchio
+from trajbooster_g1.training import ManagerTrainer, TrainConfig
+from trajbooster_g1.training.rollout import collect, make_references
+from trajbooster_g1.training.trainer import plot_curves
+from trajbooster_g1.training.trajectories import TrajectoryConfig
+
+from trajbooster.core.plugins import get_registry
+from trajbooster.core.seeding import derive_seed
+
+PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (cm), static Er (deg)
+    "ppo": (14.326, 11.853, 7.964, 9.160),
+    "standard_dagger": (4.596, 9.225, 2.008, 5.310),
+    "online_learning": (3.764, 8.085, 2.073, 5.365),
+    "online_dagger_m1": (3.358, 7.165, 2.025, 5.327),
+    "online_dagger_m10": (2.851, 6.231, 1.893, 5.331),
+    "planner": (None, None, None, None),
+}
+VARIANTS = {
+    "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
+    "online_dagger_m1": {"variant": "online_dagger", "aggregate_every": 1},
+    "standard_dagger": {"variant": "standard_dagger"},
+    "online_learning": {"variant": "online_learning"},
+}
+ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
+
+
+def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float) -> dict[str, float]:
+    """Track ``n`` held-out references with one manager; returns Ep (cm), Er (deg), fall rate."""
+    reg = get_registry()
+    env = HierarchicalEnv(n, TrainConfig().sim, reg.create("g1.arm_ik", ARM_IK), reg.create("g1.worker",
+                                                                                            {"type": "model_based"}))
+    manager = reg.create("g1.manager", manager_cfg)
+    seeds = [derive_seed(seed, "env", i) for i in range(n)]
+    obs = env.reset(list(range(n)), seeds)
+    cfg = TrajectoryConfig(duration_s=duration, mobile=mobile)
+    refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
+    r = collect(env, manager, refs, seeds, None, "eval", obs=obs)
+    return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--iterations", type=int, default=10)
+    ap.add_argument("--num-envs", type=int, default=16)
+    ap.add_argument("--rollout-steps", type=int, default=50)
+    ap.add_argument("--eval-envs", type=int, default=16)
+    ap.add_argument("--eval-duration", type=float, default=6.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
+    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "planner"])
+    ap.add_argument("--save-default", action="store_true", help="copy the M = 10 manager to the package")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
+    args = ap.parse_args()
+    logging.basicConfig(level=logging.WARNING)
+    worker = get_registry().create("g1.worker", {"type": "model_based"})
+    walks = "walk" in worker.capabilities
+    eval_seed = derive_seed(args.seed, "tracking-heldout")
+    results: dict[str, dict] = {}
+    curves = {}
+    t_start = time.perf_counter()
+    for name in args.methods:
+        t0 = time.perf_counter()
+        info: dict = {}
+        if name == "planner":
+            mcfg: dict = {"type": "planner"}
+        elif name in VARIANTS:
+            tcfg = TrainConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
+                               seed=args.seed, arm_ik=ARM_IK, **VARIANTS[name])
+            out = args.runs / name
+            if out.exists() and not (out / "manager.safetensors").exists():
+                shutil.rmtree(out)  # a stale partial run with other settings; resume only our own
+            trainer = ManagerTrainer(tcfg, out)
+            weights = trainer.run()
+            curves[name] = trainer.rows
+            info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
+                    "rollout_steps": args.rollout_steps, "train_final_ep_cm": trainer.rows[-1]["ep_cm"]}
+            mcfg = {"type": "learned", "checkpoint": str(weights)}
+            if name == "online_dagger_m10" and args.save_default:
+                shutil.copy(weights, default_checkpoint())
+        else:
+            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'planner']}")
+        static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
+        mobile = evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration) if walks else None
+        results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
+                         "static_fall_rate": static["fall_rate"],
+                         "mobile_ep_cm": mobile["ep_cm"] if mobile else None,
+                         "mobile_er_deg": mobile["er_deg"] if mobile else None,
+                         "mobile_fall_rate": mobile["fall_rate"] if mobile else None,
+                         "seconds": round(time.perf_counter() - t0, 1), **info}
+    results.setdefault("ppo", {"static_ep_cm": None, "static_er_deg": None, "mobile_ep_cm": None,
+                               "mobile_er_deg": None, "note": "PPO baseline not implemented on this branch"})
+    if curves:
+        args.runs.mkdir(parents=True, exist_ok=True)
+        plot_curves(curves, args.runs / "curves_all.png")
+    fmt = lambda v: "   n/a" if v is None else f"{v:6.2f}"  # noqa: E731
+    print(f"{'method':20s} | {'mobile Ep':>9s} {'Er':>6s} | {'static Ep':>9s} {'Er':>6s} | {'paper static Ep':>15s} "
+          f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | fall")
+    for name in ("ppo", "standard_dagger", "online_learning", "online_dagger_m1", "online_dagger_m10", "planner"):
+        if name not in results:
+            continue
+        r, p = results[name], PAPER[name]
+        print(f"{name:20s} | {fmt(r['mobile_ep_cm']):>9s} {fmt(r['mobile_er_deg'])} | {fmt(r['static_ep_cm']):>9s} "
+              f"{fmt(r['static_er_deg'])} | {fmt(p[2]):>15s} {fmt(p[3])} | {fmt(p[0]):>15s} {fmt(p[1])} | "
+              f"{fmt(r.get('static_fall_rate'))}")
+    payload = {"methods": results, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
+                                                          "static_er_deg"), v, strict=True)) for k, v in PAPER.items()},
+               "worker": "model_based", "worker_walks": walks, "eval_envs": args.eval_envs,
+               "eval_duration_s": args.eval_duration, "iterations": args.iterations, "num_envs": args.num_envs,
+               "rollout_steps": args.rollout_steps, "seconds": round(time.perf_counter() - t_start, 1),
+               "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(payload, indent=1))
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=3)
+    main()

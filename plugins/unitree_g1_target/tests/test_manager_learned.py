@@ -1,0 +1,58 @@
+"""The learned manager: features, weights-only checkpoints that carry their architecture and rate."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from trajbooster_g1.managers.features import feature_dim, pose_features
+from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
+from trajbooster_g1.retarget.reference import Reference, yaw_quat
+from trajbooster_g1.sim import VecSim
+from trajbooster_g1.workers.base import CommandLimits
+
+
+def _ref(k=100):
+    pos = np.tile([[0.3, 0.15, 0.9], [0.3, -0.15, 0.9]], (k, 1, 1))
+    q = np.repeat(yaw_quat(np.zeros(k))[:, None], 2, 1)
+    return Reference(dt=0.02, pos=pos, quat=q, hands=np.zeros((k, 0)), hand_names=(), traj_start=0,
+                     source_times=np.arange(k) * 0.02)
+
+
+def test_pose_features_are_heading_relative():
+    pos = np.array([[[1.3, 0.15, 0.9], [1.3, -0.15, 0.9]]])
+    quat = yaw_quat(np.array([[0.5, 0.5]]))
+    a = pose_features(pos, quat, np.array([[1.0, 0.0, 0.7]]), np.array([0.5]))
+    # the same scene turned by 0.5 rad about the pelvis gives the same features
+    c, s = np.cos(0.5), np.sin(0.5)
+    rel = pos[0, :, :2] - [1.0, 0.0]
+    turned = np.c_[1.0 + c * rel[:, 0] - s * rel[:, 1], s * rel[:, 0] + c * rel[:, 1], pos[0, :, 2]][None]
+    b = pose_features(turned, yaw_quat(np.array([[1.0, 1.0]])), np.array([[1.0, 0.0, 0.7]]), np.array([1.0]))
+    np.testing.assert_allclose(a, b, atol=1e-12)
+    assert a.shape == (1, 18)
+
+
+def test_act_shapes_history_and_clipping():
+    m = LearnedManager(LearnedManagerConfig(init="random"))
+    obs = VecSim(2).observe()
+    lim = CommandLimits(height=(0.3, 0.76))
+    m.reset(2, [0, 1], [_ref(), _ref()], obs, lim)
+    x = m.features(np.array([0, 5]), obs)
+    assert x.shape == (2, feature_dim(4, 3)) == (2, m.in_dim)
+    cmd = m.act(np.array([0, 5]), obs)
+    assert cmd.shape == (2, 4) and np.all(cmd[:, :3] == 0) and np.all((cmd[:, 3] >= 0.3) & (cmd[:, 3] <= 0.76))
+    np.testing.assert_array_equal(m.hist[:, -1], cmd)
+
+
+def test_checkpoint_roundtrip_and_mismatch(tmp_path):
+    a = LearnedManager(LearnedManagerConfig(init="random", seed=1))
+    path = tmp_path / "m.safetensors"
+    a.save(path)
+    b = LearnedManager(LearnedManagerConfig(checkpoint=path))
+    x = np.random.default_rng(0).normal(size=(3, a.in_dim))
+    np.testing.assert_allclose(a.predict(x), b.predict(x), rtol=1e-6, atol=1e-6)
+    with pytest.raises(ValueError, match="rate_hz"):
+        LearnedManager(LearnedManagerConfig(checkpoint=path, rate_hz=25.0))
+    with pytest.raises(ValueError, match="hidden"):
+        LearnedManager(LearnedManagerConfig(checkpoint=path, hidden=(64,)))
+    with pytest.raises(FileNotFoundError):
+        LearnedManager(LearnedManagerConfig(checkpoint=tmp_path / "none.safetensors"))

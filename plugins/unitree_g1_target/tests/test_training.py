@@ -1,0 +1,88 @@
+"""Manager training: labels, bounded D, every variant runs, exact resume, logs and curves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from safetensors.torch import load_file
+from test_retarget_support import FIXED, registry
+from trajbooster_g1.robot.pin_model import G1Pinocchio
+from trajbooster_g1.sim import VecSim
+from trajbooster_g1.training import ManagerTrainer, TrainConfig
+from trajbooster_g1.training.buffer import RingBuffer
+from trajbooster_g1.training.labels import heuristic_labels
+from trajbooster_g1.training.trajectories import TrajectoryConfig, make_reference
+from trajbooster_g1.workers.base import CommandLimits
+
+TINY = dict(num_envs=2, rollout_steps=3, stage1_rollouts=1, stage1_updates=3, da_updates=2, da_batch=16,
+            epochs=1, minibatches=2, buffer_size=20, worker={"type": "test_stand_still"}, sim=FIXED,
+            trajectories=TrajectoryConfig(duration_s=1.0, blend_s=0.1),
+            manager={"type": "learned", "init": "random", "hidden": [16]})
+
+
+def _cfg(**kw):
+    registry()
+    return TrainConfig(**{**TINY, **kw})
+
+
+def test_mobile_reference_and_real_velocity_labels():
+    obs = VecSim(1).observe()
+    cfg = TrajectoryConfig(mobile=True, duration_s=8.0)
+    ref = make_reference(np.random.default_rng(3), cfg, obs.ee_pos[0], obs.ee_quat[0], 0.02, G1Pinocchio())
+    assert ref.base is not None and np.linalg.norm(ref.base[-1, :2]) > 0.3
+    assert np.all((ref.pos[..., 2] >= 0.15) & (ref.pos[..., 2] <= 1.25))
+    k = ref.traj_start + 200
+    lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+    # a robot standing exactly on the path: the label is the path's own velocity over the next second
+    obs_on = VecSim(1).observe()
+    c, s = np.cos(ref.base[k, 2] / 2), np.sin(ref.base[k, 2] / 2)
+    obs_on = obs_on.__class__(**{**obs_on.__dict__, "base_pos": np.r_[ref.base[k, :2], 0.7][None],
+                                 "base_quat": np.array([[c, 0, 0, s]])})
+    y = heuristic_labels([ref], np.array([k]), obs_on, 50, lim)[0]
+    d = ref.base[k + 50, :2] - ref.base[k, :2]
+    yaw = ref.base[k, 2]
+    fwd = np.cos(yaw) * d[0] + np.sin(yaw) * d[1]
+    assert y[0] == pytest.approx(np.clip(fwd, -0.8, 1.2), abs=1e-9)
+    assert y[2] == pytest.approx(np.clip(ref.base[k + 50, 2] - yaw, -1, 1), abs=1e-9)
+    assert y[3] == pytest.approx(ref.base[k, 3])
+    # a worker that cannot walk gets zero velocity labels
+    assert np.all(heuristic_labels([ref], np.array([k]), obs_on, 50, CommandLimits(height=(0.3, 0.76)))[0, :3] == 0)
+
+
+def test_ring_buffer_is_bounded_and_round_trips(tmp_path):
+    b = RingBuffer(5, 2)
+    b.add(np.arange(14, dtype=np.float32).reshape(7, 2), np.zeros((7, 4), np.float32))
+    assert b.size == 5 and set(b.arrays()[0][:, 0]) == {4, 6, 8, 10, 12}
+    b.save(tmp_path / "d.npz")
+    c = RingBuffer.load(tmp_path / "d.npz", 2)
+    np.testing.assert_array_equal(c.arrays()[0], b.arrays()[0])
+    assert c.head == b.head
+
+
+@pytest.mark.parametrize(("variant", "m"), [("online_dagger", 2), ("standard_dagger", 1), ("online_learning", 1)])
+def test_variants_aggregate_as_specified(tmp_path, variant, m):
+    tr = ManagerTrainer(_cfg(variant=variant, aggregate_every=m, iterations=2), tmp_path)
+    tr.run()
+    rows = tr.rows
+    agg = [r["iteration"] for r in rows[1:] if r["loss_da"] == r["loss_da"]]
+    online = [r["iteration"] for r in rows[1:] if r["loss_rollout"] == r["loss_rollout"]]
+    expect_agg = {"online_dagger": [2], "standard_dagger": [1, 2], "online_learning": []}[variant]
+    assert agg == expect_agg
+    assert online == ([] if variant == "standard_dagger" else [1, 2])
+    assert rows[-1]["buffer"] <= 20
+    for f in ("log.csv", "curves.png", "manager.safetensors", "checkpoint/buffer.npz", "config.json"):
+        assert (tmp_path / f).is_file(), f
+
+
+def test_resume_reproduces_an_uninterrupted_run(tmp_path):
+    full = ManagerTrainer(_cfg(iterations=3, aggregate_every=2), tmp_path / "a")
+    full.run()
+    part = ManagerTrainer(_cfg(iterations=1, aggregate_every=2), tmp_path / "b")
+    part.run()
+    resumed = ManagerTrainer(_cfg(iterations=3, aggregate_every=2), tmp_path / "b")
+    resumed.run()
+    assert [r["iteration"] for r in resumed.rows] == [0, 1, 2, 3]
+    wa, wb = load_file(tmp_path / "a/manager.safetensors"), load_file(tmp_path / "b/manager.safetensors")
+    for k in wa:
+        np.testing.assert_array_equal(wa[k].numpy(), wb[k].numpy(), err_msg=k)
+    assert [r["ep_cm"] for r in full.rows] == [r["ep_cm"] for r in resumed.rows]

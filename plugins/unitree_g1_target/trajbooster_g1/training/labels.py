@@ -1,0 +1,47 @@
+"""Heuristic labels ``a* = [vx*, vy*, vyaw*, h*]`` from a reference's base path (Algorithm 1).
+
+* ``h*``: the augmentation's (PCHIP) pelvis height now;
+* ``vx*, vy*``: the base displacement still to cover over ``horizon`` seconds, i.e. from the *measured*
+  pelvis to the path point ``horizon`` ahead, divided by ``horizon`` and expressed in the heading frame.
+  On a moving path this is the path velocity plus drift correction (real velocity labels); on a static one
+  it is drift correction only;
+* ``vyaw*``: the heading error to the path heading ``horizon`` ahead, divided by ``horizon``.
+
+Labels are clipped to the paper's ranges (vx [-0.8, 1.2], vy [-0.5, 0.5], vyaw [-1, 1]) and then to the
+worker's command limits, so a worker that cannot walk gets zero velocity labels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from trajbooster_g1.managers.base import heading, to_heading_frame, wrap_angle
+from trajbooster_g1.retarget.reference import Reference
+from trajbooster_g1.sim.observation import Observation
+from trajbooster_g1.workers.base import CommandLimits
+
+LABEL_LOW = np.array([-0.8, -0.5, -1.0, 0.0])
+LABEL_HIGH = np.array([1.2, 0.5, 1.0, 10.0])
+
+
+def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
+                     limits: CommandLimits) -> np.ndarray:
+    """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
+
+    Raises:
+        ValueError: a reference has no base path.
+    """
+    n = obs.num_envs
+    out = np.empty((n, 4))
+    yaw = heading(obs.base_quat)
+    horizon = horizon_steps * refs[0].dt
+    for i, r in enumerate(refs):
+        if r.base is None:
+            raise ValueError("heuristic labels need references with a base path (Reference.base)")
+        k = min(int(step[i]), r.num_steps - 1)
+        ka = min(k + horizon_steps, r.num_steps - 1)
+        d = to_heading_frame(r.base[ka, :2] - obs.base_pos[i, :2], yaw[i]) / horizon
+        out[i] = (d[0], d[1], wrap_angle(r.base[ka, 2] - yaw[i]) / horizon, r.base[k, 3])
+    return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))

@@ -1,0 +1,132 @@
+"""Training and benchmark references: G1 arm motions, augmented in height (and base path) with PCHIP.
+
+Seed motions (Algorithm 1, stage 1) are G1-domain upper-body motions: smooth random arm joint trajectories
+(PCHIP through random waypoints around a manipulation posture, starting at the default pose) turned into
+wrist poses relative to a standing pelvis by Pinocchio forward kinematics. Augmentation puts them on a base
+path ``[x, y, yaw, h]``: the pelvis height follows a PCHIP curve through random waypoints in
+``[min_height, stand_height]`` (the wrists get the same offset, their heights clipped to
+``[0.15, 1.25]`` m), and for mobile references the base also walks and turns along a PCHIP velocity
+profile, so the wrists end up beyond arm's reach of the start. The base path is kept in
+:attr:`Reference.base`: it is what the heuristic labels are computed from (:mod:`.labels`), never shown
+to the manager.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+from scipy.interpolate import PchipInterpolator
+
+from trajbooster.core.rotations import matrix_to_quat, quat_multiply, slerp
+from trajbooster_g1.retarget.reference import Reference, yaw_quat
+from trajbooster_g1.robot import names
+from trajbooster_g1.robot.pin_model import G1Pinocchio
+
+_PITCH, _ROLL, _YAW, _ELBOW = 0, 1, 2, 3
+ARM_CENTER = np.array([-0.5, 0.15, 0.0, 0.5, 0.0, 0.0, 0.0])
+"""Left-arm waypoint centre (rad), motor order; the right arm mirrors roll and yaw joints."""
+ARM_SPREAD = np.array([0.6, 0.25, 0.4, 0.5, 0.6, 0.5, 0.5])
+"""Half-width of the uniform waypoint distribution per joint (rad)."""
+_MIRROR = np.array([1, -1, -1, 1, -1, 1, -1])
+
+
+class TrajectoryConfig(BaseModel):
+    """How references are generated (times in s, lengths in m, angles in rad)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    duration_s: float = Field(6.0, gt=0, description="length of the augmented motion")
+    blend_s: float = Field(0.5, ge=0, description="blend from the robot's start pose to the motion")
+    waypoint_s: tuple[float, float] = Field((0.8, 1.6), description="range of time between arm waypoints")
+    height_waypoint_s: float = Field(1.5, gt=0, description="time between height waypoints")
+    min_height: float = Field(0.34, description="lowest pelvis height of the augmentation")
+    stand_height: float = Field(0.76, description="standing pelvis height")
+    stand_prob: float = Field(0.3, ge=0, le=1, description="probability that a height waypoint is standing")
+    hand_z: tuple[float, float] = Field((0.15, 1.25), description="wrist heights are clipped to this range")
+    mobile: bool = Field(False, description="also walk and turn the base")
+    max_speed: tuple[float, float, float] = Field((0.5, 0.25, 0.5), description="|vx|, |vy|, |vyaw| of mobile paths")
+
+
+def arm_motion(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig, robot: G1Pinocchio
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """Random smooth arm motion, wrist poses relative to the standing pelvis frame (pelvis at the origin).
+
+    Returns:
+        ``(K, 2, 3)`` positions (m) and ``(K, 2, 4)`` wxyz orientations, starting at the default arm pose.
+    """
+    t_end = times[-1]
+    knots = [0.0]
+    while knots[-1] < t_end:
+        knots.append(knots[-1] + rng.uniform(*cfg.waypoint_s))
+    lo, hi = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    iq_l, iq_r = robot.q_index(names.LEFT_ARM), robot.q_index(names.RIGHT_ARM)
+    wl = ARM_CENTER + rng.uniform(-1, 1, (len(knots), 7)) * ARM_SPREAD
+    wr = (ARM_CENTER + rng.uniform(-1, 1, (len(knots), 7)) * ARM_SPREAD) * _MIRROR
+    wl[0], wr[0] = 0.0, 0.0
+    wl, wr = np.clip(wl, lo[iq_l], hi[iq_l]), np.clip(wr, lo[iq_r], hi[iq_r])
+    ql, qr = PchipInterpolator(knots, wl)(times), PchipInterpolator(knots, wr)(times)
+    q = robot.make_q()
+    pos, rot = np.empty((times.size, 2, 3)), np.empty((times.size, 2, 3, 3))
+    for k in range(times.size):
+        q[iq_l], q[iq_r] = ql[k], qr[k]
+        pos[k], rot[k] = robot.ee_poses(q)
+    return pos, matrix_to_quat(rot)
+
+
+def base_path(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig) -> np.ndarray:
+    """``(K, 4)`` base path ``[x, y, yaw, h]`` starting standing at the origin facing +x."""
+    t_end = times[-1]
+    hk = np.arange(0.0, t_end + cfg.height_waypoint_s, cfg.height_waypoint_s)
+    hv = rng.uniform(cfg.min_height, cfg.stand_height, hk.size)
+    hv[rng.uniform(size=hk.size) < cfg.stand_prob] = cfg.stand_height
+    hv[0] = cfg.stand_height
+    out = np.zeros((times.size, 4))
+    out[:, 3] = PchipInterpolator(hk, hv)(times)
+    if cfg.mobile:
+        vk = np.arange(0.0, t_end + 2.0, 2.0)
+        vel = rng.uniform(-1, 1, (vk.size, 3)) * cfg.max_speed
+        vel[:, 0] = np.abs(vel[:, 0]) * np.where(rng.uniform(size=vk.size) < 0.8, 1, -0.5)
+        vel[0] = 0.0
+        v = PchipInterpolator(vk, vel)(times)
+        dt = np.diff(times, prepend=times[0])
+        yaw = np.cumsum(v[:, 2] * dt)
+        c, s = np.cos(yaw), np.sin(yaw)
+        out[:, 0] = np.cumsum((c * v[:, 0] - s * v[:, 1]) * dt)
+        out[:, 1] = np.cumsum((s * v[:, 0] + c * v[:, 1]) * dt)
+        out[:, 2] = yaw
+    return out
+
+
+def make_reference(rng: np.random.Generator, cfg: TrajectoryConfig, start_pos: np.ndarray, start_quat: np.ndarray,
+                   dt: float, robot: G1Pinocchio) -> Reference:
+    """One augmented reference: a blend from the robot's start wrist poses, then the motion on its base path.
+
+    Args:
+        rng: Random generator of this reference.
+        cfg: Generation settings.
+        start_pos: ``(2, 3)`` wrist positions at reset (world). start_quat: ``(2, 4)`` orientations.
+        dt: Control period (s).
+        robot: Pinocchio model used for forward kinematics.
+    """
+    times = np.arange(int(round(cfg.duration_s / dt)) + 1) * dt
+    rel_pos, rel_quat = arm_motion(rng, times, cfg, robot)
+    base = base_path(rng, times, cfg)
+    c, s = np.cos(base[:, 2])[:, None], np.sin(base[:, 2])[:, None]
+    x, y, z = rel_pos[..., 0], rel_pos[..., 1], rel_pos[..., 2] + base[:, 3:4]
+    pos = np.stack([base[:, 0:1] + c * x - s * y, base[:, 1:2] + s * x + c * y, np.clip(z, *cfg.hand_z)], -1)
+    quat = quat_multiply(yaw_quat(base[:, 2])[:, None], rel_quat)
+    nb = int(round(cfg.blend_s / dt))
+    w = np.linspace(0, 1, nb + 2)[1:-1]
+    w = w * w * (3 - 2 * w)
+    bpos = start_pos[None] + w[:, None, None] * (pos[0] - start_pos)[None]
+    bquat = np.stack([slerp(np.array([0.0, 1.0]), np.stack([start_quat[h], pos_sign(start_quat[h], quat[0, h])]), w)
+                      for h in range(2)], 1) if nb else np.zeros((0, 2, 4))
+    bbase = np.repeat(base[:1], nb, 0)
+    return Reference(dt=dt, pos=np.concatenate([bpos, pos]), quat=np.concatenate([bquat, quat]),
+                     hands=np.zeros((nb + times.size, 0)), hand_names=(), traj_start=nb,
+                     source_times=(nb + np.arange(times.size)) * dt, base=np.concatenate([bbase, base]))
+
+
+def pos_sign(q_ref: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """``q`` on the same hemisphere as ``q_ref``."""
+    return -q if float(np.dot(q_ref, q)) < 0 else q
