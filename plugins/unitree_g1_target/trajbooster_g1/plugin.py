@@ -29,3 +29,11 @@ def trajbooster_register(registry) -> None:
     registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
     registry.add("g1.manager", "learned", LearnedManager, LearnedManagerConfig)
     registry.add("retarget", "g1_hierarchical", G1HierarchicalRetarget, G1HierarchicalConfig)
+
+
+@hookimpl
+def trajbooster_cli(cli) -> None:
+    """Add ``trajbooster g1-render``."""
+    from trajbooster_g1.cli import g1_render
+
+    cli.add_command(g1_render)
