@@ -33,7 +33,9 @@ def trajbooster_register(registry) -> None:
 
 @hookimpl
 def trajbooster_cli(cli) -> None:
-    """Add ``trajbooster g1-render``."""
+    """Add ``trajbooster g1-render`` and ``trajbooster g1-make-demos``."""
     from trajbooster_g1.cli import g1_render
+    from trajbooster_g1.demos.cli import g1_make_demos
 
     cli.add_command(g1_render)
+    cli.add_command(g1_make_demos)

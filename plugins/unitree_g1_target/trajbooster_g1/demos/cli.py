@@ -1,0 +1,44 @@
+"""``trajbooster g1-make-demos``: write simulated G1 demonstrations as a LeRobot v3 dataset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("g1-make-demos")
+@click.argument("out", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--episodes-per-task", type=click.IntRange(min=1), default=3, show_default=True,
+              help="episodes per task variant (4 variants)")
+@click.option("--seed", type=int, default=0, show_default=True, help="base seed (same seed, same dataset)")
+@click.option("--image-size", type=click.IntRange(min=16), default=128, show_default=True,
+              help="head camera frame size in px (square, even)")
+@click.option("--time-scale", type=click.FloatRange(min=0.1, max=3.0), default=1.0, show_default=True,
+              help="multiplies the scripted segment durations (1 = about 6.8 s per episode)")
+def g1_make_demos(out: Path, episodes_per_task: int, seed: int, image_size: int, time_scale: float) -> None:
+    """Script G1 pick-and-place tasks, retarget them (g1_hierarchical, planner), render the head camera, export."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from trajbooster.core import progress as tb_progress
+    from trajbooster.core.cli import RichReporter
+    from trajbooster_g1.demos.generate import make_demos
+
+    if image_size % 2:
+        raise click.UsageError("--image-size must be even (H.264)")
+    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+               TextColumn("{task.fields[info]}"))
+    with Progress(*columns) as prog, tb_progress.use_reporter(RichReporter(prog)):
+        summary = make_demos(out, episodes_per_task=episodes_per_task, seed=seed, image_size=image_size,
+                             time_scale=time_scale)
+    size = sum(p.stat().st_size for p in Path(out).rglob("*") if p.is_file())
+    t = summary["timings"]
+    click.echo(f"wrote {out}: {summary['episodes']} episodes, {summary['frames']} frames, {size / 1e6:.2f} MB")
+    for task, n in summary["tasks"].items():
+        click.echo(f"  {n} x {task}")
+    for eid, why in summary["dropped"].items():
+        click.echo(f"  left out {eid}: {why}")
+    click.echo(f"tracking error: mean {summary['pos_err_mean_cm']:.2f} cm, max {summary['pos_err_max_cm']:.2f} cm")
+    click.echo(f"time: retarget {t['retarget_s']:.1f} s, render {t['render_s']:.1f} s "
+               f"({summary['render_ms_per_frame']:.1f} ms/frame at {image_size}x{image_size}), "
+               f"export {t['export_s']:.1f} s, total {t['total_s']:.1f} s")
