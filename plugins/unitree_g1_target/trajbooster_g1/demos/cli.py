@@ -16,21 +16,36 @@ import click
               help="head camera frame size in px (square, even)")
 @click.option("--time-scale", type=click.FloatRange(min=0.1, max=3.0), default=1.0, show_default=True,
               help="multiplies the scripted segment durations (1 = about 6.8 s per episode)")
-def g1_make_demos(out: Path, episodes_per_task: int, seed: int, image_size: int, time_scale: float) -> None:
+@click.option("--task", "tasks", multiple=True, metavar="KEY",
+              help="only these task variants (low_shelf, table_55, table_76, high_shelf); all by default")
+@click.option("--min-valid-fraction", type=click.FloatRange(0.0, 1.0), default=1.0, show_default=True,
+              help="leave out episodes with fewer valid retargeted frames")
+def g1_make_demos(out: Path, episodes_per_task: int, seed: int, image_size: int, time_scale: float,
+                  tasks: tuple[str, ...], min_valid_fraction: float) -> None:
     """Script G1 pick-and-place tasks, retarget them (g1_hierarchical, planner), render the head camera, export."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from trajbooster.core import progress as tb_progress
     from trajbooster.core.cli import RichReporter
+    from trajbooster.core.errors import EpisodeError
     from trajbooster_g1.demos.generate import make_demos
+    from trajbooster_g1.demos.tasks import VARIANTS
 
     if image_size % 2:
         raise click.UsageError("--image-size must be even (H.264)")
+    known = {v.key: v for v in VARIANTS}
+    unknown = [t for t in tasks if t not in known]
+    if unknown:
+        raise click.UsageError(f"unknown --task {unknown}; tasks are {sorted(known)}")
+    variants = [known[t] for t in tasks] if tasks else list(VARIANTS)
     columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("{task.fields[info]}"))
     with Progress(*columns) as prog, tb_progress.use_reporter(RichReporter(prog)):
-        summary = make_demos(out, episodes_per_task=episodes_per_task, seed=seed, image_size=image_size,
-                             time_scale=time_scale)
+        try:
+            summary = make_demos(out, episodes_per_task=episodes_per_task, seed=seed, image_size=image_size,
+                                 time_scale=time_scale, variants=variants, min_valid_fraction=min_valid_fraction)
+        except EpisodeError as exc:
+            raise click.ClickException(str(exc)) from None
     size = sum(p.stat().st_size for p in Path(out).rglob("*") if p.is_file())
     t = summary["timings"]
     click.echo(f"wrote {out}: {summary['episodes']} episodes, {summary['frames']} frames, {size / 1e6:.2f} MB")

@@ -23,6 +23,7 @@ import numpy as np
 
 from trajbooster.core import progress
 from trajbooster.core.config import ExportConfig
+from trajbooster.core.errors import EpisodeError
 from trajbooster.core.exporter import write_lerobot_dataset
 from trajbooster.core.seeding import derive_seed
 from trajbooster.core.types import SourceEpisode, TargetEpisode
@@ -144,6 +145,10 @@ def make_demos(out: Path, episodes_per_task: int = 3, seed: int = 0, image_size:
     for eid, why in dropped.items():
         log.warning("episode %s left out: %s", eid, why)
     kept = [(ep, sc) for ep, (_, _, sc) in zip(targets, items, strict=True) if accepted(ep)]
+    if not kept:
+        first = next(iter(dropped.items()))
+        raise EpisodeError(f"all {len(targets)} episodes were left out (first: {first[0]}: {first[1]}); "
+                           f"try a larger time_scale or a lower min_valid_fraction", file=str(out))
     t1 = time.perf_counter()
     rendered = []
     with progress.task("rendering head camera", total=len(kept)) as bar:

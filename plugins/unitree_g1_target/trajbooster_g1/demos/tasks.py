@@ -85,7 +85,7 @@ VARIANTS: tuple[TaskVariant, ...] = (
 
 PHASES = (("start", 0.3), ("reach", 1.2), ("approach", 0.7), ("close", 0.4), ("lift", 0.6), ("move", 1.1),
           ("lower", 0.6), ("open", 0.4), ("retreat", 0.6), ("home", 0.9))
-"""Nominal segment durations (s), about 6.8 s in all."""
+"""Nominal segment durations (s), about 6.8 s in all; each phase ends in its pose."""
 
 
 @dataclass(frozen=True)
@@ -161,12 +161,15 @@ def make_script(variant: TaskVariant, rng: np.random.Generator, time_scale: floa
     ends = {}
     other = 1 - h
     home_other = np.asarray(HOME[other]) + np.r_[rng.uniform(-0.02, 0.02, 2), 0.0]
-    for (name, dur), s in zip(PHASES, scale, strict=True):
-        t = t + dur * s * time_scale if active else 0.0
+    for i, ((name, dur), s) in enumerate(zip(PHASES, scale, strict=True)):
         pos, quat, clo = poses[name]
-        active.append(Key(t, tuple(float(v) for v in pos), quat, clo))
         # the idle wrist stays at most 8 cm above the active one, so a squat keeps both within reach
         z = min(home_other[2], float(pos[2]) + 0.08)
+        if i == 0:  # the episode opens at rest in the start pose
+            active.append(Key(0.0, tuple(float(v) for v in pos), quat, clo))
+            idle.append(Key(0.0, (float(home_other[0]), float(home_other[1]), z), q_home, 0.0))
+        t = t + dur * s * time_scale
+        active.append(Key(t, tuple(float(v) for v in pos), quat, clo))
         idle.append(Key(t, (float(home_other[0]), float(home_other[1]), z), q_home, 0.0))
         ends[name] = t
     keys = (tuple(active), tuple(idle)) if h == 0 else (tuple(idle), tuple(active))
