@@ -36,7 +36,7 @@ OBJECTS = {"cup": ((0.035, 0.035, 0.05), (0.85, 0.85, 0.9, 1.0)),
            "box": ((0.035, 0.035, 0.05), (0.2, 0.45, 0.85, 1.0)),
            "can": ((0.033, 0.033, 0.06), (0.85, 0.15, 0.15, 1.0))}
 """Object half sizes (m; radius, radius, half height for cylinders) and colours."""
-SUPPORT_X = (0.30, 0.75)
+SUPPORT_X = (0.24, 0.69)
 """Front and back edge of the support boxes (m ahead of the pelvis)."""
 
 
@@ -73,12 +73,12 @@ class TaskVariant:
 
 
 VARIANTS: tuple[TaskVariant, ...] = (
-    TaskVariant("low_shelf", "Move the cup on the low shelf", 0.39, "cup", 1, (0.42, -0.20), (0.44, -0.04), 0.45),
-    TaskVariant("table_55", "Place the box in the middle of the table", 0.55, "box", 0, (0.42, 0.22), (0.44, 0.04),
+    TaskVariant("low_shelf", "Move the cup on the low shelf", 0.39, "cup", 1, (0.36, -0.20), (0.38, -0.04), 0.45),
+    TaskVariant("table_55", "Place the box in the middle of the table", 0.55, "box", 0, (0.36, 0.22), (0.38, 0.04),
                 0.30),
-    TaskVariant("table_76", "Place the box in the middle of the table", 0.76, "box", 0, (0.42, 0.22), (0.44, 0.04),
+    TaskVariant("table_76", "Place the box in the middle of the table", 0.76, "box", 0, (0.36, 0.22), (0.38, 0.04),
                 0.15),
-    TaskVariant("high_shelf", "Take the can from the high shelf", 1.05, "can", 1, (0.45, -0.20), (0.36, -0.06),
+    TaskVariant("high_shelf", "Take the can from the high shelf", 1.05, "can", 1, (0.39, -0.20), (0.30, -0.06),
                 0.0),
 )
 """The task variants (paper: 4 post-training tasks at plane heights 39, 55, 55 and 76 cm)."""
