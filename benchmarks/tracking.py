@@ -11,6 +11,7 @@ without the ``walk`` capability the mobile columns are reported as null.
     python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
     python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer
     python benchmarks/tracking.py --save-default    # also copy the M = 10 manager to the package checkpoint
+    python benchmarks/tracking.py --methods ppo --merge   # add one method to an existing results file
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from trajbooster_g1.managers.learned import default_checkpoint
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.training import ManagerTrainer, TrainConfig
+from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
 from trajbooster_g1.training.rollout import collect, make_references
 from trajbooster_g1.training.trainer import plot_curves
 from trajbooster_g1.training.trajectories import TrajectoryConfig
@@ -74,7 +76,8 @@ def main() -> None:
     ap.add_argument("--eval-duration", type=float, default=6.0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
-    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "planner"])
+    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner"])
+    ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
     ap.add_argument("--save-default", action="store_true", help="copy the M = 10 manager to the package")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
     args = ap.parse_args()
@@ -90,6 +93,15 @@ def main() -> None:
         info: dict = {}
         if name == "planner":
             mcfg: dict = {"type": "planner"}
+        elif name == "ppo":
+            pcfg = PPOConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
+                             seed=args.seed, arm_ik=ARM_IK)
+            trainer = PPOTrainer(pcfg, args.runs / name)
+            weights = trainer.run()
+            curves[name] = trainer.rows
+            info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
+                    "rollout_steps": args.rollout_steps, "train_final_ep_cm": trainer.rows[-1]["ep_cm"]}
+            mcfg = {"type": "learned", "checkpoint": str(weights)}
         elif name in VARIANTS:
             tcfg = TrainConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
                                seed=args.seed, arm_ik=ARM_IK, **VARIANTS[name])
@@ -105,7 +117,7 @@ def main() -> None:
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())
         else:
-            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'planner']}")
+            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner']}")
         static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
         mobile = evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration) if walks else None
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
@@ -114,8 +126,13 @@ def main() -> None:
                          "mobile_er_deg": mobile["er_deg"] if mobile else None,
                          "mobile_fall_rate": mobile["fall_rate"] if mobile else None,
                          "seconds": round(time.perf_counter() - t0, 1), **info}
-    results.setdefault("ppo", {"static_ep_cm": None, "static_er_deg": None, "mobile_ep_cm": None,
-                               "mobile_er_deg": None, "note": "PPO baseline not implemented on this branch"})
+    if args.merge and args.out.exists():  # keep other methods' results from an earlier run with the same budget
+        old = json.loads(args.out.read_text())
+        results = {**old["methods"], **results}
+        for name in old["methods"]:  # their learning curves from the training runs' checkpoints
+            state = args.runs / name / "checkpoint" / "state.json"
+            if name not in curves and state.exists():
+                curves[name] = json.loads(state.read_text())["rows"]
     if curves:
         args.runs.mkdir(parents=True, exist_ok=True)
         plot_curves(curves, args.runs / "curves_all.png")

@@ -86,3 +86,25 @@ def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     for k in wa:
         np.testing.assert_array_equal(wa[k].numpy(), wb[k].numpy(), err_msg=k)
     assert [r["ep_cm"] for r in full.rows] == [r["ep_cm"] for r in resumed.rows]
+
+
+def test_ppo_baseline_trains_resumes_and_exports_the_actor(tmp_path):
+    from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
+    from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
+
+    registry()
+    cfg = PPOConfig(**{**TINY, "iterations": 2, "ppo_minibatches": 1})
+    PPOTrainer(cfg.model_copy(update={"iterations": 1}), tmp_path / "b").run()
+    resumed = PPOTrainer(cfg, tmp_path / "b")
+    final = resumed.run()
+    full = PPOTrainer(cfg, tmp_path / "a")
+    full.run()
+    assert [r["ep_cm"] for r in full.rows] == [r["ep_cm"] for r in resumed.rows]
+    m = LearnedManager(LearnedManagerConfig(checkpoint=final, hidden=(16,)))
+    x = np.random.default_rng(0).normal(size=(2, m.in_dim))
+    import torch
+
+    with torch.no_grad():
+        xn = ((torch.from_numpy(x) - m.net.obs_mean) / m.net.obs_std).float()
+        mean = resumed.policy.act_inference(xn).double().numpy()
+    np.testing.assert_allclose(m.predict(x), [0.2, 0.0, 0.0, 0.55] + np.array([1.0, 0.5, 1.0, 0.25]) * mean, atol=1e-5)

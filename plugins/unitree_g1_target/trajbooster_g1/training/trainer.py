@@ -186,7 +186,7 @@ class ManagerTrainer:
         else:
             self.stage1()
             self.save_checkpoint()
-        with progress.task("training manager", total=self.config.iterations) as bar:
+        with progress.task(f"training manager ({self.name})", total=self.config.iterations) as bar:
             bar.advance(self.iteration)
             for it in range(self.iteration + 1, self.config.iterations + 1):
                 self.iterate(it)
@@ -205,7 +205,7 @@ class ManagerTrainer:
         tmp.mkdir()
         self.manager.save(tmp / "manager.safetensors", exact=True)
         torch.save(self.opt.state_dict(), tmp / "optimizer.pt")
-        self.buffer.save(tmp / "buffer.npz")
+        self._save_extra(tmp)
         (tmp / "state.json").write_text(json.dumps({"iteration": self.iteration, "env_steps": self.env_steps,
                                                     "rows": self.rows}))
         final = self.out / "checkpoint"
@@ -215,12 +215,18 @@ class ManagerTrainer:
         tmp.rename(final)
         shutil.rmtree(old, ignore_errors=True)
 
+    def _save_extra(self, folder: Path) -> None:
+        self.buffer.save(folder / "buffer.npz")
+
+    def _load_extra(self, folder: Path) -> None:
+        self.buffer = RingBuffer.load(folder / "buffer.npz", self.manager.in_dim)
+
     def load_checkpoint(self) -> None:
         """Restore what :meth:`save_checkpoint` wrote (weights-only loading)."""
         ck = self.out / "checkpoint"
         self.manager.load(ck / "manager.safetensors")
         self.opt.load_state_dict(torch.load(ck / "optimizer.pt", weights_only=True))
-        self.buffer = RingBuffer.load(ck / "buffer.npz", self.manager.in_dim)
+        self._load_extra(ck)
         state = json.loads((ck / "state.json").read_text())
         self.iteration, self.env_steps, self.rows = state["iteration"], state["env_steps"], state["rows"]
         log.info("resumed manager training at iteration %d", self.iteration)
@@ -231,7 +237,12 @@ class ManagerTrainer:
             w = csv.DictWriter(f, fieldnames=LOG_FIELDS)
             w.writeheader()
             w.writerows(self.rows)
-        plot_curves({self.config.variant: self.rows}, self.out / "curves.png")
+        plot_curves({self.name: self.rows}, self.out / "curves.png")
+
+    @property
+    def name(self) -> str:
+        """Variant name used in logs and plots."""
+        return self.config.variant
 
 
 def plot_curves(runs: dict[str, list[dict[str, float]]], path: Path) -> None:
@@ -247,7 +258,7 @@ def plot_curves(runs: dict[str, list[dict[str, float]]], path: Path) -> None:
         axes[0].plot(it, [r["ep_cm"] for r in rows], label=name)
         axes[1].plot(it, [r["er_deg"] for r in rows], label=name)
         loss = [r["loss_rollout"] if r["loss_rollout"] == r["loss_rollout"] else r["loss_da"] for r in rows]
-        axes[2].semilogy(it, loss, label=name)
+        axes[2].plot(it, loss, label=name)
     for ax, title in zip(axes, ("rollout Ep (cm)", "rollout Er (deg)", "training loss"), strict=True):
         ax.set_title(title)
         ax.set_xlabel("iteration")
