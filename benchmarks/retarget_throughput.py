@@ -22,15 +22,15 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
+
+from trajbooster.core.plugins import get_registry
+from trajbooster.core.rotations import slerp
+from trajbooster.core.types import JointTrajectory, SourceEpisode
 from trajbooster_g1.retarget.contract import start_wrist_poses
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.sim import SimConfig, VecSim
 from trajbooster_g1.training.trajectories import TrajectoryConfig, make_reference
-
-from trajbooster.core.plugins import get_registry
-from trajbooster.core.rotations import slerp
-from trajbooster.core.types import JointTrajectory, SourceEpisode
 
 PAPER_HOURS, PAPER_EPISODES, FPS = 35.0, 1960, 30.0
 

@@ -24,6 +24,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from trajbooster.core.plugins import get_registry
+from trajbooster.core.seeding import derive_seed
 from trajbooster_g1.managers.learned import default_checkpoint
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.robot.pin_model import G1Pinocchio
@@ -32,9 +35,6 @@ from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
 from trajbooster_g1.training.rollout import collect, make_references
 from trajbooster_g1.training.trainer import plot_curves
 from trajbooster_g1.training.trajectories import TrajectoryConfig
-
-from trajbooster.core.plugins import get_registry
-from trajbooster.core.seeding import derive_seed
 
 PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (cm), static Er (deg)
     "ppo": (14.326, 11.853, 7.964, 9.160),
@@ -51,17 +51,20 @@ VARIANTS = {
     "online_learning": {"variant": "online_learning"},
 }
 ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
+MOBILE_SPEED = (0.25, 0.1, 0.3)
+"""Largest |vx|, |vy|, |vyaw| of the mobile references (inside the walking worker's 0.3 / 0.15 / 0.4)."""
 
 
-def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float) -> dict[str, float]:
+def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float,
+             worker: dict | None = None) -> dict[str, float]:
     """Track ``n`` held-out references with one manager; returns Ep (cm), Er (deg), fall rate."""
     reg = get_registry()
-    env = HierarchicalEnv(n, TrainConfig().sim, reg.create("g1.arm_ik", ARM_IK), reg.create("g1.worker",
-                                                                                            {"type": "model_based"}))
+    env = HierarchicalEnv(n, TrainConfig().sim, reg.create("g1.arm_ik", ARM_IK),
+                          reg.create("g1.worker", worker or {"type": "model_based"}))
     manager = reg.create("g1.manager", manager_cfg)
     seeds = [derive_seed(seed, "env", i) for i in range(n)]
     obs = env.reset(list(range(n)), seeds)
-    cfg = TrajectoryConfig(duration_s=duration, mobile=mobile)
+    cfg = TrajectoryConfig(duration_s=duration, mobile=mobile, max_speed=MOBILE_SPEED)
     refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
     r = collect(env, manager, refs, seeds, None, "eval", obs=obs)
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
@@ -77,13 +80,15 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
     ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner"])
+    ap.add_argument("--walking", action="store_true",
+                    help="evaluate the mobile set with the model_based worker's walking mode (walking=True)")
     ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
     ap.add_argument("--save-default", action="store_true", help="copy the M = 10 manager to the package")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    worker = get_registry().create("g1.worker", {"type": "model_based"})
-    walks = "walk" in worker.capabilities
+    mobile_worker = {"type": "model_based", "walking": True} if args.walking else {"type": "model_based"}
+    walks = "walk" in get_registry().create("g1.worker", mobile_worker).capabilities
     eval_seed = derive_seed(args.seed, "tracking-heldout")
     results: dict[str, dict] = {}
     curves = {}
@@ -119,7 +124,8 @@ def main() -> None:
         else:
             raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner']}")
         static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
-        mobile = evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration) if walks else None
+        mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker)
+                  if walks else None)
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
                          "static_fall_rate": static["fall_rate"],
                          "mobile_ep_cm": mobile["ep_cm"] if mobile else None,
@@ -148,7 +154,7 @@ def main() -> None:
               f"{fmt(r.get('static_fall_rate'))}")
     payload = {"methods": results, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
                                                           "static_er_deg"), v, strict=True)) for k, v in PAPER.items()},
-               "worker": "model_based", "worker_walks": walks, "eval_envs": args.eval_envs,
+               "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
                "eval_duration_s": args.eval_duration, "iterations": args.iterations, "num_envs": args.num_envs,
                "rollout_steps": args.rollout_steps, "seconds": round(time.perf_counter() - t_start, 1),
                "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}

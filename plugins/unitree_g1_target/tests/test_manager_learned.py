@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from trajbooster_g1.managers.features import feature_dim, pose_features
 from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
 from trajbooster_g1.retarget.reference import Reference, yaw_quat

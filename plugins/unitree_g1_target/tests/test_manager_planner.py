@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from trajbooster_g1.managers import PlannerManager, PlannerManagerConfig
 from trajbooster_g1.managers.base import heading
 from trajbooster_g1.retarget.reference import Reference, yaw_quat

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from test_retarget_support import FIXED, registry
-from trajbooster_g1.robot import names
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import JointTrajectory
+from trajbooster_g1.robot import names
 
 
 @pytest.fixture(scope="module")

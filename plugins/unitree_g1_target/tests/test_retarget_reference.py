@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from trajbooster_g1.retarget.reference import build_reference, check_episode, yaw_quat
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import quat_angle_error
 from trajbooster.core.types import JointTrajectory, SourceEpisode
+from trajbooster_g1.retarget.reference import build_reference, check_episode, yaw_quat
 
 HANDS = ("a_joint", "b_joint")
 

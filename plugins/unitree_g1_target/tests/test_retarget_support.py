@@ -10,11 +10,11 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from trajbooster_g1.robot import names
-from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
 
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.plugins import get_registry
+from trajbooster_g1.robot import names
+from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
 
 
 class StandStillConfig(ComponentConfig):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from safetensors.torch import load_file
 from test_retarget_support import FIXED, registry
+
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.training import ManagerTrainer, TrainConfig
