@@ -109,3 +109,52 @@ def test_ppo_baseline_trains_resumes_and_exports_the_actor(tmp_path):
         xn = ((torch.from_numpy(x) - m.net.obs_mean) / m.net.obs_std).float()
         mean = resumed.policy.act_inference(xn).double().numpy()
     np.testing.assert_allclose(m.predict(x), [0.2, 0.0, 0.0, 0.55] + np.array([1.0, 0.5, 1.0, 0.25]) * mean, atol=1e-5)
+
+
+def _tiny_g1_dataset(root, names_in_info=True):
+    import json
+
+    import pandas as pd
+
+    from trajbooster_g1.robot import names
+
+    order = list(names.HAND_JOINTS) + list(names.ARM_JOINTS)[::-1]  # not the arm order: match by name
+    rows = []
+    for ep in range(2):
+        for f in range(40):
+            q = {n: 0.0 for n in order}
+            q["left_elbow_joint"] = 0.01 * f
+            q["right_shoulder_pitch_joint"] = -0.3 - 0.005 * f * (ep + 1)
+            rows.append({"episode_index": ep, "frame_index": f, "observation.state": [q[n] for n in order]})
+    (root / "meta").mkdir(parents=True)
+    (root / "data/chunk-000").mkdir(parents=True)
+    feat = {"dtype": "float32", "shape": [28]} | ({"names": order} if names_in_info else {})
+    (root / "meta/info.json").write_text(json.dumps({"fps": 30, "features": {"observation.state": feat}}))
+    pd.DataFrame(rows).to_parquet(root / "data/chunk-000/file-000.parquet")
+
+
+def test_seed_motions_from_a_g1_lerobot_dataset(tmp_path):
+    from trajbooster.core.errors import EpisodeError
+    from trajbooster_g1.robot import names
+    from trajbooster_g1.training.seed_data import load_arm_motions
+
+    _tiny_g1_dataset(tmp_path / "ds")
+    motions, fps = load_arm_motions(tmp_path / "ds")
+    assert fps == 30 and len(motions) == 2 and motions[0].shape == (40, 14)
+    np.testing.assert_allclose(motions[0][:, names.ARM_JOINTS.index("left_elbow_joint")], 0.01 * np.arange(40))
+    obs = VecSim(1).observe()
+    cfg = TrajectoryConfig(duration_s=1.0, stand_prob=1.0, seed_dataset=tmp_path / "ds")
+    robot = G1Pinocchio()
+    ref = make_reference(np.random.default_rng(0), cfg, obs.ee_pos[0], obs.ee_quat[0], 0.02, robot, (motions, fps))
+    # standing path: the wrists are the recorded arm poses on a pelvis at stand height
+    k = ref.traj_start
+    z = ref.pos[k:, :, 2] - cfg.stand_height
+    lo, hi = [], []
+    for m in motions:
+        q = robot.make_q({n: m[0, i] for i, n in enumerate(names.ARM_JOINTS)})
+        lo.append(robot.ee_poses(q)[0][:, 2])
+        q = robot.make_q({n: m[-1, i] for i, n in enumerate(names.ARM_JOINTS)})
+        hi.append(robot.ee_poses(q)[0][:, 2])
+    assert np.min(lo + hi) - 1e-6 <= z.min() and z.max() <= np.max(lo + hi) + 1e-6
+    with pytest.raises(EpisodeError, match="info.json"):
+        load_arm_motions(tmp_path / "missing")

@@ -36,11 +36,12 @@ class Rollout:
     env_steps: int
 
 
-def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryConfig], robot: G1Pinocchio
-                    ) -> list[Reference]:
-    """One generated reference per environment, env ``i`` from ``cfgs[i]`` seeded by ``(seed, i)``."""
+def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryConfig], robot: G1Pinocchio,
+                    motions: tuple[list[np.ndarray], float] | None = None) -> list[Reference]:
+    """One generated reference per environment, env ``i`` from ``cfgs[i]`` seeded by ``(seed, i)``; arm motions
+    from ``motions`` (recorded G1 data) when given."""
     return [make_reference(np.random.default_rng(derive_seed(seed, "traj", i)), cfgs[i], obs.ee_pos[i],
-                           obs.ee_quat[i], env.dt, robot) for i in range(env.num_envs)]
+                           obs.ee_quat[i], env.dt, robot, motions) for i in range(env.num_envs)]
 
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,

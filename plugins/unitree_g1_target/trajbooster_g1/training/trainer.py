@@ -39,6 +39,7 @@ from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.sim import SimConfig
 from trajbooster_g1.training.buffer import RingBuffer
 from trajbooster_g1.training.rollout import Rollout, collect, make_references
+from trajbooster_g1.training.seed_data import load_arm_motions
 from trajbooster_g1.training.trajectories import TrajectoryConfig
 
 log = logging.getLogger(__name__)
@@ -93,6 +94,8 @@ class ManagerTrainer:
         self.rows: list[dict[str, float]] = []
         self.iteration = 0
         self.env_steps = 0
+        ds = config.trajectories.seed_dataset
+        self.motions = load_arm_motions(ds) if ds is not None else None
         walks = "walk" in self.env.worker.capabilities
         self.mobile_fraction = config.mobile_fraction if config.mobile_fraction is not None else (0.5 if walks else 0.0)
 
@@ -107,7 +110,7 @@ class ManagerTrainer:
         mobile = rng.uniform(size=n) < self.mobile_fraction
         cfgs = [c.trajectories.model_copy(update={"mobile": bool(m)}) for m in mobile]
         obs = self.env.reset(list(range(n)), seeds)
-        refs = make_references(self.env, obs, seed, cfgs, self.robot)
+        refs = make_references(self.env, obs, seed, cfgs, self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs)
         self.env_steps += r.env_steps
         return r

@@ -13,6 +13,8 @@ to the manager.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.interpolate import PchipInterpolator
@@ -45,6 +47,8 @@ class TrajectoryConfig(BaseModel):
     hand_z: tuple[float, float] = Field((0.15, 1.25), description="wrist heights are clipped to this range")
     mobile: bool = Field(False, description="also walk and turn the base")
     max_speed: tuple[float, float, float] = Field((0.5, 0.25, 0.5), description="|vx|, |vy|, |vyaw| of mobile paths")
+    seed_dataset: Path | None = Field(None, description="G1 LeRobot dataset whose arm motions seed the references; "
+                                                        "None: generated arm motions")
 
 
 def arm_motion(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig, robot: G1Pinocchio
@@ -65,10 +69,29 @@ def arm_motion(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfi
     wl[0], wr[0] = 0.0, 0.0
     wl, wr = np.clip(wl, lo[iq_l], hi[iq_l]), np.clip(wr, lo[iq_r], hi[iq_r])
     ql, qr = PchipInterpolator(knots, wl)(times), PchipInterpolator(knots, wr)(times)
+    return _fk(robot, np.concatenate([ql, qr], 1))
+
+
+def data_arm_motion(rng: np.random.Generator, times: np.ndarray, motions: list[np.ndarray], fps: float,
+                    robot: G1Pinocchio) -> tuple[np.ndarray, np.ndarray]:
+    """A random window of a recorded arm motion (``(T, 14)`` at ``fps``), resampled to ``times`` and put
+    through forward kinematics (standing pelvis at the origin); shorter episodes hold their last frame."""
+    q = motions[int(rng.integers(len(motions)))]
+    span = times[-1] - times[0]
+    t_data = np.arange(len(q)) / fps
+    start = rng.uniform(0.0, max(t_data[-1] - span, 0.0))
+    tq = np.clip(start + times - times[0], 0.0, t_data[-1])
+    arm = np.stack([np.interp(tq, t_data, q[:, j]) for j in range(14)], -1)
+    return _fk(robot, arm)
+
+
+def _fk(robot: G1Pinocchio, arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(K, 14)`` arm joints (:data:`names.ARM_JOINTS`) -> wrist poses relative to the standing pelvis."""
+    iq = robot.q_index(names.ARM_JOINTS)
     q = robot.make_q()
-    pos, rot = np.empty((times.size, 2, 3)), np.empty((times.size, 2, 3, 3))
-    for k in range(times.size):
-        q[iq_l], q[iq_r] = ql[k], qr[k]
+    pos, rot = np.empty((len(arm), 2, 3)), np.empty((len(arm), 2, 3, 3))
+    for k in range(len(arm)):
+        q[iq] = arm[k]
         pos[k], rot[k] = robot.ee_poses(q)
     return pos, matrix_to_quat(rot)
 
@@ -98,7 +121,8 @@ def base_path(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig
 
 
 def make_reference(rng: np.random.Generator, cfg: TrajectoryConfig, start_pos: np.ndarray, start_quat: np.ndarray,
-                   dt: float, robot: G1Pinocchio) -> Reference:
+                   dt: float, robot: G1Pinocchio, motions: tuple[list[np.ndarray], float] | None = None
+                   ) -> Reference:
     """One augmented reference: a blend from the robot's start wrist poses, then the motion on its base path.
 
     Args:
@@ -107,9 +131,14 @@ def make_reference(rng: np.random.Generator, cfg: TrajectoryConfig, start_pos: n
         start_pos: ``(2, 3)`` wrist positions at reset (world). start_quat: ``(2, 4)`` orientations.
         dt: Control period (s).
         robot: Pinocchio model used for forward kinematics.
+        motions: Recorded arm motions and their frame rate (:func:`~.seed_data.load_arm_motions`); None
+            generates arm motions.
     """
     times = np.arange(int(round(cfg.duration_s / dt)) + 1) * dt
-    rel_pos, rel_quat = arm_motion(rng, times, cfg, robot)
+    if motions is None:
+        rel_pos, rel_quat = arm_motion(rng, times, cfg, robot)
+    else:
+        rel_pos, rel_quat = data_arm_motion(rng, times, motions[0], motions[1], robot)
     base = base_path(rng, times, cfg)
     c, s = np.cos(base[:, 2])[:, None], np.sin(base[:, 2])[:, None]
     x, y, z = rel_pos[..., 0], rel_pos[..., 1], rel_pos[..., 2] + base[:, 3:4]
