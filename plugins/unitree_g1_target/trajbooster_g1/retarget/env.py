@@ -73,6 +73,7 @@ class HierarchicalEnv:
         self.terminate_distance = terminate_distance
         n = num_envs
         self.refs: list[Reference | None] = [None] * n
+        self._hand_cols: list[np.ndarray] = [np.zeros(0, np.int64)] * n
         self.k = np.zeros(n, np.int64)
         self.done = np.ones(n, bool)
         self.fell = np.zeros(n, bool)
@@ -134,6 +135,7 @@ class HierarchicalEnv:
         """Give freshly reset environments their references."""
         for i, r in zip(env_ids, refs, strict=True):
             self.refs[i] = r
+            self._hand_cols[i] = np.array([self.hand_names.index(j) for j in r.hand_names], dtype=np.int64)
 
     def targets(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World wrist targets ``(N, 2, 3)``, ``(N, 2, 4)`` and hand targets ``(N, J)`` at steps ``k``."""
@@ -147,7 +149,7 @@ class HierarchicalEnv:
             kk = min(int(k[i]), r.num_steps - 1)
             pos[i], quat[i] = r.pos[kk], r.quat[kk]
             if r.hands.shape[1]:
-                hands[i, [self.hand_names.index(j) for j in r.hand_names]] = r.hands[kk]
+                hands[i, self._hand_cols[i]] = r.hands[kk]
         return pos, quat, hands
 
     def step(self, command: np.ndarray) -> Observation:
