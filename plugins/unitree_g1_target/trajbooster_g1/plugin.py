@@ -6,6 +6,9 @@ from trajbooster.core.hookspecs import hookimpl
 from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
 from trajbooster_g1.ik.arm_ik import ArmIKBase, DlsArmIK, DlsArmIKConfig
 from trajbooster_g1.kinematics import G1Kinematics, G1KinematicsConfig
+from trajbooster_g1.managers import ManagerBase, PlannerManager, PlannerManagerConfig
+from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
+from trajbooster_g1.retarget import G1HierarchicalConfig, G1HierarchicalRetarget
 from trajbooster_g1.workers.base import WorkerBase
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker
 from trajbooster_g1.workers.policy_file import PolicyFileWorker, PolicyFileWorkerConfig
@@ -21,11 +24,18 @@ def trajbooster_register(registry) -> None:
     registry.add("kinematics", "g1", G1Kinematics, G1KinematicsConfig)
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
     registry.add("g1.worker", "model_based", ModelBasedWorker, ModelBasedConfig)
+    # hierarchical retargeting (branch g1-retarget)
+    registry.add_kind("g1.manager", ManagerBase, "G1 manager: wrist references + body state -> (vx, vy, vyaw, h)")
+    registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
+    registry.add("g1.manager", "learned", LearnedManager, LearnedManagerConfig)
+    registry.add("retarget", "g1_hierarchical", G1HierarchicalRetarget, G1HierarchicalConfig)
 
 
 @hookimpl
 def trajbooster_cli(cli) -> None:
-    """Add ``trajbooster g1-render``."""
+    """Add ``trajbooster g1-render`` and ``trajbooster g1-make-demos``."""
     from trajbooster_g1.cli import g1_render
+    from trajbooster_g1.demos.cli import g1_make_demos
 
     cli.add_command(g1_render)
+    cli.add_command(g1_make_demos)

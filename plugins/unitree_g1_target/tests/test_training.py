@@ -1,0 +1,160 @@
+"""Manager training: labels, bounded D, every variant runs, exact resume, logs and curves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from safetensors.torch import load_file
+from test_retarget_support import FIXED, registry
+
+from trajbooster_g1.robot.pin_model import G1Pinocchio
+from trajbooster_g1.sim import VecSim
+from trajbooster_g1.training import ManagerTrainer, TrainConfig
+from trajbooster_g1.training.buffer import RingBuffer
+from trajbooster_g1.training.labels import heuristic_labels
+from trajbooster_g1.training.trajectories import TrajectoryConfig, make_reference
+from trajbooster_g1.workers.base import CommandLimits
+
+TINY = dict(num_envs=2, rollout_steps=3, stage1_rollouts=1, stage1_updates=3, da_updates=2, da_batch=16,
+            epochs=1, minibatches=2, buffer_size=20, worker={"type": "test_stand_still"}, sim=FIXED,
+            trajectories=TrajectoryConfig(duration_s=1.0, blend_s=0.1),
+            manager={"type": "learned", "init": "random", "hidden": [16]})
+
+
+def _cfg(**kw):
+    registry()
+    return TrainConfig(**{**TINY, **kw})
+
+
+def test_mobile_reference_and_real_velocity_labels():
+    obs = VecSim(1).observe()
+    cfg = TrajectoryConfig(mobile=True, duration_s=8.0)
+    ref = make_reference(np.random.default_rng(3), cfg, obs.ee_pos[0], obs.ee_quat[0], 0.02, G1Pinocchio())
+    assert ref.base is not None and np.linalg.norm(ref.base[-1, :2]) > 0.3
+    assert np.all((ref.pos[..., 2] >= 0.15) & (ref.pos[..., 2] <= 1.25))
+    k = ref.traj_start + 200
+    lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+    # a robot standing exactly on the path: the label is the path's own velocity over the next second
+    obs_on = VecSim(1).observe()
+    c, s = np.cos(ref.base[k, 2] / 2), np.sin(ref.base[k, 2] / 2)
+    obs_on = obs_on.__class__(**{**obs_on.__dict__, "base_pos": np.r_[ref.base[k, :2], 0.7][None],
+                                 "base_quat": np.array([[c, 0, 0, s]])})
+    y = heuristic_labels([ref], np.array([k]), obs_on, 50, lim)[0]
+    d = ref.base[k + 50, :2] - ref.base[k, :2]
+    yaw = ref.base[k, 2]
+    fwd = np.cos(yaw) * d[0] + np.sin(yaw) * d[1]
+    assert y[0] == pytest.approx(np.clip(fwd, -0.8, 1.2), abs=1e-9)
+    assert y[2] == pytest.approx(np.clip(ref.base[k + 50, 2] - yaw, -1, 1), abs=1e-9)
+    assert y[3] == pytest.approx(ref.base[k, 3])
+    # a worker that cannot walk gets zero velocity labels
+    assert np.all(heuristic_labels([ref], np.array([k]), obs_on, 50, CommandLimits(height=(0.3, 0.76)))[0, :3] == 0)
+
+
+def test_ring_buffer_is_bounded_and_round_trips(tmp_path):
+    b = RingBuffer(5, 2)
+    b.add(np.arange(14, dtype=np.float32).reshape(7, 2), np.zeros((7, 4), np.float32))
+    assert b.size == 5 and set(b.arrays()[0][:, 0]) == {4, 6, 8, 10, 12}
+    b.save(tmp_path / "d.npz")
+    c = RingBuffer.load(tmp_path / "d.npz", 2)
+    np.testing.assert_array_equal(c.arrays()[0], b.arrays()[0])
+    assert c.head == b.head
+
+
+@pytest.mark.parametrize(("variant", "m"), [("online_dagger", 2), ("standard_dagger", 1), ("online_learning", 1)])
+def test_variants_aggregate_as_specified(tmp_path, variant, m):
+    tr = ManagerTrainer(_cfg(variant=variant, aggregate_every=m, iterations=2), tmp_path)
+    tr.run()
+    rows = tr.rows
+    agg = [r["iteration"] for r in rows[1:] if r["loss_da"] == r["loss_da"]]
+    online = [r["iteration"] for r in rows[1:] if r["loss_rollout"] == r["loss_rollout"]]
+    expect_agg = {"online_dagger": [2], "standard_dagger": [1, 2], "online_learning": []}[variant]
+    assert agg == expect_agg
+    assert online == ([] if variant == "standard_dagger" else [1, 2])
+    assert rows[-1]["buffer"] <= 20
+    for f in ("log.csv", "curves.png", "manager.safetensors", "checkpoint/buffer.npz", "config.json"):
+        assert (tmp_path / f).is_file(), f
+
+
+def test_resume_reproduces_an_uninterrupted_run(tmp_path):
+    full = ManagerTrainer(_cfg(iterations=3, aggregate_every=2), tmp_path / "a")
+    full.run()
+    part = ManagerTrainer(_cfg(iterations=1, aggregate_every=2), tmp_path / "b")
+    part.run()
+    resumed = ManagerTrainer(_cfg(iterations=3, aggregate_every=2), tmp_path / "b")
+    resumed.run()
+    assert [r["iteration"] for r in resumed.rows] == [0, 1, 2, 3]
+    wa, wb = load_file(tmp_path / "a/manager.safetensors"), load_file(tmp_path / "b/manager.safetensors")
+    for k in wa:
+        np.testing.assert_array_equal(wa[k].numpy(), wb[k].numpy(), err_msg=k)
+    assert [r["ep_cm"] for r in full.rows] == [r["ep_cm"] for r in resumed.rows]
+
+
+def test_ppo_baseline_trains_resumes_and_exports_the_actor(tmp_path):
+    from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
+    from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
+
+    registry()
+    cfg = PPOConfig(**{**TINY, "iterations": 2, "ppo_minibatches": 1})
+    PPOTrainer(cfg.model_copy(update={"iterations": 1}), tmp_path / "b").run()
+    resumed = PPOTrainer(cfg, tmp_path / "b")
+    final = resumed.run()
+    full = PPOTrainer(cfg, tmp_path / "a")
+    full.run()
+    assert [r["ep_cm"] for r in full.rows] == [r["ep_cm"] for r in resumed.rows]
+    m = LearnedManager(LearnedManagerConfig(checkpoint=final, hidden=(16,)))
+    x = np.random.default_rng(0).normal(size=(2, m.in_dim))
+    import torch
+
+    with torch.no_grad():
+        xn = ((torch.from_numpy(x) - m.net.obs_mean) / m.net.obs_std).float()
+        mean = resumed.policy.act_inference(xn).double().numpy()
+    np.testing.assert_allclose(m.predict(x), [0.2, 0.0, 0.0, 0.55] + np.array([1.0, 0.5, 1.0, 0.25]) * mean, atol=1e-5)
+
+
+def _tiny_g1_dataset(root, names_in_info=True):
+    import json
+
+    import pandas as pd
+
+    from trajbooster_g1.robot import names
+
+    order = list(names.HAND_JOINTS) + list(names.ARM_JOINTS)[::-1]  # not the arm order: match by name
+    rows = []
+    for ep in range(2):
+        for f in range(40):
+            q = {n: 0.0 for n in order}
+            q["left_elbow_joint"] = 0.01 * f
+            q["right_shoulder_pitch_joint"] = -0.3 - 0.005 * f * (ep + 1)
+            rows.append({"episode_index": ep, "frame_index": f, "observation.state": [q[n] for n in order]})
+    (root / "meta").mkdir(parents=True)
+    (root / "data/chunk-000").mkdir(parents=True)
+    feat = {"dtype": "float32", "shape": [28]} | ({"names": order} if names_in_info else {})
+    (root / "meta/info.json").write_text(json.dumps({"fps": 30, "features": {"observation.state": feat}}))
+    pd.DataFrame(rows).to_parquet(root / "data/chunk-000/file-000.parquet")
+
+
+def test_seed_motions_from_a_g1_lerobot_dataset(tmp_path):
+    from trajbooster.core.errors import EpisodeError
+    from trajbooster_g1.robot import names
+    from trajbooster_g1.training.seed_data import load_arm_motions
+
+    _tiny_g1_dataset(tmp_path / "ds")
+    motions, fps = load_arm_motions(tmp_path / "ds")
+    assert fps == 30 and len(motions) == 2 and motions[0].shape == (40, 14)
+    np.testing.assert_allclose(motions[0][:, names.ARM_JOINTS.index("left_elbow_joint")], 0.01 * np.arange(40))
+    obs = VecSim(1).observe()
+    cfg = TrajectoryConfig(duration_s=1.0, stand_prob=1.0, seed_dataset=tmp_path / "ds")
+    robot = G1Pinocchio()
+    ref = make_reference(np.random.default_rng(0), cfg, obs.ee_pos[0], obs.ee_quat[0], 0.02, robot, (motions, fps))
+    # standing path: the wrists are the recorded arm poses on a pelvis at stand height
+    k = ref.traj_start
+    z = ref.pos[k:, :, 2] - cfg.stand_height
+    lo, hi = [], []
+    for m in motions:
+        q = robot.make_q({n: m[0, i] for i, n in enumerate(names.ARM_JOINTS)})
+        lo.append(robot.ee_poses(q)[0][:, 2])
+        q = robot.make_q({n: m[-1, i] for i, n in enumerate(names.ARM_JOINTS)})
+        hi.append(robot.ee_poses(q)[0][:, 2])
+    assert np.min(lo + hi) - 1e-6 <= z.min() and z.max() <= np.max(lo + hi) + 1e-6
+    with pytest.raises(EpisodeError, match="info.json"):
+        load_arm_motions(tmp_path / "missing")
