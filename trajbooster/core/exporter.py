@@ -152,11 +152,17 @@ def _atomic_replace(partial: Path, final: Path) -> None:
 
 
 def quiet_encoders() -> None:
-    """Silence FFmpeg's per-file encoder chatter and the datasets progress bars (the CLI shows progress)."""
+    """Silence FFmpeg's per-file encoder chatter and the datasets progress bars (the CLI shows progress).
+
+    lerobot's video encoder ends with ``av.logging.restore_default_callback()``, which hands logging back
+    to FFmpeg's own stderr printer; so this is called again before every encode, not once.
+    """
     import av
     import datasets
 
     av.logging.set_level(av.logging.ERROR)
+    if hasattr(av.logging, "set_libav_level"):  # FFmpeg's own printer, active after lerobot's restore
+        av.logging.set_libav_level(av.logging.ERROR)
     datasets.disable_progress_bars()
 
 
@@ -227,10 +233,12 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
                 raise
             on_error(exc)
             continue
+        quiet_encoders()
         dataset.save_episode()
         manifest.append(episode_summary(ep))
     if dataset is None:
         raise EpisodeError(f"no episode could be exported to {root}")
+    quiet_encoders()
     dataset.finalize()
     _write_sidecars(partial, manifest, layouts, list(cams.values()))
     _atomic_replace(partial, root)
