@@ -50,7 +50,7 @@ class G1HierarchicalConfig(ComponentConfig):
 class G1HierarchicalRetarget(RetargetModel):
     """Hierarchical whole-body retargeting of the Unitree G1 (arm IK + manager + worker, MuJoCo)."""
 
-    capabilities: ClassVar[frozenset[str]] = frozenset({"batched"})
+    capabilities: ClassVar[frozenset[str]] = frozenset({"batched", "render"})
 
     def __init__(self, config: G1HierarchicalConfig, registry=None):
         super().__init__(config)
@@ -77,6 +77,12 @@ class G1HierarchicalRetarget(RetargetModel):
     @property
     def batch_size(self) -> int:
         return int(self.config.num_envs)
+
+    def render(self, episode: TargetEpisode, height: int = 240, width: int = 320) -> np.ndarray:
+        """Chase-camera replay of a retargeted episode (``(T, height, width, 3)`` uint8)."""
+        from trajbooster_g1.demos.render import render_target_episode
+
+        return render_target_episode(episode, height, width)
 
     def contract_episode(self) -> SourceEpisode:
         """A 1.5 s mapped episode the standing G1 reaches: both wrists sway a few cm around a pose in front."""
