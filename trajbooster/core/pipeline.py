@@ -53,6 +53,12 @@ class Pipeline:
         ids = comps.source.episode_ids()
         if self.cfg.execution.max_episodes:
             ids = ids[: self.cfg.execution.max_episodes]
+        if self.paths.summary.is_file() and not self.force:  # keep earlier policy results when stages are skipped
+            import json
+
+            self.policy_metrics = dict(json.loads(self.paths.summary.read_text()).get("policy", {}))
+        if "retarget" in stages or "report" in stages:
+            self.prepare_mapper(comps, ids)
         if "retarget" in stages:
             self._timed("retarget", self.retarget, comps, ids)
         if "export" in stages and self.cfg.export.enabled:
@@ -111,8 +117,7 @@ class Pipeline:
         return out
 
     def retarget(self, comps: Components, ids: Sequence[str]) -> None:
-        """Retarget every pending episode (locally or on Ray)."""
-        self.prepare_mapper(comps, ids)
+        """Retarget every pending episode (locally or on Ray); the mapper is already prepared."""
         todo = self.pending(ids)
         log.info("%d episodes to retarget (%d already done)", len(todo), len(ids) - len(todo))
         if not todo:
