@@ -35,7 +35,7 @@ from pathlib import Path
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 RESULTS = Path(__file__).parent / "results" / "ppt_study.json"
 DEFAULT_PPT = Path("runs/default/dataset")
-DEFAULT_POST = Path("runs/default/post_train_dataset")
+DEFAULT_POST = Path("plugins/unitree_g1_target/trajbooster_g1/demos/data/g1_sim_demos")  # the simulated G1 demos
 HOW_TO_MAKE = ("run `make demo` (i.e. `trajbooster run configs/default.yaml`), which writes the retargeted "
                "triplets and the target-domain dataset under runs/default/; or pass --ppt-dataset/--post-dataset; "
                "or use --synthetic for generated data")
