@@ -70,7 +70,7 @@ class ModelBasedConfig(ComponentConfig):
     single_support: float = Field(0.50, gt=0.0)
     double_support: float = Field(0.10, gt=0.0)
     swing_height: float = Field(0.06, ge=0.0)
-    dcm_gain: float = Field(2.0, ge=0.0)
+    dcm_gain: float = Field(1.0, ge=0.0)
     attitude_gain: float = Field(0.5, ge=0.0)
     attitude_feedback: bool = False
     upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)

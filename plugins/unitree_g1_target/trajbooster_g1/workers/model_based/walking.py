@@ -66,6 +66,7 @@ class Locomotion:
             ``(env, rot (2, 2), shift (2,))`` of each re-anchoring done, for the caller's own state.
         """
         h = self.params.horizon
+        com_height = np.maximum(com_height, 0.1)   # a diverged (fallen) env must not break the others
         zmp = np.zeros((len(self.gaits), 2, h))
         moved = []
         omega_all = np.sqrt(GRAVITY / np.maximum(self.com_height, 0.1))
