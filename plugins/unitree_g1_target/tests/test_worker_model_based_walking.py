@@ -92,3 +92,79 @@ def test_walks_forward_then_stands_still():
     assert np.allclose(obs.foot_pos[0], feet_then, atol=2e-3)   # standing still: the feet no longer move
     assert abs(obs.base_pos[0, 2] - 0.72) < 0.01
     assert set(names.LEG_JOINTS) == set(worker.joint_names)
+
+
+def _rel(yaw, v):
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])
+
+
+def test_lateral_steps_never_bring_the_feet_closer_than_min_width():
+    params = GaitParams(single_support=0.5, min_width=0.16)   # nominal narrow width at vy 0.15 would be 0.147
+    g = EnvGait.standing(params, FEET.copy())
+    widths = []
+    for _ in range(300):
+        g.advance(np.array([0.0, 0.15, 0.0]))
+        if g.touchdown is not None:
+            widths.append(_rel(g.center[2], g.feet[0, :2] - g.feet[1, :2])[1])
+            g.replan(np.array([0.0, 0.15, 0.0]))
+    assert len(widths) >= 8
+    assert min(widths) >= 0.16 - 1e-9
+    assert g.center[1] > 0.6                  # still walks left at ~0.15 m/s (6 s)
+
+
+def test_turning_centre_follows_the_arc():
+    # (vx, vyaw) constant: the walking centre moves on a circle of radius vx / vyaw (midpoint heading per step)
+    g = EnvGait.standing(GaitParams(), FEET.copy())
+    cmd = np.array([0.3, 0.0, 0.4])
+    g.start(cmd)
+    c0 = g.center.copy()
+    for _ in range(400):
+        g.advance(cmd)
+        if g.touchdown is not None:
+            g.replan(cmd)
+    c, yaw = g.center, g.center[2] - c0[2]
+    radius = 0.3 / 0.4
+    exact = c0[:2] + radius * np.array([np.sin(yaw), 1.0 - np.cos(yaw)])
+    assert yaw > 2.0
+    assert np.linalg.norm(c[:2] - exact) < 0.01
+
+
+def test_capture_step_moves_the_real_landing_not_the_plan():
+    params = GaitParams()
+    g = EnvGait.standing(params, FEET.copy())
+    cmd = np.array([0.2, 0.0, 0.0])
+    g.start(cmd)
+    while g.swing_phase() is None:                 # first double support
+        g.advance(cmd)
+    side = g.swing_phase()[0]
+    planned = g.phases[0].target.copy()
+    while g.touchdown is None:
+        g.steer(np.array([0.0, 0.06 if side == 0 else -0.06]))  # lateral DCM error towards the swing side
+        g.advance(cmd)
+    moved = g.feet[side, :2] - planned[:2]
+    # 6 cm error, 2 cm left to the ankles -> about 4 cm wider (low-passed, frozen for the last 15 % of the swing)
+    assert 0.03 < abs(moved[1]) < 0.04 + 1e-9 and abs(moved[0]) < 1e-9
+    assert np.sign(moved[1]) == (1 if side == 0 else -1)
+    assert np.allclose(g.offset[side], moved)
+    g.replan(cmd)
+    # the next double support moves the planned ZMP onto the *planned* landing, not the real one
+    ds = g.phases[0]
+    assert ds.swing is None and np.allclose(ds.zmp1, planned[:2])
+    assert np.allclose(g.planned_feet()[side, :2], planned[:2])
+    g.steer(np.array([1.0, 1.0]))                  # no swing in progress: ignored
+    assert np.allclose(g._adjust, 0.0)
+
+
+def test_capture_step_is_clipped():
+    g = EnvGait.standing(GaitParams(), FEET.copy())
+    cmd = np.array([0.1, 0.0, 0.0])
+    g.start(cmd)
+    while g.swing_phase() is None:
+        g.advance(cmd)
+    side = g.swing_phase()[0]
+    planned = g.phases[0].target.copy()
+    while g.touchdown is None:
+        g.steer(np.array([1.0, 0.0]))
+        g.advance(cmd)
+    assert g.feet[side, 0] - planned[0] == pytest.approx(GaitParams().max_adjust[0], abs=2e-3)

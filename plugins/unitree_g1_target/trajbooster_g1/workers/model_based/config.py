@@ -41,9 +41,16 @@ class ModelBasedConfig(ComponentConfig):
         attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
         upper_body_filter: Per-step low-pass factor of the measured upper-body joints the IK uses when
             walking (1 = raw measurement).
-        step_gain: Step adjustment: the next landing moves by this times the DCM error at touchdown.
-        swing_gain: During a swing the landing moves by this times the current DCM error (capture step).
-        lip_reset: At a touchdown the planned CoM state moves this fraction towards the measured one.
+        capture_gain: Capture-step gain: during a swing the landing moves by this times the DCM error
+            (measured minus planned) predicted for the touchdown; 0 disables step adjustment (see
+            :meth:`~trajbooster_g1.workers.model_based.walking.Locomotion.step`).
+        swing_margin: Share of the swing at each end with the foot moving only vertically; the horizontal
+            motion (minimum jerk) fills the rest, so a smaller margin means a gentler swing-leg acceleration
+            (its reaction torque can spin the stance foot on the floor).
+        min_width: Smallest lateral distance between the sole centres of a planned landing (m): lateral
+            steps that would bring the feet closer (crossing) land wider.
+        capture_horizon: Longest extrapolation of the DCM error towards the touchdown (s).
+        max_adjust: Largest capture-step move of a landing, ``(forward, lateral)`` in the heading frame (m).
         settle_time: After a reset, velocity commands wait this long (s) before the first step.
         command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
@@ -74,9 +81,11 @@ class ModelBasedConfig(ComponentConfig):
     attitude_gain: float = Field(0.5, ge=0.0)
     attitude_feedback: bool = False
     upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)
-    step_gain: float = Field(0.0, ge=0.0)
-    swing_gain: float = Field(0.0, ge=0.0)
-    lip_reset: float = Field(0.0, ge=0.0, le=1.0)
+    capture_gain: float = Field(0.0, ge=0.0)
+    swing_margin: float = Field(0.1, ge=0.0, lt=0.5)
+    min_width: float = Field(0.14, gt=0.08)
+    capture_horizon: float = Field(0.0, ge=0.0)
+    max_adjust: tuple[float, float] = (0.08, 0.10)
     settle_time: float = Field(0.8, ge=0.0)
     command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)

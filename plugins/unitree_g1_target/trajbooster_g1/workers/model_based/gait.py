@@ -37,7 +37,13 @@ class GaitParams:
         swing_height: Peak swing-foot clearance (m).
         horizon: Preview horizon (samples).
         min_width: Smallest lateral distance between the sole centres at a landing (m).
-        max_adjust: Largest step adjustment per axis (m).
+        max_adjust: Largest capture-step adjustment ``(forward, lateral)`` in the heading frame (m).
+        swing_margin: Share of the swing at each end without horizontal foot motion (lift-off, touch-down).
+        adjust_filter: Per-tick low-pass factor of the capture-step adjustment (the swing trajectory is
+            differentiated twice by the inverse-dynamics feed-forward).
+        adjust_until: Swing phase (0-1) after which the landing no longer moves.
+        ankle_share: Part of the predicted DCM error ``(forward, lateral)`` left to the ZMP inside the sole
+            (m): only the error beyond it moves the landing (a dead zone, the ankles already shift the ZMP).
     """
 
     dt: float = 0.02
@@ -49,10 +55,12 @@ class GaitParams:
     half_width: float = 0.1185
     swing_height: float = 0.06
     horizon: int = 80
-    min_width: float = 0.16
-    max_adjust: float = 0.1
-    lateral_adjust_only: bool = True
-    adjust_filter: float = 0.1
+    min_width: float = 0.14
+    max_adjust: tuple[float, float] = (0.08, 0.10)
+    adjust_filter: float = 0.2
+    swing_margin: float = 0.1
+    ankle_share: tuple[float, float] = (0.05, 0.02)
+    adjust_until: float = 0.85
 
     def ticks(self, seconds: float) -> int:
         """Whole control periods in ``seconds``."""
@@ -104,6 +112,9 @@ class EnvGait:
         lift: ``(2,)`` planned sole height above the floor (m).
         support: ``(2,)`` share of each foot in carrying the robot.
         walking: True while stepping (or settling after the last step).
+        offset: ``(2, 2)`` capture-step offset of each foot: its real (commanded) sole position minus the
+            planned one (world, m). The ZMP / CoM plan keeps the planned footsteps, so a foot placed by
+            ``offset`` moves the real ZMP, not the planned one, and the DCM error to the plan shrinks.
     """
 
     params: GaitParams
@@ -118,6 +129,7 @@ class EnvGait:
     _zmp_pos: int = 0
     _support0: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
     touchdown: int | None = None
+    offset: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
     _adjust: np.ndarray = field(default_factory=lambda: np.zeros(2))
     _next_swing: int = 0
 
@@ -144,11 +156,16 @@ class EnvGait:
                 return False
         return True
 
-    def _plan(self, command: np.ndarray, first_swing: int, first: bool, adjust: np.ndarray | None = None) -> None:
-        """Rebuild the phases from the current feet / centre (a step starts now); ``adjust`` ``(2,)`` moves
-        the first swing target (and the centre with it) in the world frame."""
+    def planned_feet(self) -> np.ndarray:
+        """``(2, 3)`` planned ``(x, y, yaw)`` of the soles: :attr:`feet` less the capture-step :attr:`offset`."""
+        feet = self.feet.copy()
+        feet[:, :2] -= self.offset
+        return feet
+
+    def _plan(self, command: np.ndarray, first_swing: int, first: bool) -> None:
+        """Rebuild the phases from the planned feet / centre (a step starts now)."""
         p = self.params
-        feet, center = self.feet.copy(), self.center.copy()
+        feet, center = self.planned_feet(), self.center.copy()
         moving = bool(np.any(np.abs(command[:3]) > 1e-6))
         t_step = p.step_period
         zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
@@ -166,13 +183,13 @@ class EnvGait:
             ds = p.ticks(p.first_double_support if first and not phases else p.double_support)
             share = (1.0, 0.0) if stance == _LEFT else (0.0, 1.0)
             phases.append(Phase(ds, zmp_prev, zmp_st, share))
-            rot = _rot2(center[2])
+            # the centre moves along the heading at mid-step (second-order accurate on a turn)
+            rot = _rot2(center[2] + 0.5 * command[2] * t_step)
             center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
             target = self._nominal(center, swing)
-            if adjust is not None and not phases[:-1]:
-                target[:2] = self._keep_width(target[:2] + adjust, feet[stance], swing, center[2])
-                center[:2] += target[:2] - self._nominal(center, swing)[:2]
-            phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, feet[swing].copy(), target))
+            target[:2] = self._keep_width(target[:2], feet[stance], swing, center[2])   # no crossing
+            start = self.feet[swing].copy() if not phases[:-1] else feet[swing].copy()
+            phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, start, target))
             feet[swing] = target
             zmp_prev = zmp_st
             total += ds + p.ticks(p.single_support)
@@ -186,6 +203,7 @@ class EnvGait:
 
     def start(self, command: np.ndarray) -> None:
         """Begin walking with ``command`` ``(vx, vy, vyaw)`` from standing."""
+        self.offset[:] = 0.0
         self.center = self._centre_of_feet()
         # Swing first the foot on the side the robot moves / turns towards.
         lateral = command[1] if abs(command[1]) > 1e-6 else command[2]
@@ -209,8 +227,9 @@ class EnvGait:
         self._zmp_pos += 1
         a = self.tick / ph.ticks
         if ph.swing is not None:
-            h = _min_jerk((a - 0.1) / 0.8)
-            d = ph.target - ph.start
+            m = self.params.swing_margin
+            h = _min_jerk((a - m) / (1.0 - 2.0 * m))
+            d = self._landing(ph) - ph.start
             d[2] = _wrap(d[2])
             self.feet[ph.swing] = ph.start + h * d
             self.lift[ph.swing] = self.params.swing_height * np.sin(np.pi * a) ** 2
@@ -222,7 +241,9 @@ class EnvGait:
         self.phases.pop(0)
         self.tick = 0
         if ph.swing is not None:
-            self.feet[ph.swing] = ph.target
+            self.feet[ph.swing] = self._landing(ph)
+            self.offset[ph.swing] = self.feet[ph.swing, :2] - ph.target[:2]
+            self._adjust = np.zeros(2)
             self.lift[ph.swing] = 0.0
             self.center = self._next_centre(ph)
             self.touchdown = ph.swing       # the caller may re-anchor (see transform), then calls replan
@@ -231,25 +252,37 @@ class EnvGait:
             self.walking = False
             self.support = np.full(2, 0.5)
 
-    def adjust_swing(self, offset: np.ndarray) -> None:
-        """Move the landing of the current swing (if any) to its planned target + ``offset`` ``(2,)`` (world, m),
-        kept at least ``min_width`` beside the stance foot (capture-point step adjustment)."""
+    def swing_phase(self) -> tuple[int, float] | None:
+        """``(side, remaining seconds)`` of the current swing, None outside a swing."""
         if not self.walking or not self.phases or self.phases[0].swing is None:
-            return
+            return None
         ph = self.phases[0]
-        if ph.nominal is None:
-            ph.nominal = ph.target.copy()
-            self._adjust = np.zeros(2)
-        # low-pass: the swing trajectory is differentiated twice by the inverse-dynamics feed-forward
-        self._adjust += self.params.adjust_filter * (offset - self._adjust)
-        xy = self._keep_width(ph.nominal[:2] + self._adjust, self.feet[1 - ph.swing], ph.swing, ph.nominal[2])
-        ph.target = np.array([xy[0], xy[1], ph.nominal[2]])
+        return ph.swing, (ph.ticks - self.tick) * self.params.dt
 
-    def replan(self, command: np.ndarray, adjust: np.ndarray | None = None) -> None:
-        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed); ``adjust``
-        ``(2,)`` moves the next landing (step adjustment, world frame, m)."""
+    def steer(self, offset: np.ndarray) -> None:
+        """Move the landing of the current swing by ``offset`` ``(2,)`` (world, m) from its planned target
+        (capture-step adjustment): clipped to :attr:`GaitParams.max_adjust` in the heading frame, low-passed,
+        frozen late in the swing, and kept at least ``min_width`` beside the stance foot."""
+        if self.swing_phase() is None:
+            return
+        ph, p = self.phases[0], self.params
+        if self.tick > p.adjust_until * ph.ticks:
+            return
+        rot = _rot2(ph.target[2])
+        local = rot.T @ offset
+        local = local - np.clip(local, -np.array(p.ankle_share), p.ankle_share)  # the ankles take the rest
+        local = np.clip(local, -np.array(p.max_adjust), p.max_adjust)
+        self._adjust = self._adjust + p.adjust_filter * (rot @ local - self._adjust)
+
+    def _landing(self, ph: Phase) -> np.ndarray:
+        """Real landing pose of swing ``ph``: the planned target moved by the adjustment, beside the stance."""
+        xy = self._keep_width(ph.target[:2] + self._adjust, self.feet[1 - ph.swing], ph.swing, ph.target[2])
+        return np.array([xy[0], xy[1], ph.target[2]])
+
+    def replan(self, command: np.ndarray) -> None:
+        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
         self.touchdown = None
-        self._plan(command, self._next_swing, first=False, adjust=adjust)
+        self._plan(command, self._next_swing, first=False)
 
     def _keep_width(self, xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float) -> np.ndarray:
         """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
@@ -266,6 +299,7 @@ class EnvGait:
             arr[:, :2] = arr[:, :2] @ rot.T + shift
             arr[:, 2] += dyaw
         self.center = self.center.copy()
+        self.offset = self.offset @ rot.T
 
     def _next_centre(self, ph: Phase) -> np.ndarray:
         off = _rot2(ph.target[2]) @ np.array([0.0, self.params.half_width if ph.swing == _LEFT else

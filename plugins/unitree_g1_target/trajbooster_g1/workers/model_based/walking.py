@@ -44,8 +44,8 @@ class Locomotion:
         self.com_height[env] = 0.65
 
     def step(self, command: np.ndarray, com_ref: np.ndarray, com_height: np.ndarray,
-             measure_sole=None, com_meas: np.ndarray | None = None, step_gain: float = 0.0,
-             lip_reset: float = 0.0, swing_gain: float = 0.0) -> list[tuple[int, np.ndarray, np.ndarray]]:
+             measure_sole=None, com_meas: np.ndarray | None = None, capture_gain: float = 0.0,
+             capture_horizon: float = 0.0) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """Advance every gait by one control period and the CoM of the walking environments.
 
         Args:
@@ -53,14 +53,16 @@ class Locomotion:
             com_ref: ``(N, 2)`` the stand controller's CoM reference (taken over when a walk starts).
             com_height: ``(N,)`` CoM height above the floor (m), for the pendulum model.
             measure_sole: ``(env, side) -> (x, y, yaw)`` of the measured sole; when given, every touchdown
-                re-anchors the plan: the planar rigid motion taking the planned landing pose onto the
+                re-anchors the plan: the planar rigid motion taking the commanded landing pose onto the
                 measured one is applied to the gait and the CoM state, so errors (foot slip, yaw drift)
                 do not accumulate; the other foot (the next to swing) takes its measured pose.
-            com_meas: ``(N, 2, 2)`` measured CoM position and velocity (world); at a touchdown the CoM
-                state moves by ``lip_reset`` towards it, and the next landing moves by ``step_gain`` times the
-                remaining error of the divergent component of motion ``xi = c + c'/omega`` (step adjustment).
-            swing_gain: During a swing the landing target follows ``swing_gain`` times the current DCM error
-                (capture-point step adjustment, clipped to ``max_adjust`` per axis).
+            com_meas: ``(N, 2, 2)`` measured CoM position and velocity (world, m, m/s).
+            capture_gain: Capture-step gain: during a swing the landing moves by this times the error ``e``
+                of the divergent component of motion ``xi = c + c'/omega`` (measured minus planned),
+                extrapolated ``e exp(omega t)`` over ``t = min(t_left, capture_horizon)`` towards the
+                touchdown. The plan keeps its footsteps, so the real ZMP moves under the error and cancels it
+                over the next step.
+            capture_horizon: Longest extrapolation of the DCM error (s).
 
         Returns:
             ``(env, rot (2, 2), shift (2,))`` of each re-anchoring done, for the caller's own state.
@@ -72,12 +74,12 @@ class Locomotion:
         omega_all = np.sqrt(GRAVITY / np.maximum(self.com_height, 0.1))
         for i, g in enumerate(self.gaits):
             was = g.walking
-            if swing_gain > 0 and com_meas is not None and g.walking:
-                xi_err = (com_meas[i, 0] + com_meas[i, 1] / omega_all[i]) - \
-                    (self.lip[i, :, 0] + self.lip[i, :, 1] / omega_all[i])
-                lateral = np.array([-np.sin(g.center[2]), np.cos(g.center[2])])
-                xi_err = lateral * (xi_err @ lateral) if self.params.lateral_adjust_only else xi_err
-                g.adjust_swing(np.clip(swing_gain * xi_err, -self.params.max_adjust, self.params.max_adjust))
+            swing = g.swing_phase()
+            if capture_gain > 0 and com_meas is not None and swing is not None:
+                w = omega_all[i]
+                err = (com_meas[i, 0] + com_meas[i, 1] / w) - (self.lip[i, :, 0] + self.lip[i, :, 1] / w)
+                t_left = min(swing[1] + 0.5 * self.params.double_support, capture_horizon)
+                g.steer(capture_gain * err * np.exp(w * t_left))
             g.advance(command[i])
             if g.touchdown is not None:
                 if measure_sole is not None:
@@ -88,13 +90,7 @@ class Locomotion:
                     self.lip[i, :, 0] = rot @ self.lip[i, :, 0] + shift
                     self.lip[i, :, 1:] = rot @ self.lip[i, :, 1:]
                     moved.append((i, rot, shift))
-                adjust = None
-                if com_meas is not None:
-                    self.lip[i, :, :2] += lip_reset * (com_meas[i].T - self.lip[i, :, :2])
-                    omega = np.sqrt(GRAVITY / max(self.com_height[i], 0.1))
-                    xi_err = (com_meas[i, 0] + com_meas[i, 1] / omega) - (self.lip[i, :, 0] + self.lip[i, :, 1] / omega)
-                    adjust = np.clip(step_gain * xi_err, -self.params.max_adjust, self.params.max_adjust)
-                g.replan(command[i], adjust)
+                g.replan(command[i])
             if g.walking and not was:
                 self.lip[i] = 0.0
                 self.lip[i, :, 0] = com_ref[i]

@@ -64,7 +64,8 @@ class ModelBasedWorker(WorkerBase):
         if c.walking:
             self.capabilities = frozenset({"squat", "walk", "turn"})
         self.gait_params = GaitParams(single_support=c.single_support, double_support=c.double_support,
-                                      swing_height=c.swing_height)
+                                      swing_height=c.swing_height, max_adjust=c.max_adjust,
+                                      swing_margin=c.swing_margin, min_width=c.min_width)
         self._num_envs = 0
         self._obs_cols: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
@@ -272,7 +273,7 @@ class ModelBasedWorker(WorkerBase):
         walk_cmd = np.where(np.abs(self.walk_cmd) < 1e-3, 0.0, self.walk_cmd)
         walk_cmd[np.all(target == 0.0, axis=1) & np.all(np.abs(self.walk_cmd) < 0.02, axis=1)] = 0.0
         moved = loco.step(walk_cmd, self.com_ref, ik.com[:, 2] - self.floor, measure, com_meas,
-                          self.config.step_gain, self.config.lip_reset, self.config.swing_gain)
+                          self.config.capture_gain, self.config.capture_horizon)
         for i, rot, shift in moved:
             ik.transform_base(i, rot, shift)
             self.com_vel_ref[i] = rot @ self.com_vel_ref[i]
