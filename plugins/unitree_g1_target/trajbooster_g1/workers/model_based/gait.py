@@ -10,7 +10,9 @@ step. With a zero command the feet are brought side by side and the robot stops:
 moves the ZMP to the centre of the soles and the gait returns to standing once the CoM reference has settled.
 
 Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-down), horizontal position
-and yaw on a minimum-jerk profile over the middle 80 % of the swing.
+and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing. Landings keep ``min_width``
+beside the stance foot (no crossing on lateral steps). A capture step (:meth:`EnvGait.steer`) may move the
+real landing away from the planned one; the plan (ZMP reference, walking centre) keeps the planned footsteps.
 """
 
 from __future__ import annotations
@@ -85,7 +87,6 @@ class Phase:
     start: np.ndarray | None = None
     target: np.ndarray | None = None
     stop: bool = False
-    nominal: np.ndarray | None = None
 
 
 def _rot2(yaw: float) -> np.ndarray:
