@@ -81,3 +81,12 @@ def test_config_defaults_and_registry():
     with pytest.raises(ValueError, match="known"):
         registry().parse_config("retarget", {"type": "g1_hierarchical", "manager": {"type": "nope"},
                                              "worker": {"type": "test_stand_still"}})
+
+
+def test_render_replays_the_episode(model):
+    ep = model.contract_episode()
+    ep = ep.replace(timestamps=ep.timestamps[:3], ee_pos=ep.ee_pos[:3], ee_quat=ep.ee_quat[:3],
+                    closure=ep.closure[:3], clipped=ep.clipped[:3])
+    out = model.retarget([ep], [_hands(ep)], [0])[0]
+    frames = model.render(out, height=48, width=64)
+    assert frames.shape == (3, 48, 64, 3) and frames.dtype == np.uint8 and frames.std() > 1.0

@@ -50,7 +50,7 @@ class G1HierarchicalConfig(ComponentConfig):
 class G1HierarchicalRetarget(RetargetModel):
     """Hierarchical whole-body retargeting of the Unitree G1 (arm IK + manager + worker, MuJoCo)."""
 
-    capabilities: ClassVar[frozenset[str]] = frozenset({"batched"})
+    capabilities: ClassVar[frozenset[str]] = frozenset({"batched", "render"})
 
     def __init__(self, config: G1HierarchicalConfig, registry=None):
         super().__init__(config)
@@ -81,6 +81,26 @@ class G1HierarchicalRetarget(RetargetModel):
     def contract_episode(self) -> SourceEpisode:
         """A 1.5 s mapped episode the standing G1 reaches: both wrists sway a few cm around a pose in front."""
         return contract_episode(self.config.sim)
+
+    def render(self, episode: TargetEpisode, height: int = 240, width: int = 320) -> np.ndarray:
+        """Kinematic replay of a retargeted episode (state joints, waist from ``extras``, pelvis pose).
+
+        Returns:
+            ``(T, height, width, 3)`` uint8 RGB frames.
+        """
+        from trajbooster_g1.render import render_trajectory
+
+        lay = episode.state_layout
+        joint_names = [n for g in ("left_arm", "right_arm", "left_hand", "right_hand", "legs") for n in lay.group(g).names]
+        cols = lay.indices(joint_names)
+        pos = episode.state[:, cols].astype(float)
+        if "waist" in episode.extras:
+            joint_names += list(names.WAIST_JOINTS)
+            pos = np.concatenate([pos, np.asarray(episode.extras["waist"], float)], 1)
+        pose = episode.state[:, lay.slice("base_pose")].astype(float)
+        traj = {"joint_names": np.array(joint_names), "positions": pos, "fps": episode.fps,
+                "base_pos": pose[:, :3], "base_quat": pose[:, 3:]}
+        return np.stack(render_trajectory(traj, width=width, height=height))
 
     def make_env(self, num_envs: int) -> HierarchicalEnv:
         """A fresh environment set with new arm IK and worker components."""

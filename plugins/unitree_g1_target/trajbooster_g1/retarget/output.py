@@ -120,7 +120,8 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         what = "joint limits" if limited[i] else "target too far"
         reason = (f"{what}: {names.SIDES[h]} wrist {pos_err[i, h] * 100:.1f} cm from its target at "
                   f"t={t_src[i]:.2f} s ({int((~valid).sum())} of {valid.size} frames invalid)")
-    extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t)}
+    waist = q[:, [col[n] for n in names.WAIST_JOINTS]]
+    extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t), "waist": waist}
     return TargetEpisode(
         episode_id=episode.episode_id, task_id=episode.task_id, instruction=episode.instruction, fps=episode.fps,
         timestamps=np.asarray(episode.timestamps), state=state.astype(np.float32), action=action.astype(np.float32),
