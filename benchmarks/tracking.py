@@ -6,7 +6,12 @@ same held-out references (generated from seeds never used in training) with the 
 worker. Ep = mean over both hands of ``|p - p*|`` (cm), Er = mean over both hands of
 ``2 acos |<q, q*>|`` (deg), over every control step after the blend until the reference ends or the robot
 falls (the fall rate is reported beside). Mobile references need a worker that walks; with a worker
-without the ``walk`` capability the mobile columns are reported as null.
+without the ``walk`` capability the mobile columns are reported as null. ``--walking`` evaluates the
+mobile set with the model-based worker's experimental walking mode (``walking=True``); on this branch
+that mode falls within ~3 s whenever the arms move (4 of 4 environments, even at zero velocity), so the
+committed results leave the mobile columns null.
+
+Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
     python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
     python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer

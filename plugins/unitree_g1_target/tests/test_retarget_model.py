@@ -90,3 +90,19 @@ def test_render_replays_the_episode(model):
     out = model.retarget([ep], [_hands(ep)], [0])[0]
     frames = model.render(out, height=48, width=64)
     assert frames.shape == (3, 48, 64, 3) and frames.dtype == np.uint8 and frames.std() > 1.0
+
+
+def test_walking_commands_respect_the_workers_walk_height():
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.sim import SimConfig
+
+    reg = registry()
+    worker = reg.create("g1.worker", {"type": "model_based", "walking": True, "min_walk_height": 0.7})
+    env = HierarchicalEnv(1, SimConfig(), reg.create("g1.arm_ik", {"type": "dls"}), worker)
+    cmd = np.array([[0.2, 0.0, 0.0, 0.5], [0.01, 0.0, 0.0, 0.5], [0.0, 0.1, 0.0, 0.75]])
+    out = env.feasible(cmd)
+    np.testing.assert_allclose(out, [[0.2, 0.0, 0.0, 0.7], [0.0, 0.0, 0.0, 0.5], [0.0, 0.1, 0.0, 0.75]])
+    worker.check_command(out)
+    stand = reg.create("g1.worker", {"type": "test_stand_still"})
+    env2 = HierarchicalEnv(1, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls"}), stand)
+    np.testing.assert_array_equal(env2.feasible(cmd), cmd)

@@ -152,10 +152,26 @@ class HierarchicalEnv:
                 hands[i, self._hand_cols[i]] = r.hands[kk]
         return pos, quat, hands
 
+    def feasible(self, command: np.ndarray, walk_threshold: float = 0.02) -> np.ndarray:
+        """Make a command follow a worker rule that box limits cannot express: a worker whose config has
+        ``walking`` and ``min_walk_height`` (the model-based worker) refuses velocities below that height.
+        Where some velocity exceeds ``walk_threshold`` the height is raised to it; elsewhere below it the
+        (small) velocities are zeroed."""
+        cfg = self.worker.config
+        low_h = getattr(cfg, "min_walk_height", None)
+        if not getattr(cfg, "walking", False) or low_h is None:
+            return command
+        cmd = np.array(command, float)
+        walk = np.any(np.abs(cmd[:, :3]) > walk_threshold, axis=1)
+        cmd[walk, 3] = np.maximum(cmd[walk, 3], low_h)
+        cmd[~walk & (cmd[:, 3] < low_h), :3] = 0.0
+        return cmd
+
     def step(self, command: np.ndarray) -> Observation:
-        """Advance all environments by one control period with the held ``(N, 4)`` manager command."""
+        """Advance all environments by one control period with the held ``(N, 4)`` manager command
+        (made :meth:`feasible` first; :attr:`command` is what the worker got)."""
         obs, sim = self.obs, self.sim
-        self.command = np.asarray(command, float).copy()
+        self.command = self.feasible(np.asarray(command, float))
         out = self.worker.act(obs, self.command, sim.dt)
         sim.set_targets(out.q_target, joint_names=self.worker.joint_names, tau_ff=out.tau_ff)
         pos, quat, hands = self.targets(self.k + 1)
