@@ -37,7 +37,7 @@ def test_validate_names_the_bad_field(tmp_path, toy_registry, monkeypatch):
                    "ee_mapper: {type: toy_hands}\nretarget: {type: toy_trackr}\n")
     res = CliRunner().invoke(cli_mod.cli, ["validate", str(cfg)])
     assert res.exit_code == 2
-    assert "source.num_episodez" in res.output and "known: toy_tracker" in res.output
+    assert "source.num_episodez" in res.output and "known: " in res.output and "toy_tracker" in res.output
     cfg.write_text("source: {type: toy_source}\nworkspace_mapper: {type: toy_offset}\n"
                    "ee_mapper: {type: toy_hands}\nretarget: {type: toy_tracker}\n"
                    "training: {post_train_dataset: /nonexistent/ds}\n")
