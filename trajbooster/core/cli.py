@@ -142,11 +142,8 @@ def _semantic_problems(cfg: Any, registry: Any) -> list[tuple[str, str]]:
     return problems
 
 
-@cli.command("validate")
-@click.argument("config", type=click.Path(dir_okay=False))
-@click.option("--set", "sets", multiple=True, help="Override a key: --set export.shard_size=4")
-def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
-    """Check a run config (schema and semantics) without doing any work."""
+def _validated_config(config: str, sets: tuple[str, ...]) -> tuple[Any, Any]:
+    """Schema and semantic checks; on any problem print them all and exit with status 2."""
     try:
         cfg, registry = _load_config(config, sets)
         problems = _semantic_problems(cfg, registry)
@@ -155,6 +152,15 @@ def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
     except ConfigError as exc:
         _error(exc)
         sys.exit(2)
+    return cfg, registry
+
+
+@cli.command("validate")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--set", "sets", multiple=True, help="Override a key: --set export.shard_size=4")
+def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
+    """Check a run config (schema and semantics) without doing any work."""
+    _validated_config(config, sets)
     click.echo(f"{config}: OK")
 
 
@@ -169,14 +175,7 @@ def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool,
     """Run the configured pipeline; re-running resumes."""
     from trajbooster.core.pipeline import STAGES, Pipeline
 
-    try:
-        cfg, registry = _load_config(config, sets)
-        problems = _semantic_problems(cfg, registry)
-        if problems:
-            raise ConfigError(problems, config)
-    except ConfigError as exc:
-        _error(exc)
-        sys.exit(2)
+    cfg, registry = _validated_config(config, sets)
     pipe = Pipeline(cfg, registry, force=force)
     _setup_logging(ctx.obj["verbose"], pipe.paths.log)
     with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
