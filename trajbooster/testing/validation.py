@@ -101,6 +101,17 @@ def _cameras(problems: list[str], cameras: Any) -> None:
             problems.append(f"cameras[{name!r}]: {type(stream).__name__} is not a VideoStream")
 
 
+def _identity_problems(ep: SourceEpisode | TargetEpisode) -> list[str]:
+    """Problems with the id, task id and instruction fields shared by both episode types."""
+    problems: list[str] = []
+    if not isinstance(ep.episode_id, str) or not SAFE_ID.match(ep.episode_id):
+        problems.append(f"episode_id: {ep.episode_id!r} is not a file-name-safe string ([A-Za-z0-9_.-]+)")
+    for name in ("task_id", "instruction"):
+        if not isinstance(getattr(ep, name), str):
+            problems.append(f"{name}: expected a string, got {type(getattr(ep, name)).__name__}")
+    return problems
+
+
 def validate_source_episode(ep: Any) -> list[str]:
     """Problems with a :class:`~trajbooster.core.types.SourceEpisode`, one string each.
 
@@ -118,12 +129,7 @@ def validate_source_episode(ep: Any) -> list[str]:
     """
     if not isinstance(ep, SourceEpisode):
         return [f"(episode): expected a SourceEpisode, got {type(ep).__name__}"]
-    problems: list[str] = []
-    if not isinstance(ep.episode_id, str) or not SAFE_ID.match(ep.episode_id):
-        problems.append(f"episode_id: {ep.episode_id!r} is not a file-name-safe string ([A-Za-z0-9_.-]+)")
-    for name in ("task_id", "instruction"):
-        if not isinstance(getattr(ep, name), str):
-            problems.append(f"{name}: expected a string, got {type(getattr(ep, name)).__name__}")
+    problems = _identity_problems(ep)
     if not isinstance(ep.frame, str) or not ep.frame:
         problems.append(f"frame: {ep.frame!r} is not a non-empty frame name")
     if ep.end_effector not in END_EFFECTORS:
@@ -176,12 +182,7 @@ def validate_target_episode(ep: Any) -> list[str]:
     """
     if not isinstance(ep, TargetEpisode):
         return [f"(episode): expected a TargetEpisode, got {type(ep).__name__}"]
-    problems: list[str] = []
-    if not isinstance(ep.episode_id, str) or not SAFE_ID.match(ep.episode_id):
-        problems.append(f"episode_id: {ep.episode_id!r} is not a file-name-safe string ([A-Za-z0-9_.-]+)")
-    for name in ("task_id", "instruction"):
-        if not isinstance(getattr(ep, name), str):
-            problems.append(f"{name}: expected a string, got {type(getattr(ep, name)).__name__}")
+    problems = _identity_problems(ep)
     ts = _timestamps(problems, ep.timestamps, ep.fps)
     n = None if ts is None else ts.shape[0]
     for name in ("state_layout", "action_layout"):
