@@ -1,5 +1,5 @@
-"""The contract kit on g1_hierarchical (default config: planner manager, real model_based worker) and on
-both managers (the learned one loads the committed default checkpoint)."""
+"""The contract kit on g1_hierarchical with each manager (real model_based worker) and on both managers
+(the learned one loads the committed default checkpoint)."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ from trajbooster_g1.managers import PlannerManager, PlannerManagerConfig
 from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
 
 
-def _retarget():
-    return get_registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 2})
+def _retarget(manager: str):
+    return lambda: get_registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 2,
+                                                      "manager": {"type": manager}})
 
 
-@parametrize_with_checks([_retarget, lambda: PlannerManager(PlannerManagerConfig()),
+@parametrize_with_checks([_retarget("learned"), _retarget("planner"), lambda: PlannerManager(PlannerManagerConfig()),
                           lambda: LearnedManager(LearnedManagerConfig())])
 def test_contract(component, check):
     check(component)

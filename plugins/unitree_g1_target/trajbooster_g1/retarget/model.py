@@ -35,7 +35,10 @@ class G1HierarchicalConfig(ComponentConfig):
     num_envs: int = Field(16, ge=1, description="parallel environments = episodes per retarget() call")
     arm_ik: component("g1.arm_ik") = Field(
         default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True)
-    manager: component("g1.manager") = Field(default_factory=lambda: {"type": "planner"}, validate_default=True)
+    manager: component("g1.manager") = Field(
+        default_factory=lambda: {"type": "planner"}, validate_default=True,
+        description="planner: the committed learned manager tracks better on 6 s held-out references but worse "
+                    "on 60 s episodes (it was trained on 5 s rollouts), see benchmarks/tracking.py")
     worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True)
     sim: SimConfig = Field(default_factory=SimConfig)
     hold_s: float = Field(1.0, ge=0, description="hold at the start pose before the blend (s)")
