@@ -17,6 +17,7 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
     python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer
     python benchmarks/tracking.py --save-default    # also copy the M = 10 manager to the package checkpoint
     python benchmarks/tracking.py --methods ppo --merge   # add one method to an existing results file
+    python benchmarks/tracking.py --eval-envs 32 --long-duration 60   # the committed results
 """
 
 from __future__ import annotations
@@ -82,6 +83,9 @@ def main() -> None:
     ap.add_argument("--rollout-steps", type=int, default=50)
     ap.add_argument("--eval-envs", type=int, default=16)
     ap.add_argument("--eval-duration", type=float, default=6.0)
+    ap.add_argument("--long-duration", type=float, default=0.0,
+                    help="also evaluate on long static references of this length (s; 0: skip)")
+    ap.add_argument("--long-envs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
     ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner"])
@@ -131,8 +135,13 @@ def main() -> None:
         static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
         mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker)
                   if walks else None)
+        long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration)
+                if args.long_duration > 0 else None)
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
                          "static_fall_rate": static["fall_rate"],
+                         "static_long_ep_cm": long["ep_cm"] if long else None,
+                         "static_long_er_deg": long["er_deg"] if long else None,
+                         "static_long_fall_rate": long["fall_rate"] if long else None,
                          "mobile_ep_cm": mobile["ep_cm"] if mobile else None,
                          "mobile_er_deg": mobile["er_deg"] if mobile else None,
                          "mobile_fall_rate": mobile["fall_rate"] if mobile else None,
@@ -149,18 +158,19 @@ def main() -> None:
         plot_curves(curves, args.runs / "curves_all.png")
     fmt = lambda v: "   n/a" if v is None else f"{v:6.2f}"  # noqa: E731
     print(f"{'method':20s} | {'mobile Ep':>9s} {'Er':>6s} | {'static Ep':>9s} {'Er':>6s} | {'paper static Ep':>15s} "
-          f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | fall")
+          f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | fall | long Ep   Er")
     for name in ("ppo", "standard_dagger", "online_learning", "online_dagger_m1", "online_dagger_m10", "planner"):
         if name not in results:
             continue
         r, p = results[name], PAPER[name]
         print(f"{name:20s} | {fmt(r['mobile_ep_cm']):>9s} {fmt(r['mobile_er_deg'])} | {fmt(r['static_ep_cm']):>9s} "
               f"{fmt(r['static_er_deg'])} | {fmt(p[2]):>15s} {fmt(p[3])} | {fmt(p[0]):>15s} {fmt(p[1])} | "
-              f"{fmt(r.get('static_fall_rate'))}")
+              f"{fmt(r.get('static_fall_rate'))} | {fmt(r.get('static_long_ep_cm'))} {fmt(r.get('static_long_er_deg'))}")
     payload = {"methods": results, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
                                                           "static_er_deg"), v, strict=True)) for k, v in PAPER.items()},
                "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
-               "eval_duration_s": args.eval_duration, "iterations": args.iterations, "num_envs": args.num_envs,
+               "eval_duration_s": args.eval_duration, "long_duration_s": args.long_duration,
+               "long_envs": args.long_envs, "iterations": args.iterations, "num_envs": args.num_envs,
                "rollout_steps": args.rollout_steps, "seconds": round(time.perf_counter() - t_start, 1),
                "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}
     args.out.parent.mkdir(parents=True, exist_ok=True)
