@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import random
 from typing import Literal
 
 import numpy as np
@@ -58,10 +57,15 @@ class UnsafeIds(SyntheticSource):
 
 
 class ShuffledIds(SyntheticSource):
+    """Order flips on every call, across instances (a plain unseeded shuffle of a few ids repeats an
+    order often enough to make the kit's own test flaky)."""
+
+    _calls = 0
+
     def episode_ids(self) -> list[str]:
         ids = super().episode_ids()
-        random.shuffle(ids)  # unseeded: a new order each call
-        return ids
+        ShuffledIds._calls += 1
+        return ids[::-1] if ShuffledIds._calls % 2 else ids
 
 
 class _Edit(SyntheticSource):
