@@ -26,11 +26,11 @@ from trajbooster.core.plugins import get_registry  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(config: Path, episodes: int, backend: str, workers: int, workdir: Path) -> dict:
+def run(config: Path, episodes: int, backend: str, workers: int, workdir: Path, num_envs: int) -> dict:
     out = workdir / f"{backend}-{workers}"
     cfg = load_run_config(config, get_registry(), {
         "output_dir": str(out), "execution.backend": backend, "execution.num_workers": workers,
-        "execution.max_episodes": episodes})
+        "execution.max_episodes": episodes, "retarget.num_envs": num_envs})
     pipe = Pipeline(cfg, get_registry())
     t0 = time.perf_counter()
     summary = pipe.run(["retarget"])
@@ -43,16 +43,16 @@ def run(config: Path, episodes: int, backend: str, workers: int, workdir: Path) 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", type=Path, default=ROOT / "configs" / "default.yaml")
-    ap.add_argument("--episodes", type=int, default=8)
+    ap.add_argument("--episodes", type=int, default=13, help="episodes of the config's source (13: the sample)")
+    ap.add_argument("--num-envs", type=int, default=4, help="parallel environments per retarget call")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "ray_scaling.json")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="tb-ray-") as tmp:
-        rows = [run(args.config, args.episodes, "local", 1, Path(tmp)),
-                run(args.config, args.episodes, "ray", 1, Path(tmp)),
-                run(args.config, args.episodes, "ray", 2, Path(tmp))]
+        rows = [run(args.config, args.episodes, backend, w, Path(tmp), args.num_envs)
+                for backend, w in (("local", 1), ("ray", 1), ("ray", 2))]
     ray1, ray2 = rows[1], rows[2]
     result = {"speedup_2_workers": ray1["wall_s"] / ray2["wall_s"], "local_wall_s": rows[0]["wall_s"],
-              "ray_1_wall_s": ray1["wall_s"], "ray_2_wall_s": ray2["wall_s"], "episodes": args.episodes,
+              "ray_1_wall_s": ray1["wall_s"], "ray_2_wall_s": ray2["wall_s"], "episodes": args.episodes, "num_envs": args.num_envs,
               "cpus": os.cpu_count(), "runs": rows}
     print(f"{'backend':8} {'workers':>7} {'wall s':>8} {'frames':>7} {'frames/s':>9} {'ok':>3}")
     for r in rows:

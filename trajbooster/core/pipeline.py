@@ -130,7 +130,7 @@ class Pipeline:
             if self.cfg.execution.backend == "ray":
                 from trajbooster.core.ray_backend import retarget_on_ray
 
-                retarget_on_ray(self.cfg, self.paths, todo, emit)
+                retarget_on_ray(self.cfg, self.paths, todo, emit, comps.retarget.batch_size)
             else:
                 RetargetRunner(comps, self.paths, self.cfg.seed, emit).run(todo)
 

@@ -54,8 +54,16 @@ def shard(ids: Sequence[str], n: int) -> list[list[str]]:
     return [s for s in out if s]
 
 
+def num_shards(num_ids: int, workers: int, batch_size: int) -> int:
+    """Shards for ``num_ids`` episodes: enough to keep every worker busy (up to four per worker, so progress
+    shows and stragglers even out) but never smaller than one retarget batch when there is enough work,
+    since a shard of one episode would waste the model's parallel environments."""
+    by_batch = -(-num_ids // max(1, batch_size))
+    return max(1, min(num_ids, max(workers, min(workers * 4, by_batch))))
+
+
 def retarget_on_ray(cfg: RunConfig, paths: RunPaths, ids: Sequence[str],
-                    emit: Callable[[dict[str, Any]], None]) -> None:
+                    emit: Callable[[dict[str, Any]], None], batch_size: int = 1) -> None:
     """Retarget ``ids`` in ``execution.num_workers`` Ray tasks, emitting records as shards finish."""
     try:
         import ray
@@ -72,11 +80,10 @@ def retarget_on_ray(cfg: RunConfig, paths: RunPaths, ids: Sequence[str],
     try:
         task = ray.remote(num_cpus=1)(_run_shard)
         cfg_json = cfg.model_dump(mode="json")
-        # Smaller shards than workers x 4 keep every worker busy while progress stays visible.
         import os
 
         pending = [task.remote(cfg_json, str(paths.root.resolve()), s, os.getcwd())
-                   for s in shard(ids, ex.num_workers * 4)]
+                   for s in shard(ids, num_shards(len(ids), ex.num_workers, batch_size))]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for rec in ray.get(done[0]):
