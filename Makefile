@@ -30,7 +30,7 @@ lint: install
 	$(VENV)/bin/ruff check trajbooster plugins tests benchmarks
 
 bench: install
-	@set -e; for b in benchmarks/*.py; do echo "== $$b"; $(PY) $$b; done
+	@set -e; for b in benchmarks/[!_]*.py; do echo "== $$b"; $(PY) $$b; done
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

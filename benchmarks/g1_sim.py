@@ -26,11 +26,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _results import emit  # noqa: E402  (benchmarks/ is on sys.path when a benchmark runs as a script)
 
 from trajbooster.core.rotations import matrix_to_quat  # noqa: E402
 from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig  # noqa: E402
@@ -130,11 +130,7 @@ def main() -> None:
     args = parser.parse_args()
     _pin_torch_threads()
     res = run(args.envs, args.seconds, args.squat)
-    print(f"{'metric':32s} value")
-    for k, v in res.items():
-        print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2) + "\n")
+    emit(res, args.out)
 
 
 if __name__ == "__main__":

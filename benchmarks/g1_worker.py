@@ -16,11 +16,11 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import numpy as np
+from _results import emit  # benchmarks/ is on sys.path when a benchmark runs as a script
 
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import SimConfig, VecSim
@@ -110,11 +110,7 @@ def main() -> None:
     res = run_squat(worker)
     res.update(run_random_arms(worker, episodes, seconds, args.height))
     res["random_arm_height_m"] = args.height
-    print(f"{'metric':32s} value")
-    for k, v in res.items():
-        print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2) + "\n")
+    emit(res, args.out)
 
 
 if __name__ == "__main__":
