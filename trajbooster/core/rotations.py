@@ -45,6 +45,26 @@ def matrix_to_quat(m: np.ndarray) -> np.ndarray:
     return from_rotation(Rotation.from_matrix(m.reshape(-1, 3, 3))).reshape(m.shape[:-2] + (4,))
 
 
+def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
+    """Rotation vectors (axis * angle, the matrix logarithm) of ``(..., 3, 3)`` rotation matrices.
+
+    Written out for speed in control loops: scipy's ``Rotation.from_matrix`` costs ~40 us per call on a
+    small batch (it orthonormalises first). Angle and axis come from the trace and the skew part; the rare
+    rows near a half turn, where the skew part vanishes, go through scipy.
+    """
+    w = 0.5 * np.stack([rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
+                        rot[..., 1, 0] - rot[..., 0, 1]], axis=-1)
+    cos = 0.5 * (rot[..., 0, 0] + rot[..., 1, 1] + rot[..., 2, 2] - 1.0)
+    sin = np.linalg.norm(w, axis=-1)
+    angle = np.arctan2(sin, cos)
+    scale = np.where(sin > 1e-9, angle / np.maximum(sin, 1e-300), 1.0)  # small angles: log R ~ vee(R - R^T)/2
+    out = w * scale[..., None]
+    near_pi = (cos < 0) & (sin < 1e-3)
+    if near_pi.any():
+        out[near_pi] = Rotation.from_matrix(rot[near_pi]).as_rotvec()
+    return out
+
+
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product ``a * b`` of ``(..., 4)`` wxyz quaternions."""
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))

@@ -30,7 +30,7 @@ def test_reachable_targets_converge():
     res = ik.solve(pos, quat)
     assert res.converged.all()
     assert res.pos_err.max() < 1e-3 and np.degrees(res.rot_err.max()) < 0.5
-    lo, hi = ik.solvers[0].lower, ik.solvers[0].upper
+    lo, hi = ik.solver.lower, ik.solver.upper
     assert np.all(res.q >= lo - 1e-12) and np.all(res.q <= hi + 1e-12)
 
 
@@ -39,13 +39,12 @@ def test_closed_loop_step_converges_and_smooths():
     ik = DlsArmIK(DlsArmIKConfig())
     ik.reset(2)
     first = ik.step(pos, quat)
-    assert np.all(np.abs(first) < np.abs(ik.solvers[0].q).max() + 1e-9)  # filter lags the raw solution
+    assert np.all(np.abs(first) < np.abs(ik.solver.q).max() + 1e-9)  # filter lags the raw solution
     for _ in range(60):
         out = ik.step(pos, quat)
-    for i, s in enumerate(ik.solvers):
-        dp, dr = s.errors(pos[i], quat_to_rot(quat[i]))
-        assert dp.max() < 1e-3 and np.degrees(dr.max()) < 0.5
-        assert np.allclose(out[i], s.q, atol=1e-4)  # steady state: filter output = solution
+    dp, dr = ik.solver.errors(pos, quat_to_rot(quat))
+    assert dp.max() < 1e-3 and np.degrees(dr.max()) < 0.5
+    assert np.allclose(out, ik.solver.q, atol=1e-4)  # steady state: filter output = solution
 
 
 def test_state_is_per_environment():
@@ -54,15 +53,15 @@ def test_state_is_per_environment():
     ik.reset(2)
     both = pos.copy(), quat.copy()
     ik.step(*both)
-    q0 = ik.solvers[0].q.copy()
+    q0 = ik.solver.q[0].copy()
     moved = pos.copy()
     moved[1] += 0.05  # only env 1's target changes
     ik2 = DlsArmIK(DlsArmIKConfig())
     ik2.reset(2)
     ik2.step(moved, quat)
-    assert np.allclose(ik2.solvers[0].q, q0)
-    assert not np.allclose(ik2.solvers[1].q, ik.solvers[1].q)
-    assert ik.solvers[0].robot.data is not ik.solvers[1].robot.data
+    assert np.allclose(ik2.solver.q[0], q0)
+    assert not np.allclose(ik2.solver.q[1], ik.solver.q[1])
+    assert ik.solver.datas[0] is not ik.solver.datas[1]
 
 
 def test_unreachable_target_stays_within_limits_and_reports():
@@ -72,7 +71,7 @@ def test_unreachable_target_stays_within_limits_and_reports():
     ik.reset(1)
     res = ik.solve(pos, quat)
     assert not res.converged[0] and res.pos_err[0, 0] > 1.0
-    s = ik.solvers[0]
+    s = ik.solver
     assert np.all(res.q[0] >= s.lower - 1e-12) and np.all(res.q[0] <= s.upper + 1e-12)
 
 
@@ -91,3 +90,38 @@ def test_bad_inputs():
 def quat_to_rot(q):
     from trajbooster.core.rotations import quat_to_matrix
     return quat_to_matrix(q)
+
+
+def test_batched_jacobian_matches_pinocchio_frame_jacobian():
+    import pinocchio as pin
+
+    from trajbooster_g1.ik import BatchedArmSolver
+
+    for joints in (names.ARM_JOINTS, names.ARM_JOINTS + names.WAIST_JOINTS):
+        s = BatchedArmSolver(3, joints, np.zeros(len(joints)))
+        s.q[:] = np.random.default_rng(5).uniform(s.lower, s.upper, s.q.shape)
+        pos, rot, jw = s._kinematics(np.arange(3))
+        for i in range(3):
+            d = s.datas[i]
+            for h, fid in enumerate(s.ee_frame_ids):
+                ref = pin.getFrameJacobian(s.model, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, s.iv]
+                ang = jw[i, 3:] * s.supports[h]
+                lin = jw[i, :3] * s.supports[h] + np.cross(ang, pos[i, h], axis=0)
+                assert np.allclose(np.vstack([lin, ang]), ref, atol=1e-12)
+                assert np.allclose(pos[i, h], d.oMf[fid].translation)
+
+
+def test_batch_rows_do_not_mix():
+    """Each environment's solution equals the one of a solver that holds only that environment."""
+    _, pos, quat = _targets(4, seed=6, frac=1.0)
+    pos[2, 1] += [0.0, -0.6, 0.0]  # one unreachable row, pushing joints onto their limits
+    ik = DlsArmIK(DlsArmIKConfig())
+    ik.reset(4)
+    for _ in range(5):
+        out = ik.step(pos, quat)
+    for i in range(4):
+        alone = DlsArmIK(DlsArmIKConfig())
+        alone.reset(1)
+        for _ in range(5):
+            ref = alone.step(pos[i:i + 1], quat[i:i + 1])
+        assert np.allclose(out[i], ref[0], atol=1e-12)

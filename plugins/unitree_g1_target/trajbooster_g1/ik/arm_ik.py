@@ -1,4 +1,4 @@
-"""The arm-policy component: batched closed-loop IK, one :class:`ArmSolver` per environment.
+"""The arm-policy component: closed-loop IK of N environments (:class:`BatchedArmSolver`, one row each).
 
 Targets are both wrist (end-effector site) poses relative to the pelvis: positions in metres and wxyz
 quaternions in the pelvis frame, hand axis ``[left, right]``. Outputs are joint targets for
@@ -17,7 +17,7 @@ from pydantic import Field
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.interfaces import Component
 from trajbooster.core.rotations import quat_to_matrix
-from trajbooster_g1.ik.solver import ArmSolver
+from trajbooster_g1.ik.solver import BatchedArmSolver
 from trajbooster_g1.robot import names
 
 
@@ -94,7 +94,7 @@ class DlsArmIKConfig(ComponentConfig):
 
 
 class DlsArmIK(ArmIKBase):
-    """Closed-loop arm IK (Pinocchio, damped least squares, joint-limit active set), one solver per env."""
+    """Closed-loop arm IK (Pinocchio, damped least squares, joint-limit active set), batched across envs."""
 
     def __init__(self, config: DlsArmIKConfig):
         super().__init__(config)
@@ -104,29 +104,34 @@ class DlsArmIK(ArmIKBase):
         if unknown:
             raise ValueError(f"posture: joints {sorted(unknown)} are not solved by this IK; joints: {self._names}")
         self._posture = np.array([config.posture.get(n, 0.0) for n in self._names])
-        self.solvers: list[ArmSolver] = []
+        self.solver: BatchedArmSolver | None = None
         self._hand_cols = np.array([[n in arm for n in self._names] for arm in (names.LEFT_ARM, names.RIGHT_ARM)])
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         return self._names
 
-    def _new_solver(self) -> ArmSolver:
+    def _new_solver(self, num_envs: int) -> BatchedArmSolver:
         c = self.config
-        return ArmSolver(self._names, self._posture, pos_weight=c.pos_weight, rot_weight=c.rot_weight,
-                         damping=c.damping, error_damping=c.error_damping, posture_gain=c.posture_gain,
-                         max_step=c.max_step, limit_margin=c.limit_margin, smoothing=c.smoothing)
+        return BatchedArmSolver(num_envs, self._names, self._posture, pos_weight=c.pos_weight,
+                                rot_weight=c.rot_weight, damping=c.damping, error_damping=c.error_damping,
+                                posture_gain=c.posture_gain, max_step=c.max_step, limit_margin=c.limit_margin,
+                                smoothing=c.smoothing)
+
+    @property
+    def num_envs(self) -> int:
+        """Number of environments (0 before :meth:`reset`)."""
+        return 0 if self.solver is None else self.solver.num_envs
 
     def reset(self, num_envs: int, env_ids: Sequence[int] | None = None, q: np.ndarray | None = None) -> None:
-        while len(self.solvers) < num_envs:
-            self.solvers.append(self._new_solver())
-        del self.solvers[num_envs:]
-        ids = range(num_envs) if env_ids is None else env_ids
-        for k, i in enumerate(ids):
-            self.solvers[i].reset(None if q is None else q[k])
+        if self.solver is None:
+            self.solver = self._new_solver(num_envs)
+        else:
+            self.solver.resize(num_envs)
+        self.solver.reset(env_ids, q)
 
     def _targets(self, target_pos: np.ndarray, target_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = len(self.solvers)
+        n = self.num_envs
         if n == 0:
             raise RuntimeError("call reset(num_envs) before stepping the arm IK")
         target_pos = np.asarray(target_pos, float)
@@ -141,48 +146,60 @@ class DlsArmIK(ArmIKBase):
     def step(self, target_pos: np.ndarray, target_quat: np.ndarray,
              fixed: dict[str, np.ndarray] | None = None) -> np.ndarray:
         pos, rot = self._targets(target_pos, target_quat)
-        out = np.empty((len(self.solvers), len(self._names)))
-        for i, s in enumerate(self.solvers):
-            if fixed:
-                s.set_fixed({k: float(v[i]) for k, v in fixed.items()})
-            for _ in range(self.config.iterations_per_step):
-                s.iterate(pos[i], rot[i])
-            out[i] = s.filtered()
-        return out
+        s = self.solver
+        if fixed:
+            s.set_fixed(fixed)
+        for _ in range(self.config.iterations_per_step):
+            s.iterate(pos, rot)
+        return s.filtered()
 
     def solve(self, target_pos: np.ndarray, target_quat: np.ndarray) -> IKResult:
         pos, rot = self._targets(target_pos, target_quat)
-        c = self.config
-        n = len(self.solvers)
-        q = np.empty((n, len(self._names)))
-        pe, re, its = np.empty((n, 2)), np.empty((n, 2)), np.zeros(n, int)
-        for i, s in enumerate(self.solvers):
-            rng = np.random.default_rng([c.seed, i])
-            best = None
-            for attempt in range(c.restarts + 1):
-                if attempt:  # local minimum: restart the failing arm(s) from a random configuration
-                    stuck = self._hand_cols[(best[1] >= c.pos_tol) | (best[2] >= c.rot_tol)].any(axis=0)
-                    s.q = np.where(stuck, rng.uniform(s.lower, s.upper), best[3])
-                dp, dr, n_it = self._iterate(s, pos[i], rot[i])
-                its[i] += n_it
-                score = dp.max() / c.pos_tol + dr.max() / c.rot_tol
-                if best is None or score < best[0]:
-                    best = (score, dp, dr, s.q.copy())
-                if dp.max() < c.pos_tol and dr.max() < c.rot_tol:
-                    break
-            _, pe[i], re[i], s.q = best
-            q[i] = s.q
-        conv = (pe.max(axis=1) < c.pos_tol) & (re.max(axis=1) < c.rot_tol)
-        return IKResult(q, pe, re, conv, its)
+        c, s = self.config, self.solver
+        n = s.num_envs
+        rngs = [np.random.default_rng([c.seed, i]) for i in range(n)]
+        its = np.zeros(n, int)
+        best_score = np.full(n, np.inf)
+        best_pe, best_re, best_q = np.empty((n, 2)), np.empty((n, 2)), s.q.copy()
+        rows = np.arange(n)
+        for attempt in range(c.restarts + 1):
+            if attempt:  # local minimum: restart the failing arm(s) of each stalled env from a random configuration
+                for i in rows:
+                    stuck = self._hand_cols[(best_pe[i] >= c.pos_tol) | (best_re[i] >= c.rot_tol)].any(axis=0)
+                    s.q[i] = np.where(stuck, rngs[i].uniform(s.lower, s.upper), best_q[i])
+            dp, dr, n_it = self._iterate(rows, pos, rot)
+            its[rows] += n_it
+            score = dp.max(axis=1) / c.pos_tol + dr.max(axis=1) / c.rot_tol
+            better = score < best_score[rows]
+            b = rows[better]
+            best_score[b], best_pe[b], best_re[b], best_q[b] = score[better], dp[better], dr[better], s.q[b]
+            done = (dp.max(axis=1) < c.pos_tol) & (dr.max(axis=1) < c.rot_tol)
+            rows = rows[~done]
+            if not len(rows):
+                break
+        s.q[:] = best_q
+        conv = (best_pe.max(axis=1) < c.pos_tol) & (best_re.max(axis=1) < c.rot_tol)
+        return IKResult(best_q.copy(), best_pe, best_re, conv, its)
 
-    def _iterate(self, s: ArmSolver, pos: np.ndarray, rot: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-        c = self.config
-        it = 0
+    def _iterate(self, rows: np.ndarray, pos: np.ndarray, rot: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Iterate ``rows`` until each converges (checked every 5 iterations) or hits the cap.
+
+        Returns:
+            ``(k, 2)`` position and rotation errors and ``(k,)`` iterations used, per row.
+        """
+        c, s = self.config, self.solver
+        k = len(rows)
+        dp, dr = np.empty((k, 2)), np.empty((k, 2))
+        its = np.full(k, c.max_iterations)
+        active = np.arange(k)
         for it in range(1, c.max_iterations + 1):
-            s.iterate(pos, rot)
-            if it % 5 == 0:
-                dp, dr = s.errors(pos, rot)
-                if dp.max() < c.pos_tol and dr.max() < c.rot_tol:
-                    return dp, dr, it
-        dp, dr = s.errors(pos, rot)
-        return dp, dr, it
+            s.iterate(pos, rot, rows[active])
+            if it % 5 == 0 or it == c.max_iterations:
+                dp[active], dr[active] = s.errors(pos, rot, rows[active])
+                done = (dp[active].max(axis=1) < c.pos_tol) & (dr[active].max(axis=1) < c.rot_tol)
+                its[active[done]] = it
+                active = active[~done]
+                if not len(active):
+                    break
+        return dp, dr, its

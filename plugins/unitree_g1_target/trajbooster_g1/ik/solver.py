@@ -1,20 +1,28 @@
-"""One environment's arm IK solver: damped least squares with a joint-limit active set.
+"""Arm IK of N environments: damped least squares with a joint-limit active set, batched across environments.
 
 Why hand-written DLS and not a QP library or ``scipy.optimize.lsq_linear``: the problem is tiny (12 task
 rows, 14-17 joints), runs every control step for every environment, and its only inequality constraints are
 joint boxes. A closed-form damped solve plus an active set that freezes joints at their limits and re-solves
-for the others (at most a few passes) gives the box-constrained step at ~10x less cost than a generic solver
-call, and it does not stall at a limit the way plain clamping does.
+for the others (at most a few passes) gives the box-constrained step at a fraction of a generic solver's
+cost, and it does not stall at a limit the way plain clamping does.
+
+Why batched by hand: Pinocchio's Python API computes one configuration per call, and at this problem size the
+per-call overhead of numpy dominates (measured: ~95 % of a per-environment solver's time was Python, 3 us of
+224 us per step was Pinocchio). So Pinocchio computes each environment's joint Jacobians and the two frame
+placements (one ``pin.Data`` per environment), and every linear-algebra step runs once for all environments
+as stacked ``(N, ...)`` arrays. Each row of every array belongs to one environment; rows never mix.
 
 Per iteration at configuration ``q`` (pelvis fixed at the origin, so all poses are pelvis-relative):
 
 * task error ``e = [w_p (p* - p), w_r log(R* R^T)]`` for each hand (world-aligned axes of the pelvis frame);
+* frame Jacobians in local-world-aligned form from Pinocchio's world joint Jacobians ``J``: for a frame at
+  ``p``, ``J_lin(p) = J_lin + J_ang x p`` over the joints that support that hand (waist + its arm);
 * ``dq = J^T (J J^T + lambda I)^-1 e`` with Levenberg-Marquardt damping ``lambda = lambda0 + lambda_e |e|^2``
   (small near the solution, so the fixed point is exact);
 * posture regularisation ``+ (I - J^+ J) k_post (q_post - q)`` in the task null space (it does not bias the
   wrist poses), and a step-norm limit;
 * joints whose step would leave ``[lower + margin, upper - margin]`` are frozen at the bound and the step is
-  re-solved for the rest.
+  re-solved for the rest (a frozen joint is a zeroed Jacobian column and posture term).
 """
 
 from __future__ import annotations
@@ -24,15 +32,16 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from trajbooster.core.rotations import matrix_to_rotvec
+from trajbooster_g1.robot import names
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-
-class ArmSolver:
-    """IK state of one environment: its own ``pin.Data``, warm start and smoothing history.
+class BatchedArmSolver:
+    """IK state of ``num_envs`` environments: one ``pin.Data``, warm start and smoothing history per row.
 
     Args:
+        num_envs: Number of environments (rows).
         joint_names: The joints the solver moves (arms, optionally waist).
         posture: ``(n,)`` posture the null-space term pulls towards (rad).
         pos_weight: Weight of position errors (1/m); squared it is the cost weight (50 -> ~7.07).
@@ -43,17 +52,24 @@ class ArmSolver:
         max_step: Largest joint step per iteration (rad, infinity norm).
         limit_margin: Distance kept from joint limits (rad).
         smoothing: Output filter weights, newest first (sum 1).
+
+    Attributes:
+        q: ``(N, n)`` current solutions (rad).
+        q_full: ``(N, nq)`` Pinocchio configurations (held joints, e.g. a measured waist, live here).
+        datas: One ``pin.Data`` per environment.
+        lower, upper: ``(n,)`` joint bounds including the margin.
     """
 
-    def __init__(self, joint_names: Sequence[str], posture: np.ndarray, *, pos_weight: float = 50 ** 0.5,
-                 rot_weight: float = 1.0, damping: float = 1e-6, error_damping: float = 1e-2,
-                 posture_gain: float = 0.05, max_step: float = 0.3, limit_margin: float = 1e-3,
-                 smoothing: Sequence[float] = (0.7, 0.2, 0.1)):
+    def __init__(self, num_envs: int, joint_names: Sequence[str], posture: np.ndarray, *,
+                 pos_weight: float = 50 ** 0.5, rot_weight: float = 1.0, damping: float = 1e-6,
+                 error_damping: float = 1e-2, posture_gain: float = 0.05, max_step: float = 0.3,
+                 limit_margin: float = 1e-3, smoothing: Sequence[float] = (0.7, 0.2, 0.1)):
         self.robot = G1Pinocchio()
+        self.model = self.robot.model
         self.joint_names = tuple(joint_names)
         self.iq = self.robot.q_index(self.joint_names)
         self.iv = self.robot.v_index(self.joint_names)
-        m = self.robot.model
+        m = self.model
         self.lower = m.lowerPositionLimit[self.iq] + limit_margin
         self.upper = m.upperPositionLimit[self.iq] - limit_margin
         self.posture = np.clip(np.asarray(posture, float), self.lower, self.upper)
@@ -63,87 +79,138 @@ class ArmSolver:
         self.smoothing = np.asarray(smoothing, float)
         if abs(self.smoothing.sum() - 1.0) > 1e-9:
             raise ValueError(f"smoothing weights must sum to 1, got {self.smoothing.tolist()}")
-        self.q_full = self.robot.make_q()
-        self.reset()
+        # (2, n): which solver joints move each hand (its arm and the waist); the others' columns are zero
+        arms = (names.LEFT_ARM, names.RIGHT_ARM)
+        self.supports = np.array([[j in arm or j in names.WAIST_JOINTS for j in self.joint_names] for arm in arms])
+        self.ee_frame_ids = self.robot.ee_frame_ids
+        self.num_envs = 0
+        self.resize(num_envs)
 
-    def reset(self, q: np.ndarray | None = None, fixed: dict[str, float] | None = None) -> None:
-        """Warm start at ``q`` (``(n,)``, default: the posture) and clear the output filter.
+    def resize(self, num_envs: int) -> None:
+        """Set the number of environments; new rows start at the posture, existing rows are kept."""
+        old = self.num_envs
+        if old == num_envs:
+            return
+        n = len(self.iq)
+        keep = min(old, num_envs)
+        q = np.empty((num_envs, n))
+        q_full = np.empty((num_envs, self.model.nq))
+        history = np.empty((num_envs, len(self.smoothing), n))
+        datas = [self.model.createData() for _ in range(num_envs - keep)]
+        if keep:
+            q[:keep], q_full[:keep], history[:keep] = self.q[:keep], self.q_full[:keep], self.history[:keep]
+            datas = self.datas[:keep] + datas
+        self.q, self.q_full, self.history, self.datas = q, q_full, history, datas
+        self.num_envs = num_envs
+        if num_envs > old:
+            self.reset(range(old, num_envs))
+
+    def reset(self, env_ids: Sequence[int] | None = None, q: np.ndarray | None = None,
+              fixed: dict[str, float] | None = None) -> None:
+        """Warm start rows ``env_ids`` (default all) at ``q`` (``(n_ids, n)``, default: the posture).
 
         Args:
+            env_ids: Rows to reset.
             q: Initial solver joints.
             fixed: Values of other joints held during solving (e.g. a measured waist), by name.
         """
-        self.q_full = self.robot.make_q(fixed)
-        self.q = np.clip(self.posture.copy() if q is None else np.asarray(q, float), self.lower, self.upper)
-        self.q_full[self.iq] = self.q
-        self.history = [self.q.copy() for _ in self.smoothing]
+        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(list(env_ids), dtype=np.int64)
+        q0 = np.broadcast_to(self.posture, (len(ids), len(self.iq))) if q is None else np.asarray(q, float)
+        self.q_full[ids] = self.robot.make_q(fixed)
+        self.q[ids] = np.clip(q0, self.lower, self.upper)
+        self.q_full[ids[:, None], self.iq] = self.q[ids]
+        self.history[ids] = self.q[ids][:, None, :]
 
-    def set_fixed(self, fixed: dict[str, float]) -> None:
-        """Update joints held fixed (not solved for), by name."""
+    def set_fixed(self, fixed: dict[str, np.ndarray]) -> None:
+        """Update joints held fixed (not solved for), by name, each ``(N,)``."""
         for n, v in fixed.items():
-            self.q_full[self.robot.q_index([n])[0]] = v
+            self.q_full[:, self.robot.q_index([n])[0]] = v
 
-    def errors(self, target_pos: np.ndarray, target_rot: np.ndarray, q: np.ndarray | None = None
+    def _kinematics(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Wrist poses and world joint Jacobians of ``rows``: ``(k, 2, 3)``, ``(k, 2, 3, 3)``, ``(k, 6, n)``."""
+        k = len(rows)
+        pose = np.empty((k, 2, 4, 4))
+        jac = np.empty((k, 6, len(self.iv)))
+        m, iq, iv = self.model, self.iq, self.iv
+        for r, i in enumerate(rows):
+            d = self.datas[i]
+            q_full = self.q_full[i]
+            q_full[iq] = self.q[i]
+            pin.computeJointJacobians(m, d, q_full)
+            for h, fid in enumerate(self.ee_frame_ids):
+                pose[r, h] = pin.updateFramePlacement(m, d, fid).homogeneous
+            jac[r] = d.J[:, iv]
+        return pose[:, :, :3, 3], pose[:, :, :3, :3], jac
+
+    def errors(self, target_pos: np.ndarray, target_rot: np.ndarray, rows: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
-        """Per-hand position (m) and rotation (rad) errors at ``q`` (default: the current solution)."""
-        if q is not None:
-            self.q_full[self.iq] = q
-        pos, rot = self.robot.ee_poses(self.q_full)
-        self.q_full[self.iq] = self.q
-        dp = np.linalg.norm(target_pos - pos, axis=1)
-        dr = np.array([np.linalg.norm(pin.log3(target_rot[h] @ rot[h].T)) for h in range(2)])
+        """Per-hand position (m) and rotation (rad) errors ``(k, 2)`` of the current solutions of ``rows``."""
+        rows = np.arange(self.num_envs) if rows is None else rows
+        pos, rot, _ = self._kinematics(rows)
+        dp = np.linalg.norm(target_pos[rows] - pos, axis=-1)
+        dr = np.linalg.norm(matrix_to_rotvec(target_rot[rows] @ np.swapaxes(rot, -1, -2)), axis=-1)
         return dp, dr
 
-    def iterate(self, target_pos: np.ndarray, target_rot: np.ndarray) -> float:
-        """One DLS iteration towards ``(2, 3)`` positions and ``(2, 3, 3)`` rotations (pelvis frame).
+    def iterate(self, target_pos: np.ndarray, target_rot: np.ndarray, rows: np.ndarray | None = None
+                ) -> np.ndarray:
+        """One DLS iteration of ``rows`` (default all) towards ``(N, 2, 3)`` positions, ``(N, 2, 3, 3)`` rotations.
 
         Returns:
-            The weighted task error norm before the step.
+            ``(k,)`` weighted task error norms before the step.
         """
-        m, d = self.robot.model, self.robot.data
-        q_full = self.q_full
-        q_full[self.iq] = self.q
-        pin.computeJointJacobians(m, d, q_full)
-        pin.updateFramePlacements(m, d)
-        e = np.empty(12)
-        jac = np.empty((12, len(self.iq)))
-        for h, fid in enumerate(self.robot.ee_frame_ids):
-            oMf = d.oMf[fid]
-            e[6 * h:6 * h + 3] = target_pos[h] - oMf.translation
-            e[6 * h + 3:6 * h + 6] = pin.log3(target_rot[h] @ oMf.rotation.T)
-            jac[6 * h:6 * h + 6] = pin.getFrameJacobian(m, d, fid, _LWA)[:, self.iv]
+        rows = np.arange(self.num_envs) if rows is None else rows
+        k, n = len(rows), len(self.iq)
+        pos, rot, jw = self._kinematics(rows)
+        e = np.concatenate([target_pos[rows] - pos, matrix_to_rotvec(target_rot[rows] @ np.swapaxes(rot, -1, -2))],
+                           axis=-1).reshape(k, 12)
+        # (k, 2, 3, n) per-hand angular columns, and the linear ones moved to the wrist: J_ang x p = -[p]x J_ang
+        ang = jw[:, None, 3:] * self.supports[None, :, None, :]
+        px, py, pz = pos[..., 0], pos[..., 1], pos[..., 2]
+        zero = np.zeros_like(px)
+        skew = np.stack([zero, -pz, py, pz, zero, -px, -py, px, zero], axis=-1).reshape(k, 2, 3, 3)
+        lin = jw[:, None, :3] * self.supports[None, :, None, :] - skew @ ang
+        jac = np.concatenate([lin, ang], axis=2).reshape(k, 12, n)
         e *= self.w
         jac *= self.w[:, None]
-        err = float(np.linalg.norm(e))
-        lam = self.damping + self.error_damping * err ** 2
-        post = self.posture_gain * (self.posture - self.q)
-        free = np.ones(len(self.q), bool)
-        dq = np.zeros(len(self.q))
-        for _ in range(len(self.q)):  # active set: freeze joints that would pass a limit
-            jf = jac[:, free]
-            a = jf @ jf.T + lam * np.eye(12)
-            step = jf.T @ np.linalg.solve(a, e)
-            null = post[free] - jf.T @ np.linalg.solve(a, jf @ post[free])
-            dq[:] = 0.0
-            dq[free] = step + null
-            peak = np.max(np.abs(dq))
-            if peak > self.max_step:
-                dq *= self.max_step / peak
-            q_new = self.q + dq
-            out = free & ((q_new < self.lower) | (q_new > self.upper))
-            if not out.any():
+        err = np.linalg.norm(e, axis=1)
+        lam = (self.damping + self.error_damping * err ** 2)[:, None, None] * np.eye(12)
+        q = self.q[rows]
+        post = self.posture_gain * (self.posture - q)
+        free = np.ones((k, n), bool)
+        dq = np.zeros((k, n))
+        todo = np.arange(k)  # rows whose step is not final yet
+        for _ in range(n):  # active set: freeze joints that would pass a limit, re-solve the others
+            jf = jac[todo] * free[todo, None, :]
+            pf = post[todo] * free[todo]
+            jft = np.swapaxes(jf, 1, 2)
+            a = jf @ jft + lam[todo]
+            rhs = np.concatenate([e[todo, :, None], jf @ pf[..., None]], axis=-1)
+            sol = jft @ np.linalg.solve(a, rhs)
+            step = sol[..., 0] + pf - sol[..., 1]
+            peak = np.abs(step).max(axis=1)
+            scale = np.where(peak > self.max_step, self.max_step / np.maximum(peak, 1e-300), 1.0)
+            step *= scale[:, None]
+            dq[todo] = step
+            q_new = q[todo] + step
+            out = free[todo] & ((q_new < self.lower) | (q_new > self.upper))
+            hit = out.any(axis=1)
+            if not hit.any():
                 break
-            pinned = np.clip(q_new[out], self.lower[out], self.upper[out])
-            e = e - jac[:, out] @ (pinned - self.q[out])  # the task error left once they sit on the bound
-            self.q[out] = pinned
-            free &= ~out
-            if not free.any():
-                dq[:] = 0.0
+            todo, out, q_new = todo[hit], out[hit], q_new[hit]
+            pinned = np.where(out, np.clip(q_new, self.lower, self.upper), q[todo])
+            # the task error left once the frozen joints sit on their bounds
+            e[todo] -= (jac[todo] @ (pinned - q[todo])[..., None])[..., 0]
+            q[todo] = pinned
+            free[todo] &= ~out
+            stuck = todo[~free[todo].any(axis=1)]  # every joint at a bound: no step left
+            dq[stuck] = 0.0
+            todo = todo[free[todo].any(axis=1)]
+            if not len(todo):
                 break
-        self.q = np.clip(self.q + dq, self.lower, self.upper)
+        self.q[rows] = np.clip(q + dq, self.lower, self.upper)
         return err
 
     def filtered(self) -> np.ndarray:
-        """Push the current solution into the output filter and return the smoothed joints ``(n,)``."""
-        self.history = [self.q.copy()] + self.history[:-1]
-        return np.tensordot(self.smoothing, np.stack(self.history), axes=1)
+        """Push the current solutions into the output filter and return the smoothed joints ``(N, n)``."""
+        self.history = np.concatenate([self.q[:, None], self.history[:, :-1]], axis=1)
+        return np.einsum("h,khn->kn", self.smoothing, self.history)
