@@ -63,3 +63,31 @@ def test_fixed_base_and_contact_options():
     assert np.allclose(obs.base_pos[0], [0, 0, names.NOMINAL_PELVIS_HEIGHT], atol=1e-3)
     with pytest.raises(ValueError, match="not a multiple"):
         _ = SimConfig(control_dt=0.013).substeps
+
+
+def test_vectorised_observation_matches_mujoco_per_contact_and_per_site_calls(sim):
+    """Foot forces, end-effector quaternions and the CoM velocity equal MuJoCo's own per-call answers."""
+    import mujoco
+
+    for _ in range(30):  # standing, then starting to tip over: changing contact sets
+        obs = sim.step()
+    force6 = np.zeros(6)
+    floor = sim.model.geom("floor").id
+    feet = [sim.model.body(b).id for b in names.FOOT_BODIES]
+    for i, d in enumerate(sim.datas):
+        ref = np.zeros(2)
+        for c in range(d.ncon):
+            g1, g2 = d.contact.geom[c]
+            if floor not in (g1, g2):
+                continue
+            body = sim.model.geom_bodyid[g2 if g1 == floor else g1]
+            if body in feet:
+                mujoco.mj_contactForce(sim.model, d, c, force6)
+                ref[feet.index(body)] += abs(force6[0])
+        assert np.allclose(obs.foot_force[i], ref, atol=1e-9) and ref.sum() > 100.0
+        for h, site in enumerate(names.EE_SITES):
+            q = np.zeros(4)
+            mujoco.mju_mat2Quat(q, d.site(site).xmat)
+            assert np.allclose(obs.ee_quat[i, h], q, atol=1e-12)
+        mujoco.mj_subtreeVel(sim.model, d)
+        assert np.allclose(obs.com_vel[i], d.subtree_linvel[1], atol=1e-12)

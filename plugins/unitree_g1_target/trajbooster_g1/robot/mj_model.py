@@ -4,7 +4,8 @@ What the builder adds to the bare URDF import (REFERENCE section 8):
 
 * a free joint on the pelvis (without it URDF import fuses the pelvis into the world), a floor and a light;
 * sites ``imu`` (pelvis), ``left_ee``/``right_ee`` (wrist_yaw_link + 0.05 m along x), ``left_foot``/``right_foot``
-  (sole centres), with gyro / accelerometer sensors on the IMU;
+  (sole centres), with gyro / accelerometer sensors on the IMU, end-effector orientation sensors
+  (``<site>_quat``) and the whole-body CoM velocity (``com_vel``);
 * joint armature (default 0.01, what trained G1 policies saw) and effort limits (ankle 50 Nm option);
 * selectable foot contact geometry: ``box`` (one 0.208 x 0.075 x 0.02 m box per sole, default), ``hull``
   (foot mesh with ``maxhullvert``) or ``spheres`` (the URDF's four 5 mm spheres);
@@ -174,6 +175,12 @@ def _add_sites_and_sensors(spec: mujoco.MjSpec) -> None:
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname=names.IMU_SITE)
     spec.add_sensor(name="imu_acc", type=mujoco.mjtSensor.mjSENS_ACCELEROMETER,
                     objtype=mujoco.mjtObj.mjOBJ_SITE, objname=names.IMU_SITE)
+    # read by the vectorised observation (one array per step instead of per-environment calls)
+    for site in names.EE_SITES:
+        spec.add_sensor(name=f"{site}_quat", type=mujoco.mjtSensor.mjSENS_FRAMEQUAT,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=site)
+    spec.add_sensor(name="com_vel", type=mujoco.mjtSensor.mjSENS_SUBTREELINVEL,
+                    objtype=mujoco.mjtObj.mjOBJ_BODY, objname=names.PELVIS_BODY)
 
 
 def _add_world(spec: mujoco.MjSpec, options: MjModelOptions) -> None:

@@ -87,9 +87,12 @@ class VecSim:
         self._pelvis = m.body(names.PELVIS_BODY).id
         self.fixed_base = self.config.model.fixed_base
         self._imu = m.site(names.IMU_SITE).id
-        self._ee = [m.site(s).id for s in names.EE_SITES]
-        self._feet_sites = [m.site(f"{s}_foot").id for s in names.SIDES]
+        self._ee = np.array([m.site(s).id for s in names.EE_SITES])
+        self._feet_sites = np.array([m.site(f"{s}_foot").id for s in names.SIDES])
         self._gyro_adr = m.sensor_adr[m.sensor("imu_gyro").id]
+        self._ee_quat_adr = np.array([m.sensor_adr[m.sensor(f"{s}_quat").id] for s in names.EE_SITES])
+        self._com_vel_adr = m.sensor_adr[m.sensor("com_vel").id]
+        self._pyramidal = m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
         foot_bodies = [m.body(b).id for b in names.FOOT_BODIES]
         self._geom_foot = np.full(m.ngeom, -1)
         for side, b in enumerate(foot_bodies):
@@ -216,51 +219,74 @@ class VecSim:
     # observation ---------------------------------------------------------------------------------
     def observe(self) -> Observation:
         """Batched observation of all environments (see :class:`Observation`)."""
-        n, j = self.num_envs, len(self.joint_names)
-        out = {k: np.zeros(s) for k, s in (
-            ("time", (n,)), ("base_pos", (n, 3)), ("base_quat", (n, 4)), ("base_lin_vel", (n, 3)),
-            ("base_ang_vel", (n, 3)), ("gyro", (n, 3)), ("projected_gravity", (n, 3)),
-            ("joint_pos", (n, j)), ("joint_vel", (n, j)), ("ee_pos", (n, 2, 3)), ("ee_quat", (n, 2, 4)),
-            ("foot_pos", (n, 2, 3)), ("foot_force", (n, 2)), ("com_pos", (n, 3)), ("com_vel", (n, 3)))}
-        foot_contact = np.zeros((n, 2), bool)
-        torso_contact = np.zeros(n, bool)
-        force6 = np.zeros(6)
+        n = self.num_envs
+        # Fields are gathered with one np.stack over per-environment views of the MjData buffers (they
+        # never move): per-environment element reads from Python cost ~1 us each and dominated this method.
+        qpos, qvel = np.stack([d.qpos for d in self.datas]), np.stack([d.qvel for d in self.datas])
+        xmat = np.stack([d.xmat[self._pelvis] for d in self.datas])
+        site_xpos = np.stack([d.site_xpos for d in self.datas])
+        sensors = np.stack([d.sensordata for d in self.datas])
+        out = {"time": np.array([d.time for d in self.datas]),
+               "gyro": sensors[:, self._gyro_adr:self._gyro_adr + 3],
+               "projected_gravity": -xmat[:, 6:9],  # R^T @ (0, 0, -1)
+               "joint_pos": qpos[:, self._qadr], "joint_vel": qvel[:, self._vadr],
+               "ee_pos": site_xpos[:, self._ee], "foot_pos": site_xpos[:, self._feet_sites],
+               "ee_quat": sensors[:, self._ee_quat_adr[:, None] + np.arange(4)],
+               "com_pos": np.stack([d.subtree_com[1] for d in self.datas]),
+               "com_vel": sensors[:, self._com_vel_adr:self._com_vel_adr + 3]}
+        if self.fixed_base:
+            out["base_pos"] = np.stack([d.xpos[self._pelvis] for d in self.datas])
+            out["base_quat"] = np.stack([d.xquat[self._pelvis] for d in self.datas])
+            out["base_lin_vel"], out["base_ang_vel"] = np.zeros((n, 3)), np.zeros((n, 3))
+        else:
+            out["base_pos"], out["base_quat"] = qpos[:, :3], qpos[:, 3:7]
+            out["base_lin_vel"] = qvel[:, :3]
+            out["base_ang_vel"] = qvel[:, 3:6]  # free joint angular velocity is in the body frame
+        out["foot_contact"], out["foot_force"], out["torso_contact"] = self._contacts()
+        return Observation(joint_names=self.joint_names, **out)
+
+    def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Floor contacts of every environment: ``(N, 2)`` foot contact flags, ``(N, 2)`` foot normal forces
+        (N) and ``(N,)`` torso contact flags.
+
+        The contact lists of all environments are concatenated and classified in one pass; normal forces come
+        from the constraint forces as ``mj_contactForce`` computes them (one Python call per contact, 8+ per
+        environment and step, cost more than the rest of the observation): a pyramidal cone spans the normal
+        with ``2 (dim - 1)`` edges, each carrying one unit of normal force per unit of edge force, so the normal
+        force is the sum of the edge forces; an elliptic cone (and a frictionless contact) holds it in its first
+        row. Contacts without constraint rows (``efc_address < 0``) carry nothing.
+        """
+        n = self.num_envs
+        pairs, adr, dim, env, forces = [], [], [], [], []
+        offset = 0
         for i, d in enumerate(self.datas):
-            out["time"][i] = d.time
-            if self.fixed_base:
-                out["base_pos"][i] = d.xpos[self._pelvis]
-                out["base_quat"][i] = d.xquat[self._pelvis]
-            else:
-                out["base_pos"][i] = d.qpos[:3]
-                out["base_quat"][i] = d.qpos[3:7]
-                out["base_lin_vel"][i] = d.qvel[:3]
-                out["base_ang_vel"][i] = d.qvel[3:6]  # free joint angular velocity is in the body frame
-            out["gyro"][i] = d.sensordata[self._gyro_adr:self._gyro_adr + 3]
-            rot = d.xmat[self._pelvis].reshape(3, 3)
-            out["projected_gravity"][i] = -rot[2]  # R^T @ (0, 0, -1)
-            out["joint_pos"][i] = d.qpos[self._qadr]
-            out["joint_vel"][i] = d.qvel[self._vadr]
-            for h, s in enumerate(self._ee):
-                out["ee_pos"][i, h] = d.site_xpos[s]
-                mujoco.mju_mat2Quat(out["ee_quat"][i, h], d.site_xmat[s])
-            for h, s in enumerate(self._feet_sites):
-                out["foot_pos"][i, h] = d.site_xpos[s]
-            out["com_pos"][i] = d.subtree_com[1]
-            out["com_vel"][i] = _com_velocity(self.model, d)
-            for c in range(d.ncon):
-                g1, g2 = d.contact.geom[c]
-                other = g2 if g1 == self._floor else g1 if g2 == self._floor else -1
-                if other < 0:
-                    continue
-                side = self._geom_foot[other]
-                if side >= 0:
-                    foot_contact[i, side] = True
-                    mujoco.mj_contactForce(self.model, d, c, force6)
-                    out["foot_force"][i, side] += abs(force6[0])
-                elif self._geom_torso[other]:
-                    torso_contact[i] = True
-        return Observation(joint_names=self.joint_names, foot_contact=foot_contact,
-                           torso_contact=torso_contact, **out)
+            if not d.ncon:
+                continue
+            con = d.contact
+            pairs.append(con.geom[:d.ncon])
+            a = con.efc_address[:d.ncon]
+            adr.append(np.where(a >= 0, a + offset, -1))
+            dim.append(con.dim[:d.ncon])
+            env.append(np.full(d.ncon, i))
+            forces.append(d.efc_force)
+            offset += len(d.efc_force)
+        foot_contact, foot_force, torso_contact = np.zeros((n, 2), bool), np.zeros((n, 2)), np.zeros(n, bool)
+        if not pairs:
+            return foot_contact, foot_force, torso_contact
+        pairs, adr, dim, env = np.concatenate(pairs), np.concatenate(adr), np.concatenate(dim), np.concatenate(env)
+        other = np.where(pairs[:, 0] == self._floor, pairs[:, 1], np.where(pairs[:, 1] == self._floor, pairs[:, 0], -1))
+        on_floor = other >= 0
+        torso_contact[env[on_floor & self._geom_torso[other]]] = True
+        side = np.where(on_floor, self._geom_foot[other], -1)
+        feet = side >= 0
+        env, side, adr, dim = env[feet], side[feet], adr[feet], dim[feet]
+        foot_contact[env, side] = True
+        efc = np.concatenate(forces + [np.zeros(1)])  # a trailing zero for padded / missing rows
+        rows = np.where(dim > 1, 2 * (dim - 1), 1) if self._pyramidal else np.ones_like(dim)
+        k = np.arange(rows.max(initial=1))
+        idx = np.where((k < rows[:, None]) & (adr[:, None] >= 0), adr[:, None] + k, len(efc) - 1)
+        np.add.at(foot_force, (env, side), np.abs(efc[idx].sum(axis=1)))
+        return foot_contact, foot_force, torso_contact
 
     def fallen(self, obs: Observation | None = None) -> tuple[np.ndarray, list[str | None]]:
         """Fall detection: pelvis below ``fall_height``, ``|gravity_xy| > fall_gravity_xy`` or torso contact.
@@ -282,10 +308,3 @@ class VecSim:
             else:
                 reasons.append(None)
         return low | tilt | obs.torso_contact, reasons
-
-
-def _com_velocity(model: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
-    """Whole-body CoM velocity (world, m/s) from the root subtree's linear momentum."""
-    # subtree_linvel of body 1 (pelvis, root of the robot) is computed by mj_subtreeVel.
-    mujoco.mj_subtreeVel(model, d)
-    return d.subtree_linvel[1].copy()

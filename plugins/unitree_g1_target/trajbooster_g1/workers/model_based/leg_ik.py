@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from trajbooster.core.rotations import matrix_to_rotvec
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.mj_model import FOOT_BOX_CENTER
 from trajbooster_g1.robot.pin_model import pinocchio_model
@@ -48,10 +49,20 @@ def sole_model() -> pin.Model:
     return model
 
 
-def rot_z(yaw: float) -> np.ndarray:
-    """``(3, 3)`` rotation about the world z axis."""
+def rot_z(yaw: float | np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` rotations about the world z axis by ``yaw`` (scalar or array, rad)."""
     c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    if np.ndim(yaw) == 0:  # the common scalar case, without the stacking cost
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    zero, one = np.zeros_like(c), np.ones_like(c)
+    return np.stack([c, -s, zero, s, c, zero, zero, zero, one], axis=-1).reshape(np.shape(c) + (3, 3))
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    """``(..., 3, 3)`` cross-product matrices ``[v]x`` of ``(..., 3)`` vectors."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(v.shape + (3,))
 
 
 def yaw_of(rot: np.ndarray) -> float:
@@ -104,6 +115,10 @@ class LegIK:
         self.v = np.zeros((num_envs, m.nv))
         self.a = np.zeros((num_envs, m.nv))
         self._upper_v = np.setdiff1d(np.arange(6, m.nv), self.leg_v)
+        # (3, 18): the columns (base twist, leg joints) that move the left sole, the right sole, the pelvis
+        base = np.arange(NCOLS) < 6
+        self._supports = np.stack([base | np.isin(np.arange(NCOLS) - 6, np.arange(6)),
+                                   base | np.isin(np.arange(NCOLS) - 6, np.arange(6, 12)), base])
 
     @property
     def num_envs(self) -> int:
@@ -170,14 +185,13 @@ class LegIK:
                 strongly, pitch weakly.
         """
         envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        for i in envs:
-            self._linearise(i, foot_pos[i], foot_rot[i], com_xy[i], pelvis_z[i], pelvis_rot[i])
+        self._linearise(envs, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
         jac, err = self._jac[envs], self._err[envs]
         q_leg = self.q[np.ix_(envs, self.leg_q)]
         free = np.ones((len(envs), NCOLS), bool)
         fixed = np.zeros((len(envs), NCOLS))
         for _ in range(3):
-            dq = fixed + self._solve(jac, err - np.einsum("nrc,nc->nr", jac, fixed), free)
+            dq = fixed + self._solve(jac, err - (jac @ fixed[..., None])[..., 0], free)
             new = q_leg + dq[:, 6:]
             over = (new > self.upper) | (new < self.lower)
             if not over.any():
@@ -196,36 +210,53 @@ class LegIK:
 
     def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray) -> np.ndarray:
         jm = jac * free[:, None, :]
-        jw = jm * self.weights[None, :, None]
-        a = np.einsum("nrc,nrd->ncd", jw, jm)
-        a += np.eye(NCOLS)[None] * self.damping
+        jwt = np.swapaxes(jm * self.weights[None, :, None], 1, 2)
+        a = jwt @ jm
+        a += np.eye(NCOLS) * self.damping
         a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
-        b = np.einsum("nrc,nr->nc", jw, err)
-        return np.linalg.solve(a, b[..., None])[..., 0]
+        return np.linalg.solve(a, jwt @ err[..., None])[..., 0]
 
-    def _linearise(self, i: int, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot) -> None:
-        m, d, q = self.model, self.datas[i], self.q[i]
-        pin.computeJointJacobians(m, d, q)
-        pin.updateFramePlacements(m, d)
-        jcom = pin.jacobianCenterOfMass(m, d, False)
-        self.com[i] = d.com[0]
-        jac, err = self._jac[i], self._err[i]
-        for s, f in enumerate(self.sole_ids):
-            jf = pin.getFrameJacobian(m, d, f, pin.LOCAL_WORLD_ALIGNED)
-            self._jc[i, 6 * s:6 * s + 6] = jf
-            jac[6 * s:6 * s + 6] = jf[:, self.cols]
-            o = d.oMf[f]
-            err[6 * s:6 * s + 3] = foot_pos[s] - o.translation
-            err[6 * s + 3:6 * s + 6] = pin.log3(foot_rot[s] @ o.rotation.T)
-        jac[12:14] = jcom[:2, self.cols]
-        err[12:14] = com_xy - d.com[0][:2]
-        jp = pin.getJointJacobian(m, d, 1, pin.LOCAL_WORLD_ALIGNED)
-        rot = d.oMi[1].rotation
-        jac[14] = jp[2, self.cols]
-        err[14] = pelvis_z - d.oMi[1].translation[2]
-        heading = rot_z(yaw_of(pelvis_rot)).T
-        jac[15:18] = heading @ jp[3:6][:, self.cols]
-        err[15:18] = heading @ pin.log3(pelvis_rot @ rot.T)
+    def _linearise(self, envs: np.ndarray, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot) -> None:
+        """Task Jacobians and errors of ``envs`` into :attr:`_jac` / :attr:`_err` (and :attr:`_jc`).
+
+        Pinocchio evaluates each environment's kinematics (one ``pin.Data`` each); the frame Jacobians are
+        then formed for all environments at once from the world joint Jacobians ``J`` (for a point ``p``:
+        ``J_lin(p) = J_lin + J_ang x p`` over the joints that support it), because per-environment Python
+        calls to ``getFrameJacobian`` / ``log3`` cost several times the kinematics itself.
+        """
+        m, k = self.model, len(envs)
+        jw = np.empty((k, 6, NCOLS))        # world joint Jacobians, columns: base twist, 12 leg joints
+        jcom = np.empty((k, 2, NCOLS))
+        pose = np.empty((k, 3, 4, 4))       # left sole, right sole, pelvis
+        com = np.empty((k, 3))
+        for r, i in enumerate(envs):
+            d = self.datas[i]
+            pin.computeJointJacobians(m, d, self.q[i])
+            jcom[r] = pin.jacobianCenterOfMass(m, d, False)[:2, self.cols]
+            com[r] = d.com[0]
+            pose[r, 0] = pin.updateFramePlacement(m, d, self.sole_ids[0]).homogeneous
+            pose[r, 1] = pin.updateFramePlacement(m, d, self.sole_ids[1]).homogeneous
+            pose[r, 2] = d.oMi[1].homogeneous
+            jw[r] = d.J[:, self.cols]
+        self.com[envs] = com
+        pos, rot = pose[:, :, :3, 3], pose[:, :, :3, :3]
+        ang = jw[:, None, 3:] * self._supports[:, None, :]                      # (k, 3 points, 3, 18)
+        lin = jw[:, None, :3] * self._supports[:, None, :] - _skew(pos) @ ang
+        jac = np.empty((k, NROWS, NCOLS))
+        err = np.empty((k, NROWS))
+        jac[:, 0:12] = np.concatenate([lin[:, :2], ang[:, :2]], axis=2).reshape(k, 12, NCOLS)
+        err[:, 0:12] = np.concatenate([foot_pos[envs] - pos[:, :2], matrix_to_rotvec(
+            foot_rot[envs] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
+        self._jc[np.ix_(envs, np.arange(12), self.cols)] = jac[:, 0:12]
+        jac[:, 12:14] = jcom
+        err[:, 12:14] = com_xy[envs] - com[:, :2]
+        jac[:, 14] = lin[:, 2, 2]
+        err[:, 14] = pelvis_z[envs] - pos[:, 2, 2]
+        target = pelvis_rot[envs]
+        heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
+        jac[:, 15:18] = heading @ ang[:, 2]
+        err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
+        self._jac[envs], self._err[envs] = jac, err
 
     def reset_motion(self, env: int) -> None:
         """Forget env ``env``'s motion history (velocity and acceleration estimates restart at zero)."""
