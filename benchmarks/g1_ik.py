@@ -4,25 +4,31 @@ Targets: random arm configurations (both arms, 14 joints) drawn uniformly from t
 each joint's range, pushed through Pinocchio forward kinematics, so every target is reachable. The solver
 starts from its posture (a cold start) and iterates to convergence (``solve``). Also timed: one closed-loop
 control step (``step``, warm started, 3 iterations) and, as the baseline measured in the same run, one bare
-forward-kinematics + Jacobian evaluation.
+forward-kinematics + Jacobian evaluation. All targets form one batch (one environment each, solved together as
+in the closed loop); times are CPU seconds of this single-threaded process.
 
 Writes benchmarks/results/g1_ik.json with solves_per_s, pos_err_mm_max, rot_err_deg_max (top level).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import time
-from pathlib import Path
+import os
 
-import numpy as np
-import pinocchio as pin
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
 
-from trajbooster.core.rotations import matrix_to_quat
-from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig
-from trajbooster_g1.robot import names
-from trajbooster_g1.robot.pin_model import G1Pinocchio
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+from _results import emit  # noqa: E402  (benchmarks/ is on sys.path when a benchmark runs as a script)
+
+from trajbooster.core.rotations import matrix_to_quat  # noqa: E402
+from trajbooster_g1.ik import DlsArmIK, DlsArmIKConfig  # noqa: E402
+from trajbooster_g1.robot import names  # noqa: E402
+from trajbooster_g1.robot.pin_model import G1Pinocchio  # noqa: E402
 
 
 def sample_targets(n: int, frac: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -50,25 +56,25 @@ def main() -> None:
     pos, quat = sample_targets(args.targets, args.range_frac, args.seed)
     ik = DlsArmIK(DlsArmIKConfig())
     ik.reset(args.targets)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     res = ik.solve(pos, quat)
-    solve_s = time.perf_counter() - t0
+    solve_s = time.process_time() - t0
 
     # closed-loop step on slightly moved targets (warm start), and the FK+Jacobian baseline
     steps = 20
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for k in range(steps):
         ik.step(pos + 0.001 * k, quat)
-    step_s = (time.perf_counter() - t0) / (steps * args.targets)
+    step_s = (time.process_time() - t0) / (steps * args.targets)
     robot = G1Pinocchio()
     q = robot.make_q()
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(2000):
         pin.computeJointJacobians(robot.model, robot.data, q)
         pin.updateFramePlacements(robot.model, robot.data)
         for f in robot.ee_frame_ids:
             pin.getFrameJacobian(robot.model, robot.data, f, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    fk_s = (time.perf_counter() - t0) / 2000
+    fk_s = (time.process_time() - t0) / 2000
 
     out = {
         "solves_per_s": args.targets / solve_s,
@@ -82,11 +88,7 @@ def main() -> None:
         "targets": args.targets,
         "range_frac": args.range_frac,
     }
-    print(f"{'metric':<22}{'value':>14}")
-    for k, v in out.items():
-        print(f"{k:<22}{v:>14.4g}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2) + "\n")
+    emit(out, args.out)
 
 
 if __name__ == "__main__":

@@ -123,7 +123,7 @@ def run(envs: int, seconds: float, squat: bool) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--envs", type=int, default=8)
+    parser.add_argument("--envs", type=int, default=16, help="environments in the VecSim (the retarget default)")
     parser.add_argument("--seconds", type=float, default=6.0)
     parser.add_argument("--squat", action="store_true", help="squat 0.74 <-> 0.37 m instead of standing")
     parser.add_argument("--out", type=Path, default=RESULTS)

@@ -2,35 +2,41 @@
 
 Mapped episodes (``"target_workspace"``, 30 fps, generated G1 arm motions with squats) go in, target
 episodes come out, through the registered retarget model with the real ``model_based`` worker and the
-default (``planner``) manager. Reported: source frames per second per core, the real-time factor (source
-seconds per wall second, hold and blend included in the cost), the physics-only limit (the same number of
-environments and control steps with only ``mj_step``), and the projected wall time of the paper's
-35 h / 1,960 episodes on all cores of this machine (episodes split across cores, one process each).
+default (``planner``) manager, in the model's default number of parallel environments (16). Reported:
+source frames per CPU second of this single-threaded process (one core; CPU time, not wall time, because
+the machine is shared), the real-time factor (source seconds per CPU second, hold and blend included in the
+cost), the physics-only limit (the same number of environments and control steps with only ``mj_step``,
+measured in the same run), and the projected wall time of the paper's 35 h / 1,960 episodes on all cores
+of this machine (episodes split across cores, one process each).
 
-    python benchmarks/retarget_throughput.py                          # quick: 8 episodes x 10 s
-    python benchmarks/retarget_throughput.py --episodes 32 --duration 30
+    python benchmarks/retarget_throughput.py                          # quick: 16 episodes x 10 s
+    python benchmarks/retarget_throughput.py --episodes 32 --duration 60   # the committed JSON
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import os
-import time
-from pathlib import Path
 
-import mujoco
-import numpy as np
-import torch
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
 
-from trajbooster.core.plugins import get_registry
-from trajbooster.core.rotations import slerp
-from trajbooster.core.types import JointTrajectory, SourceEpisode
-from trajbooster_g1.retarget.contract import start_wrist_poses
-from trajbooster_g1.robot import names
-from trajbooster_g1.robot.pin_model import G1Pinocchio
-from trajbooster_g1.sim import SimConfig, VecSim
-from trajbooster_g1.training.trajectories import TrajectoryConfig, make_reference
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from _results import emit  # noqa: E402  (benchmarks/ is on sys.path when a benchmark runs as a script)
+
+from trajbooster.core.plugins import get_registry  # noqa: E402
+from trajbooster.core.rotations import slerp  # noqa: E402
+from trajbooster.core.types import JointTrajectory, SourceEpisode  # noqa: E402
+from trajbooster_g1.retarget.contract import start_wrist_poses  # noqa: E402
+from trajbooster_g1.robot import names  # noqa: E402
+from trajbooster_g1.robot.pin_model import G1Pinocchio  # noqa: E402
+from trajbooster_g1.sim import SimConfig, VecSim  # noqa: E402
+from trajbooster_g1.training.trajectories import TrajectoryConfig, make_reference  # noqa: E402
 
 PAPER_HOURS, PAPER_EPISODES, FPS = 35.0, 1960, 30.0
 
@@ -54,21 +60,24 @@ def episodes(n: int, duration: float, seed: int) -> list[SourceEpisode]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=8)
+    ap.add_argument("--episodes", type=int, default=16)
     ap.add_argument("--duration", type=float, default=10.0, help="source seconds per episode")
-    ap.add_argument("--num-envs", type=int, default=8)
+    ap.add_argument("--num-envs", type=int, default=None,
+                    help="parallel environments per process (default: the retarget model's default, 16)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "retarget_throughput.json")
     args = ap.parse_args()
     torch.set_num_threads(1)
     reg = get_registry()
-    model = reg.create("retarget", {"type": "g1_hierarchical", "num_envs": args.num_envs})
+    cfg = {"type": "g1_hierarchical"} | ({} if args.num_envs is None else {"num_envs": args.num_envs})
+    model = reg.create("retarget", cfg)
+    args.num_envs = model.config.num_envs
     eps = episodes(args.episodes, args.duration, args.seed)
     hands = [JointTrajectory(names.HAND_JOINTS, np.zeros((e.num_frames, 14))) for e in eps]
     model.retarget(eps[:1], hands[:1], [0])  # warm-up: model compile, caches
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time of this single-threaded process: one core, robust to a busy machine
     outs = model.retarget(eps, hands, list(range(len(eps))))
-    wall = time.perf_counter() - t0
+    wall = time.process_time() - t0
     frames = sum(e.num_frames for e in eps)
     src_seconds = frames / FPS
     valid = float(np.mean([o.valid.mean() for o in outs]))
@@ -76,13 +85,13 @@ def main() -> None:
     steps_per_ep = int(round((model.config.hold_s + model.config.blend_s + args.duration) / 0.02))
     sim = VecSim(args.num_envs, SimConfig())
     batches = int(np.ceil(args.episodes / args.num_envs))
-    t1 = time.perf_counter()
+    t1 = time.process_time()
     for _ in range(batches):
         sim.reset()
         for _ in range(steps_per_ep):
             for d in sim.datas:
                 mujoco.mj_step(sim.model, d, nstep=sim.substeps)
-    phys_wall = time.perf_counter() - t1
+    phys_wall = time.process_time() - t1
     phys_frames = batches * args.num_envs * args.duration * FPS
     fps_core = frames / wall
     cores = os.cpu_count() or 1
@@ -97,12 +106,7 @@ def main() -> None:
            "fraction_of_physics_limit": fps_core / phys_fps, "paper_scale_minutes": paper_minutes,
            "cores": cores, "episodes": args.episodes, "duration_s": args.duration, "num_envs": args.num_envs,
            "valid_fraction": valid, "manager": model.config.manager.type, "worker": model.config.worker.type}
-    print(f"{'metric':38s} value")
-    for k, v in res.items():
-        print(f"{k:38s} {v:.4g}" if isinstance(v, float) else f"{k:38s} {v}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=1))
-    print(f"wrote {args.out}")
+    emit(res, args.out)
 
 
 if __name__ == "__main__":
