@@ -54,6 +54,9 @@ class ModelBasedConfig(ComponentConfig):
         settle_time: After a reset, velocity commands wait this long (s) before the first step.
         command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
+        ankle_margin: Share of the sole's half length / width the centre of pressure may use: the ankle
+            targets are moved so that the predicted ankle torque stays within what the measured foot load
+            can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`); None disables the cap.
     """
 
     type: Literal["model_based"] = "model_based"
@@ -89,3 +92,4 @@ class ModelBasedConfig(ComponentConfig):
     settle_time: float = Field(0.8, ge=0.0)
     command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)
+    ankle_margin: float | None = Field(0.6, gt=0.0, le=1.0)

@@ -27,6 +27,7 @@ from trajbooster.core.rotations import quat_to_matrix
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerOutput
+from trajbooster_g1.workers.model_based.ankle_cap import cap_ankle_targets
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
 from trajbooster_g1.workers.model_based.gait import GaitParams
 from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z, yaw_of
@@ -36,6 +37,7 @@ from trajbooster_g1.workers.model_based.walking import Locomotion, clip_zmp
 _ANKLE_PITCH = [names.LEG_JOINTS.index(f"{s}_ankle_pitch_joint") for s in names.SIDES]
 _ANKLE_ROLL = [names.LEG_JOINTS.index(f"{s}_ankle_roll_joint") for s in names.SIDES]
 _HIP = [[names.LEG_JOINTS.index(f"{s}_hip_{a}_joint") for a in ("pitch", "roll", "yaw")] for s in names.SIDES]
+_LEG_KP = np.array([names.pd_gains(j)[0] for j in names.LEG_JOINTS])
 _LEG_KD = np.array([names.pd_gains(j)[1] for j in names.LEG_JOINTS])
 """The robot's leg damping gains (Nm s/rad), for the velocity feed-forward."""
 _MAX_FEEDBACK = 0.35
@@ -206,6 +208,9 @@ class ModelBasedWorker(WorkerBase):
         q_leg[:, _ANKLE_ROLL] += d_roll[:, None] * on
         if self.loco is not None and self.loco.walking.any() and c.attitude_feedback:
             q_leg += self._attitude_correction(obs, on)
+        if c.ankle_margin is not None:
+            q_leg = cap_ankle_targets(q_leg, tau, obs.q(names.LEG_JOINTS), obs.qd(names.LEG_JOINTS),
+                                      obs.foot_force, _LEG_KP, _LEG_KD, margin=c.ankle_margin)
         return WorkerOutput(q_target=q_leg, tau_ff=tau)
 
 
