@@ -115,8 +115,10 @@ def test_lateral_steps_never_bring_the_feet_closer_than_min_width():
 
 
 def test_turning_centre_follows_the_arc():
-    # (vx, vyaw) constant: the walking centre moves on a circle of radius vx / vyaw (midpoint heading per step)
-    g = EnvGait.standing(GaitParams(), FEET.copy())
+    # (vx, vyaw) constant: each step moves the centre by vx T along its end-of-step heading, so the centres
+    # lie on the circle of radius vx / vyaw whose tangent at the start is turned by half a step's turn
+    params = GaitParams()
+    g = EnvGait.standing(params, FEET.copy())
     cmd = np.array([0.3, 0.0, 0.4])
     g.start(cmd)
     c0 = g.center.copy()
@@ -125,8 +127,10 @@ def test_turning_centre_follows_the_arc():
         if g.touchdown is not None:
             g.replan(cmd)
     c, yaw = g.center, g.center[2] - c0[2]
-    radius = 0.3 / 0.4
-    exact = c0[:2] + radius * np.array([np.sin(yaw), 1.0 - np.cos(yaw)])
+    half = 0.5 * 0.4 * params.step_period
+    radius = 0.3 * params.step_period / (2.0 * np.sin(half))      # circumscribed circle of the step polygon
+    arc = radius * np.array([np.sin(yaw), 1.0 - np.cos(yaw)])
+    exact = c0[:2] + np.array([[np.cos(half), -np.sin(half)], [np.sin(half), np.cos(half)]]) @ arc
     assert yaw > 2.0
     assert np.linalg.norm(c[:2] - exact) < 0.01
 

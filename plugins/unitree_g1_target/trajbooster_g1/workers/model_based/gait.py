@@ -2,7 +2,7 @@
 
 A step is a double-support phase (the ZMP moves linearly from the old stance sole to the new one) followed by
 a single-support phase (ZMP on the stance sole, the other foot swings). Footsteps follow a walking centre
-``(x, y, yaw)`` that advances by the command each step: ``c' = c + R(yaw) [vx, vy] T``, ``yaw' = yaw + vyaw T``
+``(x, y, yaw)`` that advances by the command each step: ``yaw' = yaw + vyaw T``, ``c' = c + R(yaw') [vx, vy] T``
 (``T`` the step period), and the swing foot lands at ``c' + R(yaw') [0, +-w]`` with the nominal half width
 ``w``. Whenever a step starts, the plan (the current step and enough future steps to cover the preview horizon,
 assuming the command stays) is rebuilt from the latest command, so a command change acts after at most one
@@ -184,8 +184,11 @@ class EnvGait:
             ds = p.ticks(p.first_double_support if first and not phases else p.double_support)
             share = (1.0, 0.0) if stance == _LEFT else (0.0, 1.0)
             phases.append(Phase(ds, zmp_prev, zmp_st, share))
-            # the centre moves along the heading at mid-step (second-order accurate on a turn)
-            rot = _rot2(center[2] + 0.5 * command[2] * t_step)
+            # The centre moves along the heading it has at the end of the step. The commanded velocity is in
+            # the pelvis heading frame, and the pelvis (mean of the two soles' yaws) turns ahead of the centre
+            # path: with the mid-step heading, (vx, vy, vyaw) = (0.2, 0.1, 0.3) achieved vy 0.078 (measured,
+            # g1_walking), with the end-of-step heading 0.097.
+            rot = _rot2(center[2] + command[2] * t_step)
             center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
             target = self._nominal(center, swing)
             target[:2] = self._keep_width(target[:2], feet[stance], swing, center[2])   # no crossing
