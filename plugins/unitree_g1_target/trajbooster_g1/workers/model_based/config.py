@@ -27,8 +27,11 @@ class ModelBasedConfig(ComponentConfig):
         ik_damping: Levenberg-Marquardt damping of the IK normal equations.
         ik_iterations_reset: IK iterations used to converge on the initial stance at reset.
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
-        walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental: see the module docs of
-            ``walking``; off (default), velocity commands are refused.
+        walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
+            commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
+            tracked, random commands every 2 s do not topple it with the arms still, but random arm motion
+            across the full arm ranges while walking still makes it fall (the arms alone then need roll
+            moments beyond what one sole can carry), so it stays off by default.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m): walking below it falls
             (measured: vx 0.2 walks at h 0.72-0.76, falls at h <= 0.65).
         max_vx: Largest |forward velocity| command when walking (m/s).
@@ -56,7 +59,8 @@ class ModelBasedConfig(ComponentConfig):
         single_support_gain: Factor on the ankle feedback gains while on one foot.
         ankle_margin: Share of the sole's half length / width the centre of pressure may use: the ankle
             targets are moved so that the predicted ankle torque stays within what the measured foot load
-            can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`); None disables the cap.
+            can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`); with ``walking`` only; None
+            disables the cap.
     """
 
     type: Literal["model_based"] = "model_based"

@@ -9,7 +9,10 @@ Per control step and environment (all state per environment):
    yaw level with the feet, pelvis pitch free (it pitches forward when the ankles reach their limit);
 3. ankle pitch and roll targets get a feedback offset on the *measured* CoM position and velocity (the
    robot's own ankle gains, Kp 40, are too weak to hold the inverted pendulum by themselves);
-4. a gravity / contact feed-forward torque at the IK configuration is added to the PD law.
+4. a gravity / contact feed-forward torque at the IK configuration is added to the PD law;
+5. when walking is enabled, the ankle targets are moved so that the predicted ankle torque stays within what
+   the measured load of each foot can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`,
+   ``ankle_margin``; standing with both feet down never needed it, and the committed demos stay reproducible).
 
 Without the ``"walk"`` / ``"turn"`` capabilities the command limits of vx, vy and vyaw are ``(0, 0)``, so a
 velocity command is refused by :meth:`WorkerBase.check_command` with a message naming the field.
@@ -208,7 +211,7 @@ class ModelBasedWorker(WorkerBase):
         q_leg[:, _ANKLE_ROLL] += d_roll[:, None] * on
         if self.loco is not None and self.loco.walking.any() and c.attitude_feedback:
             q_leg += self._attitude_correction(obs, on)
-        if c.ankle_margin is not None:
+        if c.ankle_margin is not None and self.loco is not None:
             q_leg = cap_ankle_targets(q_leg, tau, obs.q(names.LEG_JOINTS), obs.qd(names.LEG_JOINTS),
                                       obs.foot_force, _LEG_KP, _LEG_KD, margin=c.ankle_margin)
         return WorkerOutput(q_target=q_leg, tau_ff=tau)
