@@ -27,8 +27,11 @@ class ModelBasedConfig(ComponentConfig):
         ik_damping: Levenberg-Marquardt damping of the IK normal equations.
         ik_iterations_reset: IK iterations used to converge on the initial stance at reset.
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
-        walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental: see the module docs of
-            ``walking``; off (default), velocity commands are refused.
+        walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
+            commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
+            tracked, random commands every 2 s do not topple it with the arms still, but random arm motion
+            across the full arm ranges while walking still makes it fall (the arms alone then need roll
+            moments beyond what one sole can carry), so it stays off by default.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m): walking below it falls
             (measured: vx 0.2 walks at h 0.72-0.76, falls at h <= 0.65).
         max_vx: Largest |forward velocity| command when walking (m/s).
@@ -54,6 +57,10 @@ class ModelBasedConfig(ComponentConfig):
         settle_time: After a reset, velocity commands wait this long (s) before the first step.
         command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
+        ankle_margin: Share of the sole's half length / width the centre of pressure may use: the ankle
+            targets are moved so that the predicted ankle torque stays within what the measured foot load
+            can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`); with ``walking`` only; None
+            disables the cap.
     """
 
     type: Literal["model_based"] = "model_based"
@@ -89,3 +96,4 @@ class ModelBasedConfig(ComponentConfig):
     settle_time: float = Field(0.8, ge=0.0)
     command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)
+    ankle_margin: float | None = Field(0.6, gt=0.0, le=1.0)
