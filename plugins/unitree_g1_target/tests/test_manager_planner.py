@@ -82,3 +82,16 @@ def test_commands_are_clipped_and_rate_checked(obs):
         PlannerManager(PlannerManagerConfig(rate_hz=7.0)).decimation(0.02)
     with pytest.raises(RuntimeError, match="reset"):
         PlannerManager(PlannerManagerConfig()).act(np.array([0]), obs)
+
+
+def test_posture_shifting_the_pelvis_over_planted_feet_commands_no_step(obs):
+    """A squat moves the pelvis back over planted feet: the feedback follows the feet, so nothing moves."""
+    import dataclasses
+
+    m, _ = _plan(obs, _ramp(np.array([0.08, 0.0, 0.05])))
+    squat = dataclasses.replace(obs, base_pos=obs.base_pos + [-0.10, 0.03, -0.2])
+    np.testing.assert_allclose(m.act(np.array([100]), squat)[0, :3], 0.0, atol=1e-12)
+    stepped = dataclasses.replace(obs, foot_pos=obs.foot_pos + [-0.10, 0.0, 0.0])  # the feet did move back
+    assert m.act(np.array([100]), stepped)[0, 0] > 0.04
+    small = dataclasses.replace(obs, foot_pos=obs.foot_pos + [-0.03, 0.0, 0.0])  # inside the dead zone
+    np.testing.assert_allclose(m.act(np.array([100]), small)[0, :3], 0.0, atol=1e-12)

@@ -15,7 +15,12 @@ control grid so both wrists stay in a comfortable region in front of the pelvis:
   they are needed, since the planner knows the future.
 
 Commands: ``v = R(yaw)^T db/dt (k + lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the heading
-frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``.
+frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. The measured base position of the feedback is the
+midpoint of the feet (plus its offset from the plan's start), not the pelvis: walking moves the feet, while
+the pelvis also moves with posture (a squat or a lean shifts it ~10 cm over planted feet), and pelvis feedback
+made a standing robot step to undo its own posture. Errors inside ``pos_deadband`` / ``yaw_deadband`` get no
+feedback (a soft dead zone), so a static task with a walking worker stands instead of stepping to correct
+millimetres.
 """
 
 from __future__ import annotations
@@ -44,6 +49,8 @@ class PlannerManagerConfig(ManagerConfigBase):
     lookahead_s: float = Field(0.3, ge=0, description="how far ahead velocity and height commands look")
     kp_pos: float = Field(1.0, ge=0, description="position feedback gain (1/s)")
     kp_yaw: float = Field(1.0, ge=0, description="heading feedback gain (1/s)")
+    pos_deadband: float = Field(0.05, ge=0, description="position error the feedback ignores (m)")
+    yaw_deadband: float = Field(0.1, ge=0, description="heading error the feedback ignores (rad)")
 
 
 class PlannerManager(ManagerBase):
@@ -52,14 +59,17 @@ class PlannerManager(ManagerBase):
     def __init__(self, config: PlannerManagerConfig):
         super().__init__(config)
         self.plans: list[np.ndarray | None] = []
+        self.offsets = np.zeros((0, 2))  # plan start minus feet midpoint at reset, per env
         self.dt = 0.02
 
     def _reset(self, num_envs: int, env_ids: list[int], obs: Observation) -> None:
         if len(self.plans) != num_envs:
             self.plans = [None] * num_envs
+            self.offsets = np.zeros((num_envs, 2))
         yaw0 = heading(obs.base_quat)
         for i in env_ids:
             self.plans[i] = self.plan(self.refs[i], obs.base_pos[i, :2], float(yaw0[i]))
+            self.offsets[i] = self.plans[i][0, :2] - _stance(obs)[i]
 
     def plan(self, ref: Reference, base_xy: np.ndarray, yaw0: float) -> np.ndarray:
         """``(K, 4)`` base plan ``[x, y, yaw, h]`` for one reference, starting at the measured pelvis."""
@@ -99,6 +109,7 @@ class PlannerManager(ManagerBase):
         n = obs.num_envs
         cmd = np.empty((n, 4))
         yaw_m = heading(obs.base_quat)
+        base_m = _stance(obs) + self.offsets
         la = int(round(c.lookahead_s / self.dt))
         for i in range(n):
             p = self.plans[i]
@@ -106,8 +117,19 @@ class PlannerManager(ManagerBase):
             ka = min(k + la, p.shape[0] - 1)
             k0, k1 = max(ka - 1, 0), min(ka + 1, p.shape[0] - 1)
             vel = (p[k1] - p[k0]) / (max(k1 - k0, 1) * self.dt)
-            err_xy = p[k, :2] - obs.base_pos[i, :2]
+            err_xy = _dead_zone(p[k, :2] - base_m[i], c.pos_deadband)
             v = to_heading_frame(vel[:2] + c.kp_pos * err_xy, yaw_m[i])
-            vyaw = vel[2] + c.kp_yaw * wrap_angle(p[k, 2] - yaw_m[i])
+            vyaw = vel[2] + c.kp_yaw * _dead_zone(np.array([wrap_angle(p[k, 2] - yaw_m[i])]), c.yaw_deadband)[0]
             cmd[i] = (v[0], v[1], vyaw, p[ka, 3])
         return cmd
+
+
+def _stance(obs: Observation) -> np.ndarray:
+    """``(N, 2)`` midpoint of the feet (world xy, m)."""
+    return obs.foot_pos[:, :, :2].mean(axis=1)
+
+
+def _dead_zone(err: np.ndarray, band: float) -> np.ndarray:
+    """``err`` shortened by ``band`` (zero inside it), keeping its direction."""
+    norm = float(np.linalg.norm(err))
+    return err * (max(norm - band, 0.0) / norm) if norm > 0 else err
