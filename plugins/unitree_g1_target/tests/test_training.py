@@ -50,6 +50,20 @@ def test_mobile_reference_and_real_velocity_labels():
     assert np.all(heuristic_labels([ref], np.array([k]), obs_on, 50, CommandLimits(height=(0.3, 0.76)))[0, :3] == 0)
 
 
+
+def test_labels_on_the_stance_ignore_posture_and_small_drift():
+    obs = VecSim(1).observe()
+    ref = make_reference(np.random.default_rng(4), TrajectoryConfig(duration_s=4.0), obs.ee_pos[0], obs.ee_quat[0],
+                         0.02, G1Pinocchio())  # static: the base path stays at its start
+    lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+    squat = obs.__class__(**{**obs.__dict__, "base_pos": obs.base_pos + [-0.10, 0.02, -0.2]})
+    k = np.array([ref.traj_start + 50])
+    assert np.abs(heuristic_labels([ref], k, squat, 50, lim)[0, :2]).max() > 0.05  # pelvis: would step
+    stance = ref.base[:1, :2] + [[0.03, 0.0]]  # the feet drifted 3 cm: inside the dead zone
+    np.testing.assert_allclose(heuristic_labels([ref], k, squat, 50, lim, stance, 0.05)[0, :2], 0.0, atol=1e-12)
+    far = ref.base[:1, :2] + [[-0.15, 0.0]]
+    assert heuristic_labels([ref], k, squat, 50, lim, far, 0.05)[0, 0] == pytest.approx(0.10, abs=1e-9)
+
 def test_ring_buffer_is_bounded_and_round_trips(tmp_path):
     b = RingBuffer(5, 2)
     b.add(np.arange(14, dtype=np.float32).reshape(7, 2), np.zeros((7, 4), np.float32))

@@ -2,9 +2,12 @@
 
 * ``h*``: the augmentation's (PCHIP) pelvis height now;
 * ``vx*, vy*``: the base displacement still to cover over ``horizon`` seconds, i.e. from the *measured*
-  pelvis to the path point ``horizon`` ahead, divided by ``horizon`` and expressed in the heading frame.
+  base to the path point ``horizon`` ahead, divided by ``horizon`` and expressed in the heading frame.
   On a moving path this is the path velocity plus drift correction (real velocity labels); on a static one
-  it is drift correction only;
+  it is drift correction only. The measured base is the pelvis by default; :func:`~.rollout.collect` passes
+  the feet midpoint (shifted by its offset from the path start at reset) with a dead zone, as the planner
+  uses, because the pelvis also moves with posture over planted feet and a walking worker would step to undo
+  its own squat;
 * ``vyaw*``: the heading error to the path heading ``horizon`` ahead, divided by ``horizon``.
 
 Labels are clipped to the paper's ranges (vx [-0.8, 1.2], vy [-0.5, 0.5], vyaw [-1, 1]) and then to the
@@ -27,8 +30,13 @@ LABEL_HIGH = np.array([1.2, 0.5, 1.0, 10.0])
 
 
 def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
-                     limits: CommandLimits) -> np.ndarray:
+                     limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0
+                     ) -> np.ndarray:
     """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
+
+    Args:
+        base_xy: ``(N, 2)`` measured base positions (world, m); None: the pelvis.
+        deadband: Drift (path now minus measured base, m) left uncorrected.
 
     Raises:
         ValueError: a reference has no base path.
@@ -37,11 +45,16 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
     out = np.empty((n, 4))
     yaw = heading(obs.base_quat)
     horizon = horizon_steps * refs[0].dt
+    base_xy = obs.base_pos[:, :2] if base_xy is None else base_xy
     for i, r in enumerate(refs):
         if r.base is None:
             raise ValueError("heuristic labels need references with a base path (Reference.base)")
         k = min(int(step[i]), r.num_steps - 1)
         ka = min(k + horizon_steps, r.num_steps - 1)
-        d = to_heading_frame(r.base[ka, :2] - obs.base_pos[i, :2], yaw[i]) / horizon
+        drift = r.base[k, :2] - base_xy[i]
+        norm = float(np.linalg.norm(drift))
+        if norm > 0:
+            drift = drift * max(norm - deadband, 0.0) / norm
+        d = to_heading_frame(r.base[ka, :2] - r.base[k, :2] + drift, yaw[i]) / horizon
         out[i] = (d[0], d[1], wrap_angle(r.base[ka, 2] - yaw[i]) / horizon, r.base[k, 3])
     return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))

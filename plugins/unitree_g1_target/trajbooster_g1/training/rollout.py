@@ -45,7 +45,7 @@ def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryC
 
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,
-            policy: str, label_horizon_s: float = 1.0, obs=None) -> Rollout:
+            policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05) -> Rollout:
     """Run ``steps`` manager steps (None: until every reference ends) from freshly reset environments.
 
     Args:
@@ -57,6 +57,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         policy: ``"expert"`` (the heuristic labels act), ``"learner"`` (the manager acts, features and labels
             recorded) or ``"eval"`` (the manager acts, nothing recorded; any manager type).
         label_horizon_s: Horizon of the velocity labels (s).
+        label_deadband: Base drift the velocity labels leave uncorrected (m); the measured base of the labels
+            is the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
     """
     n = env.num_envs
     if obs is None:
@@ -67,6 +69,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     dec = manager.decimation(env.dt)
     horizon = int(round(label_horizon_s / env.dt))
     record = policy in ("expert", "learner")
+    if record:
+        stance_offset = np.array([r.base[0, :2] for r in refs]) - _stance(obs)
     xs, ys = [], []
     pe_sum, re_sum, count = 0.0, 0.0, 0
     t, sim_steps = 0, 0
@@ -74,7 +78,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         alive = ~env.done
         if record:
             x = manager.features(env.k, obs)
-            y = heuristic_labels(refs, env.k, obs, horizon, limits)
+            y = heuristic_labels(refs, env.k, obs, horizon, limits, _stance(obs) + stance_offset, label_deadband)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))
             manager.push_history(cmd)
             xs.append(x[alive])
@@ -98,3 +102,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     return Rollout(x=x, y=y, ep_cm=100 * pe_sum / max(count, 1), er_deg=float(np.rad2deg(re_sum / max(count, 1))),
                    fall_rate=float(env.fell.mean()), env_steps=sim_steps)
 
+
+def _stance(obs) -> np.ndarray:
+    """``(N, 2)`` midpoint of the feet (world xy, m)."""
+    return obs.foot_pos[:, :, :2].mean(axis=1)

@@ -65,6 +65,7 @@ class TrainConfig(BaseModel):
     da_batch: int = Field(2048, ge=1, description="L_DA batch size")
     lr: float = Field(1e-3, gt=0)
     label_horizon_s: float = Field(1.0, gt=0)
+    label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected (m)")
     mobile_fraction: float | None = Field(None, ge=0, le=1,
                                           description="share of mobile references; None: 0.5 if the worker walks")
     seed: int = 0
@@ -111,7 +112,8 @@ class ManagerTrainer:
         cfgs = [c.trajectories.model_copy(update={"mobile": bool(m)}) for m in mobile]
         obs = self.env.reset(list(range(n)), seeds)
         refs = make_references(self.env, obs, seed, cfgs, self.robot, self.motions)
-        r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs)
+        r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
+                    label_deadband=c.label_deadband)
         self.env_steps += r.env_steps
         return r
 
