@@ -95,3 +95,19 @@ def test_posture_shifting_the_pelvis_over_planted_feet_commands_no_step(obs):
     assert m.act(np.array([100]), stepped)[0, 0] > 0.04
     small = dataclasses.replace(obs, foot_pos=obs.foot_pos + [-0.03, 0.0, 0.0])  # inside the dead zone
     np.testing.assert_allclose(m.act(np.array([100]), small)[0, :3], 0.0, atol=1e-12)
+
+
+def test_walking_height_rule_raises_the_plan_where_it_moves_and_holds_squats_still(obs):
+    limits = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76), walk_height=0.7)
+    low_and_far = _ramp(np.array([1.0, 0.0, -0.35]))  # the wrists go low while moving away
+    m = PlannerManager(PlannerManagerConfig())
+    m.reset(1, [0], [_ref(low_and_far)], obs, limits)
+    plan = m.plans[0]
+    speed = np.abs(np.gradient(plan[:, :3], 0.02, axis=0)).max(axis=1)
+    assert speed.max() > 0.1 and np.all(plan[speed > 0.02, 3] >= 0.7 - 1e-9)
+    squat = _ramp(np.array([0.0, 0.0, -0.4]))  # low, reachable: squat and stand still
+    m.reset(1, [0], [_ref(squat)], obs, limits)
+    assert m.plans[0][-1, 3] < 0.6
+    import dataclasses
+    drifted = dataclasses.replace(obs, foot_pos=obs.foot_pos + [-0.2, 0.0, 0.0])  # feedback would step
+    np.testing.assert_allclose(m.act(np.array([290]), drifted)[0, :3], 0.0)

@@ -70,6 +70,9 @@ def test_walking_capabilities_and_limits():
     with pytest.raises(CommandError, match="min_walk_height"):
         worker.check_command(np.array([[0.1, 0.0, 0.0, 0.5]]))
     assert "walk" not in ModelBasedWorker().capabilities   # off by default
+    assert worker.command_limits.walk_height == 0.70 and ModelBasedWorker().command_limits.walk_height is None
+    with pytest.raises(ValueError, match="walk_height 0.8 is outside"):
+        ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8)).command_limits
 
 
 def test_walks_forward_then_stands_still():

@@ -12,7 +12,11 @@ control grid so both wrists stay in a comfortable region in front of the pelvis:
 * position: the wrist midpoint should sit ``comfort_x`` ahead of the pelvis; the pelvis only follows once
   it is more than ``reach_band`` from that spot (a leash);
 * the leashed path is smoothed with a zero-phase Gaussian (``smooth_s``), which also starts motions before
-  they are needed, since the planner knows the future.
+  they are needed, since the planner knows the future;
+* a worker that walks only from some height up (``CommandLimits.walk_height``): wherever the planned base
+  moves (and ``lookahead_s + 2 smooth_s`` around it) the height is raised to that height and smoothed again,
+  and while the plan squats below it and stands still the position feedback waits, so the command never
+  chatters between squatting and walking.
 
 Commands: ``v = R(yaw)^T db/dt (k + lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the heading
 frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. The measured base position of the feedback is the
@@ -34,6 +38,9 @@ from scipy.ndimage import gaussian_filter1d
 from trajbooster_g1.managers.base import ManagerBase, ManagerConfigBase, heading, to_heading_frame, wrap_angle
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.sim.observation import Observation
+
+_MOVING = 0.02
+"""Planned speed (m/s or rad/s, any component) above which the base counts as moving."""
 
 
 class PlannerManagerConfig(ManagerConfigBase):
@@ -102,6 +109,18 @@ class PlannerManager(ManagerBase):
             out[:, 2] = np.unwrap(out[:, 2])
             out = gaussian_filter1d(out, c.smooth_s / ref.dt, axis=0, mode="nearest")
             out[:, 3] = np.clip(out[:, 3], lo, hi)
+        walk_h = self.limits.walk_height
+        if walk_h is not None and k_steps > 1:
+            speed = np.abs(np.gradient(out[:, :3], ref.dt, axis=0)).max(axis=1)
+            moving = speed > _MOVING
+            reach = int(round((c.lookahead_s + 2 * c.smooth_s) / ref.dt))
+            if moving.any() and reach > 0:
+                moving = np.convolve(moving, np.ones(2 * reach + 1), mode="same") > 0
+            if moving.any():
+                h = np.where(moving, np.maximum(out[:, 3], walk_h), out[:, 3])
+                if c.smooth_s > 0:
+                    h = gaussian_filter1d(h, c.smooth_s / ref.dt, mode="nearest")
+                out[:, 3] = np.clip(np.where(moving, np.maximum(h, walk_h), h), lo, hi)
         return out
 
     def _act(self, step: np.ndarray, obs: Observation) -> np.ndarray:
@@ -120,6 +139,8 @@ class PlannerManager(ManagerBase):
             err_xy = _dead_zone(p[k, :2] - base_m[i], c.pos_deadband)
             v = to_heading_frame(vel[:2] + c.kp_pos * err_xy, yaw_m[i])
             vyaw = vel[2] + c.kp_yaw * _dead_zone(np.array([wrap_angle(p[k, 2] - yaw_m[i])]), c.yaw_deadband)[0]
+            if self.limits.walk_height is not None and p[ka, 3] < self.limits.walk_height:
+                v, vyaw = np.zeros(2), 0.0  # squatting: no stepping until the plan rises to walking height
             cmd[i] = (v[0], v[1], vyaw, p[ka, 3])
         return cmd
 

@@ -153,13 +153,11 @@ class HierarchicalEnv:
         return pos, quat, hands
 
     def feasible(self, command: np.ndarray, walk_threshold: float = 0.02) -> np.ndarray:
-        """Make a command follow a worker rule that box limits cannot express: a worker whose config has
-        ``walking`` and ``min_walk_height`` (the model-based worker) refuses velocities below that height.
-        Where some velocity exceeds ``walk_threshold`` the height is raised to it; elsewhere below it the
-        (small) velocities are zeroed."""
-        cfg = self.worker.config
-        low_h = getattr(cfg, "min_walk_height", None)
-        if not getattr(cfg, "walking", False) or low_h is None:
+        """Make a command follow the worker's :attr:`~trajbooster_g1.workers.base.CommandLimits.walk_height`
+        rule (no velocity below that height), which box limits cannot express: where some velocity exceeds
+        ``walk_threshold`` the height is raised to it; elsewhere below it the (small) velocities are zeroed."""
+        low_h = self.worker.command_limits.walk_height
+        if low_h is None:
             return command
         cmd = np.array(command, float)
         walk = np.any(np.abs(cmd[:, :3]) > walk_threshold, axis=1)

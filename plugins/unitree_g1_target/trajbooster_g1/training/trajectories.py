@@ -42,6 +42,9 @@ class TrajectoryConfig(BaseModel):
     waypoint_s: tuple[float, float] = Field((0.8, 1.6), description="range of time between arm waypoints")
     height_waypoint_s: float = Field(1.5, gt=0, description="time between height waypoints")
     min_height: float = Field(0.34, description="lowest pelvis height of the augmentation")
+    mobile_min_height: float | None = Field(
+        0.70, description="lowest pelvis height of mobile paths (None: min_height); the model-based worker walks "
+                          "from 0.70 m up (a trained HOMIE worker from ~0.58 m), so lower walking paths cannot be tracked")
     stand_height: float = Field(0.76, description="standing pelvis height")
     stand_prob: float = Field(0.3, ge=0, le=1, description="probability that a height waypoint is standing")
     hand_z: tuple[float, float] = Field((0.15, 1.25), description="wrist heights are clipped to this range")
@@ -100,7 +103,8 @@ def base_path(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig
     """``(K, 4)`` base path ``[x, y, yaw, h]`` starting standing at the origin facing +x."""
     t_end = times[-1]
     hk = np.arange(0.0, t_end + cfg.height_waypoint_s, cfg.height_waypoint_s)
-    hv = rng.uniform(cfg.min_height, cfg.stand_height, hk.size)
+    low = cfg.mobile_min_height if cfg.mobile and cfg.mobile_min_height is not None else cfg.min_height
+    hv = rng.uniform(low, cfg.stand_height, hk.size)
     hv[rng.uniform(size=hk.size) < cfg.stand_prob] = cfg.stand_height
     hv[0] = cfg.stand_height
     out = np.zeros((times.size, 4))

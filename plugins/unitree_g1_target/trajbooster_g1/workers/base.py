@@ -48,18 +48,23 @@ class CommandLimits:
         vy: Lateral velocity range (m/s).
         vyaw: Yaw rate range (rad/s).
         height: Pelvis height range (m).
+        walk_height: Lowest height at which the worker accepts non-zero velocities (m); None: any height.
+            A rule box limits cannot express, so managers and the retarget environment read it here.
     """
 
     vx: tuple[float, float] = (0.0, 0.0)
     vy: tuple[float, float] = (0.0, 0.0)
     vyaw: tuple[float, float] = (0.0, 0.0)
     height: tuple[float, float] = (names.NOMINAL_PELVIS_HEIGHT, names.NOMINAL_PELVIS_HEIGHT)
+    walk_height: float | None = None
 
     def __post_init__(self) -> None:
         for f in COMMAND_NAMES:
             lo, hi = getattr(self, f)
             if not lo <= hi:
                 raise ValueError(f"CommandLimits.{f}: low {lo} > high {hi}")
+        if self.walk_height is not None and not self.height[0] <= self.walk_height <= self.height[1]:
+            raise ValueError(f"CommandLimits.walk_height {self.walk_height} is outside the height range {self.height}")
 
     def as_array(self) -> np.ndarray:
         """``(4, 2)`` array of ``(low, high)`` in :data:`COMMAND_NAMES` order."""

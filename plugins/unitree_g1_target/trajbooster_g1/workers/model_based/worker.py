@@ -81,7 +81,7 @@ class ModelBasedWorker(WorkerBase):
         if not c.walking:
             return CommandLimits(height=(c.min_height, c.max_height))
         return CommandLimits(vx=(-c.max_vx, c.max_vx), vy=(-c.max_vy, c.max_vy), vyaw=(-c.max_vyaw, c.max_vyaw),
-                             height=(c.min_height, c.max_height))
+                             height=(c.min_height, c.max_height), walk_height=c.min_walk_height)
 
     def check_command(self, command: np.ndarray, num_envs: int | None = None) -> np.ndarray:
         """The base checks, and (walking) no velocity command below ``min_walk_height``."""
