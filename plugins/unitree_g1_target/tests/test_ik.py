@@ -125,3 +125,18 @@ def test_batch_rows_do_not_mix():
         for _ in range(5):
             ref = alone.step(pos[i:i + 1], quat[i:i + 1])
         assert np.allclose(out[i], ref[0], atol=1e-12)
+
+
+def test_held_joints_stay_where_they_are_per_environment():
+    _, pos, quat = _targets(2, seed=7)
+    ik = DlsArmIK(DlsArmIKConfig(waist="all"))
+    ik.reset(2)
+    hold = np.zeros((2, len(ik.joint_names)), bool)
+    hold[0, -2:] = True  # env 0 holds waist roll and pitch
+    q0 = ik.solver.q.copy()
+    for _ in range(10):
+        ik.step(pos, quat, hold=hold)
+    assert np.array_equal(ik.solver.q[0, -2:], q0[0, -2:])
+    assert not np.allclose(ik.solver.q[1, -2:], q0[1, -2:])  # env 1 solves its waist
+    with pytest.raises(ValueError, match="hold must be"):
+        ik.step(pos, quat, hold=hold[:1])

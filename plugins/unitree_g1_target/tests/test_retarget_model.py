@@ -106,3 +106,25 @@ def test_walking_commands_respect_the_workers_walk_height():
     stand = reg.create("g1.worker", {"type": "test_stand_still"})
     env2 = HierarchicalEnv(1, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls"}), stand)
     np.testing.assert_array_equal(env2.feasible(cmd), cmd)
+
+
+def test_waist_roll_and_pitch_are_held_while_walking():
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.retarget.reference import Reference
+    from trajbooster_g1.sim import SimConfig
+
+    reg = registry()
+    worker = reg.create("g1.worker", {"type": "model_based", "walking": True})
+    env = HierarchicalEnv(2, SimConfig(), reg.create("g1.arm_ik", {"type": "dls", "waist": "all"}), worker)
+    env.reset([0, 1], [0, 1])
+    pos, quat = env.obs.ee_pos.copy(), env.obs.ee_quat.copy()
+    pos[:, :, 2] -= 0.25  # low targets: a free waist bends to reach them
+    ref = Reference(dt=0.02, pos=np.repeat(pos[:, None], 50, 1)[0], quat=np.repeat(quat[:, None], 50, 1)[0],
+                    hands=np.zeros((50, 0)), hand_names=(), traj_start=0, source_times=np.arange(50) * 0.02)
+    env.begin([0, 1], [ref, ref])
+    cols = [env.arm_ik.joint_names.index(j) for j in ("waist_roll_joint", "waist_pitch_joint")]
+    start = env.arm_ik.solver.q[:, cols].copy()
+    for _ in range(10):  # env 0 walks in place, env 1 stands
+        env.step(np.array([[0.0, 0.0, 0.2, 0.74], [0.0, 0.0, 0.0, 0.74]]))
+    q = env.arm_ik.solver.q[:, cols]
+    assert np.array_equal(q[0], start[0]) and np.abs(q[1] - start[1]).max() > 1e-3

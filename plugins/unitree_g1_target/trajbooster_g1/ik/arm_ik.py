@@ -55,11 +55,13 @@ class ArmIKBase(Component):
 
     @abstractmethod
     def step(self, target_pos: np.ndarray, target_quat: np.ndarray,
-             fixed: dict[str, np.ndarray] | None = None) -> np.ndarray:
+             fixed: dict[str, np.ndarray] | None = None, hold: np.ndarray | None = None) -> np.ndarray:
         """One closed-loop control step: ``(N, 2, 3)``, ``(N, 2, 4)`` targets -> ``(N, n)`` smoothed joints.
 
         Args:
             fixed: Joints held but not solved (e.g. the measured waist), by name, each ``(N,)``.
+            hold: ``(N, n)`` bool, solved joints (:attr:`joint_names` order) kept at their current solution in
+                this step, per environment; None: none.
         """
 
     @abstractmethod
@@ -144,13 +146,15 @@ class DlsArmIK(ArmIKBase):
         return target_pos, quat_to_matrix(target_quat)
 
     def step(self, target_pos: np.ndarray, target_quat: np.ndarray,
-             fixed: dict[str, np.ndarray] | None = None) -> np.ndarray:
+             fixed: dict[str, np.ndarray] | None = None, hold: np.ndarray | None = None) -> np.ndarray:
         pos, rot = self._targets(target_pos, target_quat)
         s = self.solver
         if fixed:
             s.set_fixed(fixed)
+        if hold is not None and np.shape(hold) != s.q.shape:
+            raise ValueError(f"hold must be {s.q.shape} (envs x {len(self._names)} IK joints), got {np.shape(hold)}")
         for _ in range(self.config.iterations_per_step):
-            s.iterate(pos, rot)
+            s.iterate(pos, rot, hold=hold)
         return s.filtered()
 
     def solve(self, target_pos: np.ndarray, target_quat: np.ndarray) -> IKResult:

@@ -151,9 +151,13 @@ class BatchedArmSolver:
         dr = np.linalg.norm(matrix_to_rotvec(target_rot[rows] @ np.swapaxes(rot, -1, -2)), axis=-1)
         return dp, dr
 
-    def iterate(self, target_pos: np.ndarray, target_rot: np.ndarray, rows: np.ndarray | None = None
-                ) -> np.ndarray:
+    def iterate(self, target_pos: np.ndarray, target_rot: np.ndarray, rows: np.ndarray | None = None,
+                hold: np.ndarray | None = None) -> np.ndarray:
         """One DLS iteration of ``rows`` (default all) towards ``(N, 2, 3)`` positions, ``(N, 2, 3, 3)`` rotations.
+
+        Args:
+            hold: ``(N, n)`` bool, solver joints kept where they are in this iteration (frozen like a joint at
+                its limit); None: none.
 
         Returns:
             ``(k,)`` weighted task error norms before the step.
@@ -176,7 +180,7 @@ class BatchedArmSolver:
         lam = (self.damping + self.error_damping * err ** 2)[:, None, None] * np.eye(12)
         q = self.q[rows]
         post = self.posture_gain * (self.posture - q)
-        free = np.ones((k, n), bool)
+        free = np.ones((k, n), bool) if hold is None else ~np.asarray(hold, bool)[rows]
         dq = np.zeros((k, n))
         todo = np.arange(k)  # rows whose step is not final yet
         for _ in range(n):  # active set: freeze joints that would pass a limit, re-solve the others

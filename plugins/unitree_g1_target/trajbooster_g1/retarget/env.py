@@ -54,6 +54,10 @@ class HierarchicalEnv:
         worker: The lower-body worker.
         gravity_compensation: Add ``qfrc_bias`` feed-forward torques to arm and hand joints.
         terminate_distance: A wrist farther than this from its target ends the episode (m).
+        walking_hold: IK-solved joints held at their current solution while an environment's command has a
+            velocity (walking): by default waist roll and pitch, whose lean shifts the CoM sideways and forwards
+            while on one foot (measured on the mobile set: 8 of 8 environments fell with the waist free, 4 of 8
+            with it locked).
 
     Attributes:
         k: ``(N,)`` current reference step of each environment.
@@ -66,7 +70,8 @@ class HierarchicalEnv:
     """
 
     def __init__(self, num_envs: int, sim_config: SimConfig, arm_ik: ArmIKBase, worker: WorkerBase,
-                 gravity_compensation: bool = True, terminate_distance: float = 0.9):
+                 gravity_compensation: bool = True, terminate_distance: float = 0.9,
+                 walking_hold: Sequence[str] = ("waist_roll_joint", "waist_pitch_joint")):
         self.sim = VecSim(num_envs, sim_config)
         self.arm_ik, self.worker = arm_ik, worker
         self.gravity_compensation = gravity_compensation
@@ -85,6 +90,10 @@ class HierarchicalEnv:
             raise ValueError(f"arm IK does not solve {sorted(missing)}")
         self._ik_arm_cols = np.array([ik_names.index(j) for j in self.arm_names])
         self._ik_names = ik_names
+        unknown = set(walking_hold) - set(names.BODY_JOINTS)
+        if unknown:
+            raise ValueError(f"walking_hold: {sorted(unknown)} are not G1 joints")
+        self._walk_hold = np.array([j in walking_hold for j in ik_names])
         self._waist_fixed = [w for w in names.WAIST_JOINTS if w not in ik_names]
         self.hand_names = names.HAND_JOINTS
         self.arm_target = np.tile(names.default_pose(self.arm_names), (n, 1))
@@ -175,7 +184,11 @@ class HierarchicalEnv:
         pos, quat, hands = self.targets(self.k + 1)
         rel_pos, rel_quat = world_to_pelvis(pos, quat, obs.base_pos, obs.base_quat)
         fixed = {w: obs.q([w])[:, 0] for w in self._waist_fixed}
-        q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None)
+        hold = None
+        if self._walk_hold.any():
+            walking = np.any(self.command[:, :3] != 0.0, axis=1)
+            hold = walking[:, None] & self._walk_hold[None] if walking.any() else None
+        q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None, hold=hold)
         self.arm_target = q_ik[:, self._ik_arm_cols]
         self.hand_target = hands
         upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)

@@ -46,6 +46,8 @@ class G1HierarchicalConfig(ComponentConfig):
     z_offset: float = Field(0.0, description="added to every wrist target height (m)")
     gravity_compensation: bool = Field(True, description="gravity / Coriolis feed-forward on arm and hand joints")
     terminate_distance: float = Field(0.9, gt=0, description="a wrist this far from its target ends the episode (m)")
+    walking_hold: tuple[str, ...] = Field(("waist_roll_joint", "waist_pitch_joint"),
+                                          description="IK joints held while the base walks (see HierarchicalEnv)")
     max_pos_err: float = Field(0.10, gt=0, description="a wrist farther than this from its target invalidates a frame (m)")
     limit_tolerance: float = Field(0.02, ge=0, description="arm joint target this close to a limit is at the limit (rad)")
 
@@ -110,7 +112,8 @@ class G1HierarchicalRetarget(RetargetModel):
         c = self.config
         return HierarchicalEnv(num_envs, c.sim, self.registry.create("g1.arm_ik", c.arm_ik),
                                self.registry.create("g1.worker", c.worker),
-                               gravity_compensation=c.gravity_compensation, terminate_distance=c.terminate_distance)
+                               gravity_compensation=c.gravity_compensation, terminate_distance=c.terminate_distance,
+                               walking_hold=c.walking_hold)
 
     def _environment(self, n: int) -> HierarchicalEnv:
         if self._env is None or self._env.num_envs != n:
