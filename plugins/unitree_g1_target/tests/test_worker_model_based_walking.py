@@ -72,7 +72,7 @@ def test_walking_capabilities_and_limits():
     assert "walk" not in ModelBasedWorker().capabilities   # off by default
     assert worker.command_limits.walk_height == 0.70 and ModelBasedWorker().command_limits.walk_height is None
     with pytest.raises(ValueError, match="walk_height 0.8 is outside"):
-        ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8)).command_limits
+        _ = ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8)).command_limits
 
 
 def test_walks_forward_then_stands_still():
