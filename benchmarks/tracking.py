@@ -6,10 +6,11 @@ same held-out references (generated from seeds never used in training) with the 
 worker. Ep = mean over both hands of ``|p - p*|`` (cm), Er = mean over both hands of
 ``2 acos |<q, q*>|`` (deg), over every control step after the blend until the reference ends or the robot
 falls (the fall rate is reported beside). Mobile references need a worker that walks; with a worker
-without the ``walk`` capability the mobile columns are reported as null. ``--walking`` evaluates the
-mobile set with the model-based worker's experimental walking mode (``walking=True``); on this branch
-that mode falls within ~3 s whenever the arms move (4 of 4 environments, even at zero velocity), so the
-committed results leave the mobile columns null.
+without the ``walk`` capability the mobile columns are reported as null. ``--walking`` trains with and
+evaluates the mobile set on the model-based worker's walking mode (``walking=True``; training then mixes
+static and mobile references half and half); the static set is always tracked by the standing worker.
+Mobile references keep the pelvis at >= 0.70 m (``TrajectoryConfig.mobile_min_height``: the worker does not
+walk crouched).
 
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
@@ -76,6 +77,15 @@ def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
 
 
+def _run_dir(out: Path, cfg: TrainConfig) -> Path:
+    """``out``, emptied first when it holds a run of other settings (a run of these settings resumes, or, when
+    finished, is only re-evaluated)."""
+    saved = out / "config.json"
+    if out.exists() and (not saved.exists() or json.loads(saved.read_text()) != json.loads(cfg.model_dump_json())):
+        shutil.rmtree(out)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--iterations", type=int, default=10)
@@ -98,6 +108,7 @@ def main() -> None:
     logging.basicConfig(level=logging.WARNING)
     mobile_worker = {"type": "model_based", "walking": True} if args.walking else {"type": "model_based"}
     walks = "walk" in get_registry().create("g1.worker", mobile_worker).capabilities
+    train_worker = mobile_worker  # with --walking the managers learn from static and mobile references
     eval_seed = derive_seed(args.seed, "tracking-heldout")
     results: dict[str, dict] = {}
     curves = {}
@@ -109,8 +120,8 @@ def main() -> None:
             mcfg: dict = {"type": "planner"}
         elif name == "ppo":
             pcfg = PPOConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
-                             seed=args.seed, arm_ik=ARM_IK)
-            trainer = PPOTrainer(pcfg, args.runs / name)
+                             seed=args.seed, arm_ik=ARM_IK, worker=train_worker)
+            trainer = PPOTrainer(pcfg, _run_dir(args.runs / name, pcfg))
             weights = trainer.run()
             curves[name] = trainer.rows
             info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
@@ -118,11 +129,8 @@ def main() -> None:
             mcfg = {"type": "learned", "checkpoint": str(weights)}
         elif name in VARIANTS:
             tcfg = TrainConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
-                               seed=args.seed, arm_ik=ARM_IK, **VARIANTS[name])
-            out = args.runs / name
-            if out.exists() and not (out / "manager.safetensors").exists():
-                shutil.rmtree(out)  # a stale partial run with other settings; resume only our own
-            trainer = ManagerTrainer(tcfg, out)
+                               seed=args.seed, arm_ik=ARM_IK, worker=train_worker, **VARIANTS[name])
+            trainer = ManagerTrainer(tcfg, _run_dir(args.runs / name, tcfg))
             weights = trainer.run()
             curves[name] = trainer.rows
             info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
