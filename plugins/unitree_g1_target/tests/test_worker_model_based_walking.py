@@ -173,3 +173,24 @@ def test_capture_step_is_clipped():
         g.steer(np.array([1.0, 0.0]))
         g.advance(cmd)
     assert g.feet[side, 0] - planned[0] == pytest.approx(GaitParams().max_adjust[0], abs=2e-3)
+
+
+def test_swing_path_is_min_jerk_with_a_fixed_landing_and_smooth_when_re_aimed():
+    from trajbooster_g1.workers.model_based.swing import SwingPath
+
+    dt, start, landing = 0.02, np.zeros(3), np.array([0.3, 0.05, 0.2])
+    path = SwingPath(start, 0.04, 0.36)
+    for k in range(1, 21):
+        pos = path.advance(dt, landing)
+        s = min(max((k * dt - 0.04) / 0.32, 0.0), 1.0)
+        assert np.allclose(pos, start + s ** 3 * (10 - 15 * s + 6 * s * s) * landing, atol=1e-9)
+    # a landing that moves mid-swing: position, velocity and acceleration stay continuous
+    path = SwingPath(start, 0.04, 0.36)
+    acc = []
+    for k in range(1, 21):
+        path.advance(dt, landing + (np.array([0.0, 0.05, 0.0]) if k >= 8 else 0.0))
+        acc.append(path.acc.copy())
+    assert np.allclose(path.pos, landing + [0.0, 0.05, 0.0]) and np.allclose(path.vel, 0.0)
+    # per tick the acceleration changes by jerk * dt only (~3.5 m/s^2 here); moving the end of a min-jerk
+    # profile instead would jump the position by ~1 cm in one tick (acceleration ~50 m/s^2)
+    assert np.abs(np.diff(np.array(acc)[:17, 1])).max() < 5.0

@@ -10,7 +10,9 @@ step. With a zero command the feet are brought side by side and the robot stops:
 moves the ZMP to the centre of the soles and the gait returns to standing once the CoM reference has settled.
 
 Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-down), horizontal position
-and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing. Landings keep ``min_width``
+and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing, re-solved every period
+from the foot's current motion (:mod:`~trajbooster_g1.workers.model_based.swing`) so that a moving landing
+keeps the foot acceleration continuous. Landings keep ``min_width``
 beside the stance foot (no crossing on lateral steps). A capture step (:meth:`EnvGait.steer`) may move the
 real landing away from the planned one; the plan (ZMP reference, walking centre) keeps the planned footsteps.
 """
@@ -20,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from trajbooster_g1.workers.model_based.swing import SwingPath
 
 _LEFT, _RIGHT = 0, 1
 
@@ -44,6 +48,7 @@ class GaitParams:
         adjust_filter: Per-tick low-pass factor of the capture-step adjustment (the swing trajectory is
             differentiated twice by the inverse-dynamics feed-forward).
         adjust_until: Swing phase (0-1) after which the landing no longer moves.
+        adjust_rate: Largest speed of the capture-step adjustment (m/s), None: unlimited.
         ankle_share: Part of the predicted DCM error ``(forward, lateral)`` left to the ZMP inside the sole
             (m): only the error beyond it moves the landing (a dead zone, the ankles already shift the ZMP).
     """
@@ -63,6 +68,7 @@ class GaitParams:
     swing_margin: float = 0.1
     ankle_share: tuple[float, float] = (0.05, 0.02)
     adjust_until: float = 0.85
+    adjust_rate: float | None = None
 
     def ticks(self, seconds: float) -> int:
         """Whole control periods in ``seconds``."""
@@ -92,11 +98,6 @@ class Phase:
 def _rot2(yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s], [s, c]])
-
-
-def _min_jerk(s: float) -> float:
-    s = min(max(s, 0.0), 1.0)
-    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def _wrap(a: float) -> float:
@@ -133,6 +134,7 @@ class EnvGait:
     offset: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
     _adjust: np.ndarray = field(default_factory=lambda: np.zeros(2))
     _next_swing: int = 0
+    _swing: SwingPath | None = None
 
     @classmethod
     def standing(cls, params: GaitParams, feet: np.ndarray) -> EnvGait:
@@ -231,11 +233,12 @@ class EnvGait:
         self._zmp_pos += 1
         a = self.tick / ph.ticks
         if ph.swing is not None:
-            m = self.params.swing_margin
-            h = _min_jerk((a - m) / (1.0 - 2.0 * m))
-            d = self._landing(ph) - ph.start
-            d[2] = _wrap(d[2])
-            self.feet[ph.swing] = ph.start + h * d
+            if self.tick == 1:
+                m, span = self.params.swing_margin, ph.ticks * self.params.dt
+                self._swing = SwingPath(ph.start, m * span, (1.0 - m) * span)
+            landing = self._landing(ph)
+            landing[2] = ph.start[2] + _wrap(landing[2] - ph.start[2])
+            self.feet[ph.swing] = self._swing.advance(self.params.dt, landing)
             self.lift[ph.swing] = self.params.swing_height * np.sin(np.pi * a) ** 2
             self.support = np.array(ph.stance, dtype=float)
         else:  # double support: the weight moves onto the new stance foot (or both when stopping)
@@ -276,7 +279,10 @@ class EnvGait:
         local = rot.T @ offset
         local = local - np.clip(local, -np.array(p.ankle_share), p.ankle_share)  # the ankles take the rest
         local = np.clip(local, -np.array(p.max_adjust), p.max_adjust)
-        self._adjust = self._adjust + p.adjust_filter * (rot @ local - self._adjust)
+        step = p.adjust_filter * (rot @ local - self._adjust)
+        if p.adjust_rate is not None:   # the re-aimed swing still accelerates ~ change / remaining time^2
+            step *= min(1.0, p.adjust_rate * p.dt / max(float(np.hypot(*step)), 1e-12))
+        self._adjust = self._adjust + step
 
     def _landing(self, ph: Phase) -> np.ndarray:
         """Real landing pose of swing ``ph``: the planned target moved by the adjustment, beside the stance."""
