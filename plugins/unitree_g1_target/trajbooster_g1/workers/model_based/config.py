@@ -46,7 +46,9 @@ class ModelBasedConfig(ComponentConfig):
             walking (1 = raw measurement).
         capture_gain: Capture-step gain: during a swing the landing moves by this times the DCM error
             (measured minus planned) predicted for the touchdown; 0 disables step adjustment (see
-            :meth:`~trajbooster_g1.workers.model_based.walking.Locomotion.step`).
+            :meth:`~trajbooster_g1.workers.model_based.walking.Locomotion.step`). Measured (random commands,
+            arms at 30 %, 6 command seeds x 20 episodes of 20 s, ``walk_com_kd`` 1.5): 19 falls at 0, 8 at 0.5;
+            1.0 was worse on one seed (3 of 20 against 1).
         swing_margin: Share of the swing at each end with the foot moving only vertically; the horizontal
             motion (minimum jerk) fills the rest, so a smaller margin means a gentler swing-leg acceleration
             (its reaction torque can spin the stance foot on the floor).
@@ -56,6 +58,9 @@ class ModelBasedConfig(ComponentConfig):
         max_adjust: Largest capture-step move of a landing, ``(forward, lateral)`` in the heading frame (m).
         settle_time: After a reset, velocity commands wait this long (s) before the first step.
         command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
+        walk_com_kd: ``com_kd`` of environments that are walking (None: ``com_kd``); more velocity damping
+            than standing needs (random commands, arms at 30 %, 120 episodes: with ``capture_gain`` 0.5, 8
+            falls at 1.5, 5 at 2.5).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
         ankle_margin: Share of the sole's half length / width the centre of pressure may use: the ankle
             targets are moved so that the predicted ankle torque stays within what the measured foot load
@@ -88,7 +93,7 @@ class ModelBasedConfig(ComponentConfig):
     attitude_gain: float = Field(0.5, ge=0.0)
     attitude_feedback: bool = False
     upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)
-    capture_gain: float = Field(0.0, ge=0.0)
+    capture_gain: float = Field(0.5, ge=0.0)
     swing_margin: float = Field(0.1, ge=0.0, lt=0.5)
     min_width: float = Field(0.14, gt=0.08)
     capture_horizon: float = Field(0.0, ge=0.0)
@@ -96,4 +101,5 @@ class ModelBasedConfig(ComponentConfig):
     settle_time: float = Field(0.8, ge=0.0)
     command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)
+    walk_com_kd: float | None = Field(2.5, ge=0.0)
     ankle_margin: float | None = Field(0.6, gt=0.0, le=1.0)

@@ -204,8 +204,11 @@ class ModelBasedWorker(WorkerBase):
         ex, ey = _to_heading(obs.com_pos[:, :2] - self.com_ref - slip, cy, sy)
         vx, vy = _to_heading(obs.com_vel[:, :2] - self.com_vel_ref, cy, sy)
         gain = np.where(self.support.min(axis=1) < 1e-3, c.single_support_gain, 1.0)
-        d_pitch = np.clip(gain * (c.com_kp * ex + c.com_kd * vx), -_MAX_FEEDBACK, _MAX_FEEDBACK)
-        d_roll = np.clip(-gain * c.roll_scale * (c.com_kp * ey + c.com_kd * vy), -_MAX_FEEDBACK, _MAX_FEEDBACK)
+        kd = c.com_kd
+        if self.loco is not None and c.walk_com_kd is not None:
+            kd = np.where(self.loco.walking, c.walk_com_kd, c.com_kd)
+        d_pitch = np.clip(gain * (c.com_kp * ex + kd * vx), -_MAX_FEEDBACK, _MAX_FEEDBACK)
+        d_roll = np.clip(-gain * c.roll_scale * (c.com_kp * ey + kd * vy), -_MAX_FEEDBACK, _MAX_FEEDBACK)
         on = self.support > 1e-3
         q_leg[:, _ANKLE_PITCH] += d_pitch[:, None] * on
         q_leg[:, _ANKLE_ROLL] += d_roll[:, None] * on
