@@ -29,8 +29,9 @@ class ModelBasedConfig(ComponentConfig):
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
-            tracked, random commands every 2 s do not topple it with the arms still, but random arm motion
-            across the full arm ranges while walking still makes it fall (the arms alone then need roll
+            tracked, random commands every 2 s rarely topple it with the arms still or with random arm motion
+            over 30 % of the arm ranges (0 of 20 each; 3 and 5 of 120 over six command seeds), but random arm
+            motion across the full arm ranges while walking still makes it fall (the arms alone then need roll
             moments beyond what one sole can carry), so it stays off by default.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m): walking below it falls
             (measured: vx 0.2 walks at h 0.72-0.76, falls at h <= 0.65).
