@@ -18,7 +18,8 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
     python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer
     python benchmarks/tracking.py --save-default    # also copy the M = 10 manager to the package checkpoint
     python benchmarks/tracking.py --methods ppo --merge   # add one method to an existing results file
-    python benchmarks/tracking.py --eval-envs 32 --long-duration 60   # the committed results
+    python benchmarks/tracking.py --iterations 20 --eval-envs 32 --long-duration 60   # results/tracking.json
+    python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --out <results>/tracking_walking.json
 """
 
 from __future__ import annotations

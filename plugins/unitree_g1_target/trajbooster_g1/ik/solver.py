@@ -7,8 +7,8 @@ for the others (at most a few passes) gives the box-constrained step at a fracti
 cost, and it does not stall at a limit the way plain clamping does.
 
 Why batched by hand: Pinocchio's Python API computes one configuration per call, and at this problem size the
-per-call overhead of numpy dominates (measured: ~95 % of a per-environment solver's time was Python, 3 us of
-224 us per step was Pinocchio). So Pinocchio computes each environment's joint Jacobians and the two frame
+per-call overhead of numpy dominates (measured: Pinocchio took ~9 us of a per-environment solver's 224 us
+per control step, the rest was small numpy calls). So Pinocchio computes each environment's joint Jacobians and the two frame
 placements (one ``pin.Data`` per environment), and every linear-algebra step runs once for all environments
 as stacked ``(N, ...)`` arrays. Each row of every array belongs to one environment; rows never mix.
 
