@@ -9,8 +9,8 @@ cost, and it does not stall at a limit the way plain clamping does.
 Why batched by hand: Pinocchio's Python API computes one configuration per call, and at this problem size the
 per-call overhead of numpy dominates (measured: Pinocchio took ~9 us of a per-environment solver's 224 us
 per control step, the rest was small numpy calls). So Pinocchio computes each environment's joint Jacobians
-and the two frame placements (one ``pin.Data`` per environment), and every linear-algebra step runs once for all environments
-as stacked ``(N, ...)`` arrays. Each row of every array belongs to one environment; rows never mix.
+and the two frame placements (one ``pin.Data`` per environment), and every linear-algebra step runs once for
+all environments as stacked ``(N, ...)`` arrays. Each row of every array belongs to one environment; rows never mix.
 
 Per iteration at configuration ``q`` (pelvis fixed at the origin, so all poses are pelvis-relative):
 
