@@ -91,3 +91,13 @@ def test_vectorised_observation_matches_mujoco_per_contact_and_per_site_calls(si
             assert np.allclose(obs.ee_quat[i, h], q, atol=1e-12)
         mujoco.mj_subtreeVel(sim.model, d)
         assert np.allclose(obs.com_vel[i], d.subtree_linvel[1], atol=1e-12)
+
+
+def test_skipped_environments_are_left_as_they_are():
+    sim = VecSim(2)
+    sim.reset(seeds=[0, 1])
+    before = sim.datas[1].qpos.copy()
+    for _ in range(5):
+        obs = sim.step(skip=np.array([False, True]))
+    assert np.array_equal(sim.datas[1].qpos, before) and obs.time[1] == 0.0
+    assert obs.time[0] == pytest.approx(5 * sim.dt)

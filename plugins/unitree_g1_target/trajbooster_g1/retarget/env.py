@@ -15,7 +15,8 @@ One control step of environment ``i`` at reference step ``k``:
 3. hand targets of step ``k + 1`` are set by name; arm and hand joints get a gravity / Coriolis
    feed-forward torque from the environment's own MjData (``qfrc_bias``), optional;
 4. the simulation advances one control period; falls (pelvis low, tilt, torso contact) and wrists more
-   than ``terminate_distance`` from their targets end the environment's episode.
+   than ``terminate_distance`` from their targets end the environment's episode. Environments whose episode
+   ended are no longer stepped (their state freezes until the next reset).
 """
 
 from __future__ import annotations
@@ -196,7 +197,8 @@ class HierarchicalEnv:
         if self.gravity_compensation:
             tau = np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
         sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
-        obs = sim.step()
+        # finished environments wait for the batch without physics (a fallen robot kept stepping can blow up)
+        obs = sim.step(skip=self.done)
         self.obs = obs
         running = ~self.done
         self.k[running] += 1

@@ -200,10 +200,17 @@ class VecSim:
                 raise ValueError(f"tau_ff must be {q_target.shape}, got {tau_ff.shape}")
             self.tau_ff[np.ix_(ids, cols)] = tau_ff
 
-    def step(self) -> Observation:
-        """Advance every environment by one control period and return the new observation."""
+    def step(self, skip: np.ndarray | None = None) -> Observation:
+        """Advance every environment by one control period and return the new observation.
+
+        Args:
+            skip: ``(N,)`` bool, environments left as they are (e.g. finished episodes waiting for their batch):
+                their physics is not stepped and their observation repeats.
+        """
         ctrl = self.q_target + self.tau_ff / self.kp
         for i, d in enumerate(self.datas):
+            if skip is not None and skip[i]:
+                continue
             d.ctrl[:] = ctrl[i]
             mujoco.mj_step(self.model, d, nstep=self.substeps)
         return self.observe()
