@@ -9,12 +9,13 @@ from trajbooster_g1.managers import PlannerManager, PlannerManagerConfig
 from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
 
 
-def _retarget(manager: str):
+def _retarget(manager: str, **extra):
     return lambda: get_registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 2,
-                                                      "manager": {"type": manager}})
+                                                      "manager": {"type": manager}, **extra})
 
 
-@parametrize_with_checks([_retarget("learned"), _retarget("planner"), lambda: PlannerManager(PlannerManagerConfig()),
+@parametrize_with_checks([_retarget("learned"), _retarget("planner"), _retarget("planner", export_waist=True),
+                          lambda: PlannerManager(PlannerManagerConfig()),
                           lambda: LearnedManager(LearnedManagerConfig())])
 def test_contract(component, check):
     check(component)

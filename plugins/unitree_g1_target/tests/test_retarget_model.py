@@ -128,3 +128,20 @@ def test_waist_roll_and_pitch_are_held_while_walking():
         env.step(np.array([[0.0, 0.0, 0.2, 0.74], [0.0, 0.0, 0.0, 0.74]]))
     q = env.arm_ik.solver.q[:, cols]
     assert np.array_equal(q[0], start[0]) and np.abs(q[1] - start[1]).max() > 1e-3
+
+
+def test_export_waist_adds_the_solved_waist_to_state_and_action():
+    model = registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 1, "sim": FIXED, "export_waist": True,
+                                           "worker": {"type": "test_stand_still"}, "hold_s": 0.2, "blend_s": 0.3})
+    ep = model.contract_episode()
+    low = ep.replace(ee_pos=ep.ee_pos + [0.0, 0.0, -0.15])  # lower wrists: the waist bends to reach them
+    out = model.retarget([low], [_hands(low)], [2])[0]
+    assert out.state.shape == (ep.num_frames, 50) and out.action.shape == (ep.num_frames, 35)
+    assert [g.name for g in out.action_layout.groups] == ["left_arm", "right_arm", "left_hand", "right_hand",
+                                                          "waist", "base"]
+    assert out.state_layout == model.state_layout and out.action_layout == model.action_layout
+    waist_action = out.action[:, out.action_layout.slice("waist")]
+    waist_state = out.state[:, out.state_layout.slice("waist")]
+    assert np.abs(waist_action[-1]).max() > 0.02  # the IK moved the waist ...
+    np.testing.assert_allclose(waist_state[-1], waist_action[-1], atol=0.02)  # ... and the servos followed
+    np.testing.assert_allclose(waist_state, out.extras["waist"], atol=1e-6)

@@ -68,6 +68,8 @@ class HierarchicalEnv:
         arm_target: ``(N, 14)`` arm joint targets sent last (``names.ARM_JOINTS`` order).
         hand_target: ``(N, J)`` hand joint targets sent last.
         command: ``(N, 4)`` command used last.
+        waist_target: ``(N, 3)`` waist targets sent last (:data:`names.WAIST_JOINTS` order; joints the IK does
+            not solve hold their measured value).
     """
 
     def __init__(self, num_envs: int, sim_config: SimConfig, arm_ik: ArmIKBase, worker: WorkerBase,
@@ -100,8 +102,10 @@ class HierarchicalEnv:
         self.arm_target = np.tile(names.default_pose(self.arm_names), (n, 1))
         self.hand_target = np.zeros((n, len(self.hand_names)))
         self.command = np.zeros((n, 4))
+        self.waist_target = np.zeros((n, len(names.WAIST_JOINTS)))
         self._waist_solved = tuple(w for w in names.WAIST_JOINTS if w in ik_names)
         self._ik_waist_cols = np.array([ik_names.index(j) for j in self._waist_solved], dtype=np.int64)
+        self._waist_solved_cols = np.array([names.WAIST_JOINTS.index(j) for j in self._waist_solved], dtype=np.int64)
         self._ff_joints = self.arm_names + self.hand_names + self._waist_solved
         m = self.sim.model
         self._ff_dofs = np.array([m.joint(j).dofadr[0] for j in self._ff_joints])
@@ -137,6 +141,7 @@ class HierarchicalEnv:
         self.worker.reset(self.num_envs, ids, obs)
         self.arm_target[ids] = obs.q(self.arm_names)[ids]
         self.hand_target[ids] = obs.q(self.hand_names)[ids]
+        self.waist_target[ids] = obs.q(names.WAIST_JOINTS)[ids]
         self.command[ids] = (0.0, 0.0, 0.0, self.worker.command_limits.height[1])
         self.obs = obs
         return obs
@@ -191,6 +196,8 @@ class HierarchicalEnv:
             hold = walking[:, None] & self._walk_hold[None] if walking.any() else None
         q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None, hold=hold)
         self.arm_target = q_ik[:, self._ik_arm_cols]
+        self.waist_target = obs.q(names.WAIST_JOINTS).copy()
+        self.waist_target[:, self._waist_solved_cols] = q_ik[:, self._ik_waist_cols]
         self.hand_target = hands
         upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)
         tau = None

@@ -22,7 +22,7 @@ from trajbooster.core.interfaces import RetargetModel
 from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode
 from trajbooster_g1.retarget.contract import contract_episode
 from trajbooster_g1.retarget.env import HierarchicalEnv
-from trajbooster_g1.retarget.output import ACTION_LAYOUT, STATE_LAYOUT, Trace, to_target_episode
+from trajbooster_g1.retarget.output import Trace, layouts, to_target_episode
 from trajbooster_g1.retarget.reference import Reference, build_reference, check_episode
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import SimConfig
@@ -46,6 +46,9 @@ class G1HierarchicalConfig(ComponentConfig):
     z_offset: float = Field(0.0, description="added to every wrist target height (m)")
     gravity_compensation: bool = Field(True, description="gravity / Coriolis feed-forward on arm and hand joints")
     terminate_distance: float = Field(0.9, gt=0, description="a wrist this far from its target ends the episode (m)")
+    export_waist: bool = Field(False, description="add waist groups to the state and the action: with a waist-solving "
+                                                  "IK the exported action then reproduces the motion, but it has 35 "
+                                                  "dimensions, beyond the 32 of the GR00T head (use another policy)")
     walking_hold: tuple[str, ...] = Field(("waist_roll_joint", "waist_pitch_joint"),
                                           description="IK joints held while the base walks (see HierarchicalEnv)")
     max_pos_err: float = Field(0.10, gt=0, description="a wrist farther than this from its target invalidates a frame (m)")
@@ -69,11 +72,11 @@ class G1HierarchicalRetarget(RetargetModel):
 
     @property
     def state_layout(self) -> Layout:
-        return STATE_LAYOUT
+        return layouts(self.config.export_waist)[0]
 
     @property
     def action_layout(self) -> Layout:
-        return ACTION_LAYOUT
+        return layouts(self.config.export_waist)[1]
 
     @property
     def hand_joint_names(self) -> tuple[str, ...]:
@@ -150,7 +153,7 @@ class G1HierarchicalRetarget(RetargetModel):
         arm_cols = env.sim.joint_index(names.ARM_JOINTS)
         lower, upper = env.sim.lower[arm_cols], env.sim.upper[arm_cols]
         return [to_target_episode(ep, r, tr, env.dt, z_offset=c.z_offset, max_pos_err=c.max_pos_err, limit_tolerance=c.limit_tolerance,
-                                  lower=lower, upper=upper)
+                                  lower=lower, upper=upper, waist=c.export_waist)
                 for ep, r, tr in zip(episodes, refs, traces, strict=True)]
 
 
@@ -172,7 +175,7 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
         if s % dec == 0:
             cmd = manager.act(env.k, obs)
         obs = env.step(cmd)
-        issued.append((env.command.copy(), env.arm_target.copy(), env.hand_target.copy()))
+        issued.append((env.command.copy(), env.arm_target.copy(), env.hand_target.copy(), env.waist_target.copy()))
         rec_obs.append(_snap(obs))
         s += 1
         end_step[(end_step < 0) & env.done] = s
@@ -184,7 +187,8 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
             joint_pos=cols["joint_pos"], base_pos=cols["base_pos"], base_quat=cols["base_quat"],
             base_lin_vel=cols["base_lin_vel"], ee_pos=cols["ee_pos"], ee_quat=cols["ee_quat"],
             command=np.stack([x[0][i] for x in issued[:e]]), arm_target=np.stack([x[1][i] for x in issued[:e]]),
-            hand_target=np.stack([x[2][i] for x in issued[:e]]), end_reason=env.end_reason[i]))
+            hand_target=np.stack([x[2][i] for x in issued[:e]]), end_reason=env.end_reason[i],
+            waist_target=np.stack([x[3][i] for x in issued[:e]])))
     return traces
 
 

@@ -14,20 +14,24 @@ from trajbooster_g1.robot import names
 BASE_CHANNELS = ("vx", "vy", "vyaw", "height")
 BASE_POSE_CHANNELS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
-STATE_LAYOUT = Layout((
-    Group("left_arm", names.LEFT_ARM), Group("right_arm", names.RIGHT_ARM),
-    Group("left_hand", names.LEFT_HAND), Group("right_hand", names.RIGHT_HAND),
-    Group("legs", names.LEG_JOINTS), Group("base_pose", BASE_POSE_CHANNELS),
-))
-"""State columns: measured arm (14), hand (14) and leg (12) joints (rad), pelvis pose (m, wxyz)."""
+def layouts(waist: bool = False) -> tuple[Layout, Layout]:
+    """State and action layouts of retargeted G1 episodes.
 
-ACTION_LAYOUT = Layout((
-    Group("left_arm", names.LEFT_ARM), Group("right_arm", names.RIGHT_ARM),
-    Group("left_hand", names.LEFT_HAND), Group("right_hand", names.RIGHT_HAND),
-    Group("base", BASE_CHANNELS),
-))
-"""Action columns (GR00T whole-body layout): arm and hand joint targets (rad), then the manager command
-``vx, vy`` (m/s, heading frame), ``vyaw`` (rad/s), ``height`` (pelvis height, m)."""
+    State: measured arm (14), hand (14) and leg (12) joints (rad), [waist (3),] pelvis pose (m, wxyz). Action (the
+    GR00T whole-body layout): arm and hand joint targets (rad), [waist targets (3),] then the manager command
+    ``vx, vy`` (m/s, heading frame), ``vyaw`` (rad/s), ``height`` (pelvis height, m). The waist groups are optional
+    because the GR00T layout has none, while an arm IK that solves the waist moves it (see ``export_waist``).
+    """
+    joints = (Group("left_arm", names.LEFT_ARM), Group("right_arm", names.RIGHT_ARM),
+              Group("left_hand", names.LEFT_HAND), Group("right_hand", names.RIGHT_HAND))
+    waist = (Group("waist", names.WAIST_JOINTS),) if waist else ()
+    state = Layout(joints + (Group("legs", names.LEG_JOINTS),) + waist + (Group("base_pose", BASE_POSE_CHANNELS),))
+    action = Layout(joints + waist + (Group("base", BASE_CHANNELS),))
+    return state, action
+
+
+STATE_LAYOUT, ACTION_LAYOUT = layouts()
+"""The default (GR00T) layouts, without waist groups."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +46,7 @@ class Trace:
         ee_pos: ``(S+1, 2, 3)``, ee_quat: ``(S+1, 2, 4)`` achieved wrist poses, world.
         arm_target: ``(S, 14)`` issued arm targets. hand_target: ``(S, 14)``. command: ``(S, 4)``.
         end_reason: Why the trace ended early (fall, wrist too far), or None.
+        waist_target: ``(S, 3)`` issued waist targets (:data:`names.WAIST_JOINTS`), or None.
     """
 
     joint_pos: np.ndarray
@@ -54,6 +59,7 @@ class Trace:
     hand_target: np.ndarray
     command: np.ndarray
     end_reason: str | None
+    waist_target: np.ndarray | None = None
 
 
 def _interp(times: np.ndarray, values: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -69,8 +75,8 @@ def _slerp_many(times: np.ndarray, quats: np.ndarray, t: np.ndarray) -> np.ndarr
 
 
 def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: float, *, z_offset: float,
-                      max_pos_err: float, limit_tolerance: float, lower: np.ndarray, upper: np.ndarray
-                      ) -> TargetEpisode:
+                      max_pos_err: float, limit_tolerance: float, lower: np.ndarray, upper: np.ndarray,
+                      waist: bool = False) -> TargetEpisode:
     """Sample a trace at the source timestamps and judge every frame.
 
     Args:
@@ -82,6 +88,7 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         max_pos_err: A wrist farther than this from its target makes the frame invalid (m).
         limit_tolerance: An arm joint target this close to a limit counts as "at the limit" (rad).
         lower: ``(14,)`` arm joint lower limits (rad). upper: ``(14,)`` upper limits.
+        waist: Add the waist groups of :func:`layouts` (needs ``trace.waist_target``).
     """
     s = trace.arm_target.shape[0]
     t_obs = np.arange(s + 1) * dt
@@ -92,12 +99,15 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
     pick = [col[n] for n in names.ARM_JOINTS + names.HAND_JOINTS + names.LEG_JOINTS]
     base_pos = _interp(t_obs, trace.base_pos, t)
     base_quat = _slerp_many(t_obs, trace.base_quat, t)
-    state = np.concatenate([q[:, pick], base_pos, base_quat], 1)
+    waist_q = q[:, [col[n] for n in names.WAIST_JOINTS]]
+    state = np.concatenate([q[:, pick]] + ([waist_q] if waist else []) + [base_pos, base_quat], 1)
     t_act = np.arange(max(s, 1)) * dt
     def issued(a: np.ndarray) -> np.ndarray:
         return _interp(t_act, a if s else np.zeros((1, a.shape[1])), np.clip(t_src, 0, t_act[-1]))
     arm, hand, cmd = issued(trace.arm_target), issued(trace.hand_target), issued(trace.command)
-    action = np.concatenate([arm, hand, cmd], 1)
+    if waist and trace.waist_target is None:
+        raise ValueError("waist groups requested but the trace has no waist targets")
+    action = np.concatenate([arm, hand] + ([issued(trace.waist_target)] if waist else []) + [cmd], 1)
     ee_pos = _interp(t_obs, trace.ee_pos, t)
     ee_quat = np.stack([_slerp_many(t_obs, trace.ee_quat[:, h], t) for h in range(2)], 1)
     tgt_pos = np.asarray(episode.ee_pos, float) + [0.0, 0.0, z_offset]
@@ -120,11 +130,11 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         what = "joint limits" if limited[i] else "target too far"
         reason = (f"{what}: {names.SIDES[h]} wrist {pos_err[i, h] * 100:.1f} cm from its target at "
                   f"t={t_src[i]:.2f} s ({int((~valid).sum())} of {valid.size} frames invalid)")
-    waist = q[:, [col[n] for n in names.WAIST_JOINTS]]
-    extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t), "waist": waist}
+    extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t), "waist": waist_q}
+    state_layout, action_layout = layouts(waist)
     return TargetEpisode(
         episode_id=episode.episode_id, task_id=episode.task_id, instruction=episode.instruction, fps=episode.fps,
         timestamps=np.asarray(episode.timestamps), state=state.astype(np.float32), action=action.astype(np.float32),
-        state_layout=STATE_LAYOUT, action_layout=ACTION_LAYOUT, ee_target_pos=tgt_pos, ee_target_quat=tgt_quat,
+        state_layout=state_layout, action_layout=action_layout, ee_target_pos=tgt_pos, ee_target_quat=tgt_quat,
         ee_pos=ee_pos, ee_quat=ee_quat, pos_err=pos_err, rot_err=rot_err, valid=valid, reason=reason,
         cameras=episode.cameras, extras=extras)
