@@ -123,3 +123,15 @@ def to_heading_frame(vec_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Angles wrapped into ``[-pi, pi)``."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def stance_xy(obs: Observation) -> np.ndarray:
+    """``(N, 2)`` midpoint of the feet (world xy, m): where walking moves the robot, unlike the pelvis, which
+    also moves with posture over planted feet."""
+    return obs.foot_pos[:, :, :2].mean(axis=1)
+
+
+def dead_zone(err: np.ndarray | float, band: float) -> np.ndarray | float:
+    """``err`` (a vector or a scalar) shortened by ``band`` (zero inside it), keeping its direction."""
+    norm = float(np.linalg.norm(err))
+    return err * (max(norm - band, 0.0) / norm) if norm > 0 else err

@@ -35,7 +35,15 @@ import numpy as np
 from pydantic import Field
 from scipy.ndimage import gaussian_filter1d
 
-from trajbooster_g1.managers.base import ManagerBase, ManagerConfigBase, heading, to_heading_frame, wrap_angle
+from trajbooster_g1.managers.base import (
+    ManagerBase,
+    ManagerConfigBase,
+    dead_zone,
+    heading,
+    stance_xy,
+    to_heading_frame,
+    wrap_angle,
+)
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.sim.observation import Observation
 
@@ -76,7 +84,7 @@ class PlannerManager(ManagerBase):
         yaw0 = heading(obs.base_quat)
         for i in env_ids:
             self.plans[i] = self.plan(self.refs[i], obs.base_pos[i, :2], float(yaw0[i]))
-            self.offsets[i] = self.plans[i][0, :2] - _stance(obs)[i]
+            self.offsets[i] = self.plans[i][0, :2] - stance_xy(obs)[i]
 
     def plan(self, ref: Reference, base_xy: np.ndarray, yaw0: float) -> np.ndarray:
         """``(K, 4)`` base plan ``[x, y, yaw, h]`` for one reference, starting at the measured pelvis."""
@@ -128,7 +136,7 @@ class PlannerManager(ManagerBase):
         n = obs.num_envs
         cmd = np.empty((n, 4))
         yaw_m = heading(obs.base_quat)
-        base_m = _stance(obs) + self.offsets
+        base_m = stance_xy(obs) + self.offsets
         la = int(round(c.lookahead_s / self.dt))
         for i in range(n):
             p = self.plans[i]
@@ -136,21 +144,10 @@ class PlannerManager(ManagerBase):
             ka = min(k + la, p.shape[0] - 1)
             k0, k1 = max(ka - 1, 0), min(ka + 1, p.shape[0] - 1)
             vel = (p[k1] - p[k0]) / (max(k1 - k0, 1) * self.dt)
-            err_xy = _dead_zone(p[k, :2] - base_m[i], c.pos_deadband)
+            err_xy = dead_zone(p[k, :2] - base_m[i], c.pos_deadband)
             v = to_heading_frame(vel[:2] + c.kp_pos * err_xy, yaw_m[i])
-            vyaw = vel[2] + c.kp_yaw * _dead_zone(np.array([wrap_angle(p[k, 2] - yaw_m[i])]), c.yaw_deadband)[0]
+            vyaw = vel[2] + c.kp_yaw * dead_zone(wrap_angle(p[k, 2] - yaw_m[i]), c.yaw_deadband)
             if self.limits.walk_height is not None and p[ka, 3] < self.limits.walk_height:
                 v, vyaw = np.zeros(2), 0.0  # squatting: no stepping until the plan rises to walking height
             cmd[i] = (v[0], v[1], vyaw, p[ka, 3])
         return cmd
-
-
-def _stance(obs: Observation) -> np.ndarray:
-    """``(N, 2)`` midpoint of the feet (world xy, m)."""
-    return obs.foot_pos[:, :, :2].mean(axis=1)
-
-
-def _dead_zone(err: np.ndarray, band: float) -> np.ndarray:
-    """``err`` shortened by ``band`` (zero inside it), keeping its direction."""
-    norm = float(np.linalg.norm(err))
-    return err * (max(norm - band, 0.0) / norm) if norm > 0 else err

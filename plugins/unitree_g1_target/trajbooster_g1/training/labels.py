@@ -20,7 +20,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from trajbooster_g1.managers.base import heading, to_heading_frame, wrap_angle
+from trajbooster_g1.managers.base import dead_zone, heading, to_heading_frame, wrap_angle
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandLimits
@@ -51,10 +51,7 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
             raise ValueError("heuristic labels need references with a base path (Reference.base)")
         k = min(int(step[i]), r.num_steps - 1)
         ka = min(k + horizon_steps, r.num_steps - 1)
-        drift = r.base[k, :2] - base_xy[i]
-        norm = float(np.linalg.norm(drift))
-        if norm > 0:
-            drift = drift * max(norm - deadband, 0.0) / norm
+        drift = dead_zone(r.base[k, :2] - base_xy[i], deadband)
         d = to_heading_frame(r.base[ka, :2] - r.base[k, :2] + drift, yaw[i]) / horizon
         out[i] = (d[0], d[1], wrap_angle(r.base[ka, 2] - yaw[i]) / horizon, r.base[k, 3])
     return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))

@@ -8,6 +8,7 @@ import numpy as np
 
 from trajbooster.core.rotations import quat_angle_error
 from trajbooster.core.seeding import derive_seed
+from trajbooster_g1.managers.base import stance_xy
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.robot.pin_model import G1Pinocchio
@@ -70,7 +71,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     horizon = int(round(label_horizon_s / env.dt))
     record = policy in ("expert", "learner")
     if record:
-        stance_offset = np.array([r.base[0, :2] for r in refs]) - _stance(obs)
+        stance_offset = np.array([r.base[0, :2] for r in refs]) - stance_xy(obs)
     xs, ys = [], []
     pe_sum, re_sum, count = 0.0, 0.0, 0
     t, sim_steps = 0, 0
@@ -78,7 +79,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         alive = ~env.done
         if record:
             x = manager.features(env.k, obs)
-            y = heuristic_labels(refs, env.k, obs, horizon, limits, _stance(obs) + stance_offset, label_deadband)
+            y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset, label_deadband)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))
             manager.push_history(cmd)
             xs.append(x[alive])
@@ -101,8 +102,3 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     y = np.concatenate(ys).astype(np.float32) if ys else np.zeros((0, 4), np.float32)
     return Rollout(x=x, y=y, ep_cm=100 * pe_sum / max(count, 1), er_deg=float(np.rad2deg(re_sum / max(count, 1))),
                    fall_rate=float(env.fell.mean()), env_steps=sim_steps)
-
-
-def _stance(obs) -> np.ndarray:
-    """``(N, 2)`` midpoint of the feet (world xy, m)."""
-    return obs.foot_pos[:, :, :2].mean(axis=1)
