@@ -34,7 +34,7 @@ import pinocchio as pin
 
 from trajbooster.core.rotations import matrix_to_rotvec
 from trajbooster_g1.robot import names
-from trajbooster_g1.robot.pin_model import G1Pinocchio
+from trajbooster_g1.robot.pin_model import G1Pinocchio, point_jacobians
 
 
 class BatchedArmSolver:
@@ -167,13 +167,7 @@ class BatchedArmSolver:
         pos, rot, jw = self._kinematics(rows)
         e = np.concatenate([target_pos[rows] - pos, matrix_to_rotvec(target_rot[rows] @ np.swapaxes(rot, -1, -2))],
                            axis=-1).reshape(k, 12)
-        # (k, 2, 3, n) per-hand angular columns, and the linear ones moved to the wrist: J_ang x p = -[p]x J_ang
-        ang = jw[:, None, 3:] * self.supports[None, :, None, :]
-        px, py, pz = pos[..., 0], pos[..., 1], pos[..., 2]
-        zero = np.zeros_like(px)
-        skew = np.stack([zero, -pz, py, pz, zero, -px, -py, px, zero], axis=-1).reshape(k, 2, 3, 3)
-        lin = jw[:, None, :3] * self.supports[None, :, None, :] - skew @ ang
-        jac = np.concatenate([lin, ang], axis=2).reshape(k, 12, n)
+        jac = point_jacobians(jw, pos, self.supports).reshape(k, 12, n)
         e *= self.w
         jac *= self.w[:, None]
         err = np.linalg.norm(e, axis=1)

@@ -98,6 +98,30 @@ class G1Pinocchio:
         return self.data.oMf[fid]
 
 
+def point_jacobians(joint_jac: np.ndarray, points: np.ndarray, supports: np.ndarray) -> np.ndarray:
+    """Local-world-aligned Jacobians of points, for many configurations at once.
+
+    Pinocchio forms these one configuration and frame per call (``getFrameJacobian``), which at the batch sizes
+    of the controllers costs more in Python overhead than the kinematics; from the world joint Jacobians of
+    ``computeJointJacobians`` (``data.J``, the velocity of the body point at the world origin) the Jacobian of
+    a point ``p`` is ``J_lin + J_ang x p = J_lin - [p]x J_ang`` over the joints that move it.
+
+    Args:
+        joint_jac: ``(k, 6, c)`` world joint Jacobian columns (linear rows first) of ``k`` configurations.
+        points: ``(k, p, 3)`` world positions of ``p`` points per configuration (m).
+        supports: ``(p, c)`` bool, the columns that move each point (the others are zeroed).
+
+    Returns:
+        ``(k, p, 6, c)`` Jacobians, linear rows first.
+    """
+    ang = joint_jac[:, None, 3:] * supports[None, :, None, :]
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    zero = np.zeros_like(x)
+    skew = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(points.shape + (3,))
+    lin = joint_jac[:, None, :3] * supports[None, :, None, :] - skew @ ang
+    return np.concatenate([lin, ang], axis=2)
+
+
 @functools.cache
 def pinocchio_model() -> pin.Model:
     """The G1 Pinocchio model (cached per process): free flyer on the pelvis, ``left_ee``/``right_ee``

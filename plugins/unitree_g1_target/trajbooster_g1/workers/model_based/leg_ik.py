@@ -29,7 +29,7 @@ import pinocchio as pin
 from trajbooster.core.rotations import matrix_to_rotvec
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.mj_model import FOOT_BOX_CENTER
-from trajbooster_g1.robot.pin_model import pinocchio_model
+from trajbooster_g1.robot.pin_model import pinocchio_model, point_jacobians
 
 SOLE_OFFSET = np.array([FOOT_BOX_CENTER[0], 0.0, -0.035])
 """Sole centre in the ankle_roll_link frame (m), the same point as the sim's ``<side>_foot`` site."""
@@ -56,13 +56,6 @@ def rot_z(yaw: float | np.ndarray) -> np.ndarray:
         return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
     zero, one = np.zeros_like(c), np.ones_like(c)
     return np.stack([c, -s, zero, s, c, zero, zero, zero, one], axis=-1).reshape(np.shape(c) + (3, 3))
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """``(..., 3, 3)`` cross-product matrices ``[v]x`` of ``(..., 3)`` vectors."""
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    zero = np.zeros_like(x)
-    return np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=-1).reshape(v.shape + (3,))
 
 
 def yaw_of(rot: np.ndarray) -> float:
@@ -220,7 +213,7 @@ class LegIK:
         """Task Jacobians and errors of ``envs`` into :attr:`_jac` / :attr:`_err` (and :attr:`_jc`).
 
         Pinocchio evaluates each environment's kinematics (one ``pin.Data`` each); the frame Jacobians are
-        then formed for all environments at once from the world joint Jacobians ``J`` (for a point ``p``:
+        then formed for all environments at once from the world joint Jacobians ``J`` (:func:`point_jacobians`:
         ``J_lin(p) = J_lin + J_ang x p`` over the joints that support it), because per-environment Python
         calls to ``getFrameJacobian`` / ``log3`` cost several times the kinematics itself.
         """
@@ -240,21 +233,20 @@ class LegIK:
             jw[r] = d.J[:, self.cols]
         self.com[envs] = com
         pos, rot = pose[:, :, :3, 3], pose[:, :, :3, :3]
-        ang = jw[:, None, 3:] * self._supports[:, None, :]                      # (k, 3 points, 3, 18)
-        lin = jw[:, None, :3] * self._supports[:, None, :] - _skew(pos) @ ang
+        points = point_jacobians(jw, pos, self._supports)                     # (k, 3 points, 6, 18)
         jac = np.empty((k, NROWS, NCOLS))
         err = np.empty((k, NROWS))
-        jac[:, 0:12] = np.concatenate([lin[:, :2], ang[:, :2]], axis=2).reshape(k, 12, NCOLS)
+        jac[:, 0:12] = points[:, :2].reshape(k, 12, NCOLS)
         err[:, 0:12] = np.concatenate([foot_pos[envs] - pos[:, :2], matrix_to_rotvec(
             foot_rot[envs] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
         self._jc[np.ix_(envs, np.arange(12), self.cols)] = jac[:, 0:12]
         jac[:, 12:14] = jcom
         err[:, 12:14] = com_xy[envs] - com[:, :2]
-        jac[:, 14] = lin[:, 2, 2]
+        jac[:, 14] = points[:, 2, 2]
         err[:, 14] = pelvis_z[envs] - pos[:, 2, 2]
         target = pelvis_rot[envs]
         heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
-        jac[:, 15:18] = heading @ ang[:, 2]
+        jac[:, 15:18] = heading @ points[:, 2, 3:]
         err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
         self._jac[envs], self._err[envs] = jac, err
 
