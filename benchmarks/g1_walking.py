@@ -26,11 +26,11 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
-import json  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _results import write_json  # noqa: E402
 
 from trajbooster_g1.robot import names  # noqa: E402
 from trajbooster_g1.sim import VecSim  # noqa: E402
@@ -158,8 +158,7 @@ def main() -> None:
     for k, v in res.items():
         if k != "commands":
             print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2) + "\n")
+    write_json(res, args.out)
 
 
 if __name__ == "__main__":

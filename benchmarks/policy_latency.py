@@ -17,13 +17,13 @@ Writes ``benchmarks/results/policy_latency.json`` with ``chunk_ms_p50`` and ``ch
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
+from _results import write_json
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 RESULTS = Path(__file__).parent / "results" / "policy_latency.json"
@@ -129,8 +129,7 @@ def main() -> dict:
           f"{pol.config.num_inference_steps} Euler steps, horizon {pol.action_horizon}; target p50 <= 20 ms. "
           f"chunk_ms is wall clock; chunk_cpu_ms is this thread's CPU time, which excludes waiting for a core "
           f"when the machine is shared (1-min load {res['load_average_1min']:.1f} on {os.cpu_count()} cores)")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2))
+    write_json(res, args.out)
     return res
 
 

@@ -17,11 +17,12 @@ Writes ``benchmarks/results/policy_train.json`` with ``samples_per_s``, ``heldou
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
 from pathlib import Path
+
+from _results import write_json
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 RESULTS = Path(__file__).parent / "results" / "policy_train.json"
@@ -91,8 +92,7 @@ def main() -> dict:
     for k, v in res.items():
         if isinstance(v, float):
             print(f"{k:<26}{v:>12.4f}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(res, indent=2))
+    write_json(res, args.out)
     return res
 
 

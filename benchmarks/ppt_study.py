@@ -24,13 +24,14 @@ Writes ``benchmarks/results/ppt_study.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
 import time
 from collections import defaultdict
 from pathlib import Path
+
+from _results import write_json
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 RESULTS = Path(__file__).parent / "results" / "ppt_study.json"
@@ -162,8 +163,7 @@ def main() -> dict:
         print(f"{arm:<12}" + "".join(f"{r[c]:>22.4f}" for c in cols))
     print(f"zero-shot task: {zero_shot!r}; seen-task MSE ratio ppt/no_ppt "
           f"{flat['seen_mse_ratio_ppt_vs_no_ppt']:.3f}, zero-shot {flat['zeroshot_mse_ratio_ppt_vs_no_ppt']:.3f}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(out, indent=2))
+    write_json(out, args.out)
     return out
 
 

@@ -10,11 +10,12 @@ includes Ray's start-up, as a user would experience it.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
 from pathlib import Path
+
+from _results import write_json
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -58,8 +59,7 @@ def main() -> None:
     for r in rows:
         print(f"{r['backend']:8} {r['workers']:7d} {r['wall_s']:8.2f} {r['frames']:7d} {r['frames_per_s']:9.1f} {r['ok']:3d}")
     print(f"speedup with 2 workers: {result['speedup_2_workers']:.2f}x")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2))
+    write_json(result, args.out)
 
 
 if __name__ == "__main__":

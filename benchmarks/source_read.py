@@ -15,12 +15,12 @@ Usage: ``python benchmarks/source_read.py [--root DIR] [--repeats N]``; writes
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 import av
 import h5py
+from _results import write_json
 from rich.console import Console
 from rich.table import Table
 
@@ -108,8 +108,7 @@ def main() -> None:
     table.add_row("frames/s head video", f"{res['frames_per_s_video']:.0f}", f"{res['frames_per_s_video_raw_pyav']:.0f} (raw PyAV)",
                   f"{res['video_ratio_vs_raw_pyav']:.2f}")
     Console().print(table)
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    RESULTS.write_text(json.dumps(res, indent=2) + "\n")
+    write_json(res, RESULTS)
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _results import write_json
 
 from trajbooster.core.plugins import get_registry
 from trajbooster.core.seeding import derive_seed
@@ -182,8 +183,7 @@ def main() -> None:
                "long_envs": args.long_envs, "iterations": args.iterations, "num_envs": args.num_envs,
                "rollout_steps": args.rollout_steps, "seconds": round(time.perf_counter() - t_start, 1),
                "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(payload, indent=1))
+    write_json(payload, args.out)
     print(f"wrote {args.out}")
 
 
