@@ -130,6 +130,36 @@ def test_waist_roll_and_pitch_are_held_while_walking():
     assert np.array_equal(q[0], start[0]) and np.abs(q[1] - start[1]).max() > 1e-3
 
 
+def test_waist_stays_held_while_the_worker_still_steps_after_a_zero_command():
+    """The last steps after the command went to zero are still on one foot: the hold follows
+    :meth:`WorkerBase.stepping`, not only the command."""
+    from test_retarget_support import StandStillConfig, StandStillWorker
+
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.retarget.reference import Reference
+    from trajbooster_g1.sim import SimConfig
+
+    class StillStepping(StandStillWorker):
+        def stepping(self, num_envs):
+            return np.arange(num_envs) == 0      # env 0 is finishing its steps
+
+    reg = registry()
+    worker = StillStepping(StandStillConfig())
+    env = HierarchicalEnv(2, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls", "waist": "all"}), worker)
+    env.reset([0, 1], [0, 1])
+    pos, quat = env.obs.ee_pos.copy(), env.obs.ee_quat.copy()
+    pos[:, :, 2] -= 0.25
+    ref = Reference(dt=0.02, pos=np.repeat(pos[:, None], 50, 1)[0], quat=np.repeat(quat[:, None], 50, 1)[0],
+                    hands=np.zeros((50, 0)), hand_names=(), traj_start=0, source_times=np.arange(50) * 0.02)
+    env.begin([0, 1], [ref, ref])
+    cols = [env.arm_ik.joint_names.index(j) for j in ("waist_roll_joint", "waist_pitch_joint")]
+    start = env.arm_ik.solver.q[:, cols].copy()
+    for _ in range(10):
+        env.step(np.array([[0.0, 0.0, 0.0, names.NOMINAL_PELVIS_HEIGHT]] * 2))
+    q = env.arm_ik.solver.q[:, cols]
+    assert np.array_equal(q[0], start[0]) and np.abs(q[1] - start[1]).max() > 1e-3
+
+
 def test_export_waist_adds_the_solved_waist_to_state_and_action():
     model = registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 1, "sim": FIXED, "export_waist": True,
                                            "worker": {"type": "test_stand_still"}, "hold_s": 0.2, "blend_s": 0.3})

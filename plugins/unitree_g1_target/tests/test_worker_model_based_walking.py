@@ -98,6 +98,33 @@ def test_walks_forward_then_stands_still():
     assert set(names.LEG_JOINTS) == set(worker.joint_names)
 
 
+def test_squat_command_waits_until_the_last_step_has_ended():
+    """A zero-velocity squat command arriving mid-walk: the feet finish their steps at the walking height
+    (squatting on one foot fell in 5 of 32 static retargeting episodes), then the pelvis goes down."""
+    sim = VecSim(1)
+    obs = sim.reset()
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(1, obs=obs)
+    assert not worker.stepping(1).any() and not ModelBasedWorker().stepping(3).any()
+    stepped_after_cmd, fallen = 0, False
+    for k in range(int(6.0 / sim.dt)):
+        t = k * sim.dt
+        walk = 1.0 <= t < 2.5
+        cmd = np.array([[0.2 if walk else 0.0, 0.0, 0.0, 0.72 if t < 2.5 else 0.5]])
+        out = worker.act(obs, cmd, sim.dt)
+        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+        obs = sim.step()
+        fallen |= bool(sim.fallen(obs)[0][0])
+        np.testing.assert_array_equal(worker.stepping(1), worker.loco.walking)
+        if t >= 2.5 and worker.stepping(1)[0]:
+            stepped_after_cmd += 1
+            assert worker.h_ref[0] >= 0.72 - 1e-9          # no lowering while the feet still step
+    assert not fallen
+    assert stepped_after_cmd > 5                       # the gait did run on after the command went to zero
+    assert not worker.stepping(1)[0]
+    assert abs(obs.base_pos[0, 2] - 0.5) < 0.03         # and the squat followed once it stood
+
+
 def _rel(yaw, v):
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([c * v[0] + s * v[1], -s * v[0] + c * v[1]])

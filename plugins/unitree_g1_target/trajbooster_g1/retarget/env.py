@@ -192,7 +192,7 @@ class HierarchicalEnv:
         fixed = {w: obs.q([w])[:, 0] for w in self._waist_fixed}
         hold = None
         if self._walk_hold.any():
-            walking = np.any(self.command[:, :3] != 0.0, axis=1)
+            walking = np.any(self.command[:, :3] != 0.0, axis=1) | self.worker.stepping(self.num_envs)
             hold = walking[:, None] & self._walk_hold[None] if walking.any() else None
         q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None, hold=hold)
         self.arm_target = q_ik[:, self._ik_arm_cols]

@@ -123,6 +123,12 @@ class WorkerBase(Component):
     def _act(self, obs: Observation, command: np.ndarray, dt: float) -> WorkerOutput:
         """Compute leg targets for a validated ``(N, 4)`` command (see :meth:`act`)."""
 
+    def stepping(self, num_envs: int) -> np.ndarray:
+        """``(N,)`` bool: environments whose feet are stepping now, including the last steps that bring the
+        feet together after the command went to zero. Workers that do not know report none; callers then go
+        by the command alone."""
+        return np.zeros(num_envs, bool)
+
     def act(self, obs: Observation, command: np.ndarray, dt: float) -> WorkerOutput:
         """One control step for all environments.
 

@@ -95,6 +95,12 @@ class ModelBasedWorker(WorkerBase):
                     f"height >= min_walk_height {self.config.min_walk_height}, got height={command[env, 3]:.4g}")
         return command
 
+    def stepping(self, num_envs: int) -> np.ndarray:
+        """Environments whose gait is active (walking, or finishing its last steps)."""
+        if getattr(self, "loco", None) is None or self._num_envs != num_envs:
+            return np.zeros(num_envs, bool)
+        return self.loco.walking.copy()
+
     # state -----------------------------------------------------------------------------------------
     def reset(self, num_envs: int, env_ids: Sequence[int] | None = None,
               obs: Observation | None = None) -> None:
@@ -176,7 +182,14 @@ class ModelBasedWorker(WorkerBase):
         mix = np.where(self.loco.walking, c.upper_body_filter, 1.0)[:, None] if self.loco is not None else 1.0
         ik.q[:, ik_idx] += mix * (obs.joint_pos[:, obs_idx] - ik.q[:, ik_idx])
         step = c.height_rate * dt
-        self.h_ref += np.clip(command[:, 3] - self.h_ref, -step, step)
+        h_cmd = command[:, 3]
+        if self.loco is not None:
+            # Stopping steps (gait still running, velocity command zero) keep the walking height: a squat
+            # command waits until the last step has ended (squatting on one foot fell in 5 of 32 static
+            # retargeting episodes; lowering only to min_walk_height while stopping from 0.2 m/s fell too).
+            stopping = self.loco.walking & np.all(command[:, :3] == 0.0, axis=1)
+            h_cmd = np.where(stopping, np.maximum(h_cmd, self.h_ref), h_cmd)
+        self.h_ref += np.clip(h_cmd - self.h_ref, -step, step)
         h_err = self.h_ref - (obs.base_pos[:, 2] - self.floor)
         self.h_int = np.clip(self.h_int + c.height_ki * h_err * dt, -_MAX_HEIGHT_INTEGRAL, _MAX_HEIGHT_INTEGRAL)
         support_mid = self.stance_pos[:, :, :2].mean(axis=1)
