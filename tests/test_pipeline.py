@@ -16,6 +16,7 @@ import yaml
 from trajbooster.core.config import parse_run_config
 from trajbooster.core.exporter import read_manifest
 from trajbooster.core.pipeline import Pipeline
+from trajbooster.core.retarget_runner import build_components
 
 
 def toy_config(out: Path, **over) -> dict:
@@ -174,3 +175,35 @@ def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
     a = load_target_episode(tmp_path / "local" / "retargeted" / "toy_003.npz")
     b = load_target_episode(tmp_path / "ray" / "retargeted" / "toy_003.npz")
     np.testing.assert_array_equal(a.action, b.action)
+
+
+def test_policy_that_cannot_take_the_action_stops_the_run_before_retargeting(tmp_path, toy_registry):
+    from typing import Literal
+
+    from trajbooster.core.config import ComponentConfig
+    from trajbooster.core.errors import ConfigError
+    from trajbooster.core.interfaces import PolicyBackend
+
+    class NarrowConfig(ComponentConfig):
+        type: Literal["test_narrow"] = "test_narrow"
+        max_action: int = 4
+
+    class NarrowPolicy(PolicyBackend):
+        """A policy head of fixed width: only its layout check runs in this test."""
+
+        @classmethod
+        def check_layouts(cls, config, state, action):
+            return [f"action has {action.dim} dimensions, at most {config.max_action}"] if action.dim > config.max_action else []
+
+        action_horizon = 1
+        train = predict = save = load = None   # never constructed: the check is a classmethod
+
+    if "test_narrow" not in toy_registry.names("policy"):
+        toy_registry.add("policy", "test_narrow", NarrowPolicy, NarrowConfig)
+    cfg = parse_run_config(toy_config(tmp_path / "run", policy={"type": "test_narrow"}), toy_registry)
+    with pytest.raises(ConfigError, match=r"policy: test_narrow cannot train on toy_tracker state / action layouts: "
+                                          r"action has 12 dimensions, at most 4"):
+        Pipeline(cfg, toy_registry).run()
+    assert not (tmp_path / "run" / "retargeted").exists()
+    wide = parse_run_config(toy_config(tmp_path / "ok", policy={"type": "test_narrow", "max_action": 12}), toy_registry)
+    Pipeline(wide, toy_registry).check_policy_fits(build_components(wide, toy_registry))   # 12 fit

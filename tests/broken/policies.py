@@ -145,6 +145,18 @@ class VagueLoadError(LinearChunk):
         super().load(path)
 
 
+class RefusesWhatItTrainsOn(LinearChunk):
+    @classmethod
+    def check_layouts(cls, config, state, action):
+        return [f"action has {action.dim} dimensions; at most 1"]
+
+
+class LayoutProblemNotAList(LinearChunk):
+    @classmethod
+    def check_layouts(cls, config, state, action):
+        return "fine"
+
+
 def _cfg() -> LinearChunkConfig:
     return LinearChunkConfig()
 
@@ -162,4 +174,6 @@ BROKEN = [
     Broken("check_policy_save_load_round_trip", "weights saved as float16", lambda: LossySave(_cfg())),
     Broken("check_policy_load_missing", "missing folder ignored", lambda: SilentLoad(_cfg())),
     Broken("check_policy_load_missing", "error without the folder", lambda: VagueLoadError(_cfg())),
+    Broken("check_policy_layouts", "refuses the widths it trains on", lambda: RefusesWhatItTrainsOn(_cfg())),
+    Broken("check_policy_layouts", "returns a string, not a list", lambda: LayoutProblemNotAList(_cfg())),
 ]

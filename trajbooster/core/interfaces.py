@@ -206,6 +206,15 @@ class PolicyBackend(Component):
     def action_horizon(self) -> int:
         """Number of steps in a predicted chunk."""
 
+    @classmethod
+    def check_layouts(cls, config: ComponentConfig, state: Layout, action: Layout) -> list[str]:
+        """Why a dataset with these state / action layouts could not be trained on (empty: it can).
+
+        The pipeline asks before it retargets anything, so a policy that cannot take the target's action
+        (say, wider than its head) stops the run at once instead of after hours of retargeting.
+        """
+        return []
+
     @abstractmethod
     def train(self, dataset_root: Path, *, stage: str, output_dir: Path,
               init_from: Path | None = None) -> TrainReport:

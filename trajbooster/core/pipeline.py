@@ -18,7 +18,7 @@ import numpy as np
 from trajbooster.core import exporter, progress
 from trajbooster.core.config import RunConfig, dump_config
 from trajbooster.core.episode_io import load_target_episode
-from trajbooster.core.errors import EpisodeError
+from trajbooster.core.errors import ConfigError, EpisodeError
 from trajbooster.core.retarget_runner import Components, Record, RetargetRunner, build_components
 from trajbooster.core.run_dir import FAILED, INVALID, OK, SKIPPED, EpisodeRecords, RunPaths, write_json
 
@@ -50,6 +50,8 @@ class Pipeline:
         if self.force and self.paths.records.exists():
             self.paths.records.unlink()
         comps = build_components(self.cfg, self.registry)
+        if self.cfg.policy is not None and ({"retarget", "export", "train"} & set(stages)):
+            self.check_policy_fits(comps)
         ids = comps.source.episode_ids()
         if self.cfg.execution.max_episodes:
             ids = ids[: self.cfg.execution.max_episodes]
@@ -74,6 +76,19 @@ class Pipeline:
             summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
         write_json(self.paths.summary, summary)
         return summary
+
+    def check_policy_fits(self, comps: Components) -> None:
+        """Fail before any retargeting when the policy cannot train on the retarget model's layouts.
+
+        Raises:
+            ConfigError: under ``policy`` and ``retarget``, with the policy's reasons.
+        """
+        entry = self.registry.get("policy", self.cfg.policy.type)
+        problems = entry.cls.check_layouts(self.cfg.policy, comps.retarget.state_layout, comps.retarget.action_layout)
+        if problems:
+            what = f"{self.cfg.retarget.type} state / action layouts"
+            raise ConfigError([("policy", f"{self.cfg.policy.type} cannot train on {what}: {p}") for p in problems]
+                              + [("retarget", "choose a layout the policy takes, or another policy")])
 
     def _timed(self, name: str, fn: Any, *args: Any) -> None:
         t0 = time.perf_counter()

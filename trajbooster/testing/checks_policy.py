@@ -18,7 +18,7 @@ import numpy as np
 
 from trajbooster.core.types import TrainReport
 from trajbooster.testing.base import check, ensure, ensure_close, ensure_identical, fail
-from trajbooster.testing.datasets import action_dim, kit_dataset, observation_batch
+from trajbooster.testing.datasets import action_dim, dataset_features, kit_dataset, observation_batch
 
 SEED = 7
 SAVE_LOAD_ATOL = 1e-5
@@ -110,3 +110,20 @@ def check_policy_load_missing(policy) -> None:
                f"load(missing folder) raised {type(exc).__name__} without naming the folder: {exc}")
         return
     fail(f"load({missing}) returned although the folder does not exist")
+
+
+@check("policy")
+def check_policy_layouts(policy) -> None:
+    """``check_layouts`` returns a list of strings, and has no objection to the kit dataset's widths (which
+    every trainable backend must train on)."""
+    from trajbooster.core.types import Layout
+
+    feats = dataset_features(kit_dataset())
+    state, action = (Layout.flat(key, [f"{key}_{i}" for i in range(int(feats[key]["shape"][0]))])
+                     for key in ("observation.state", "action"))
+    problems = type(policy).check_layouts(policy.config, state, action)
+    ensure(isinstance(problems, list) and all(isinstance(p, str) for p in problems),
+           f"check_layouts must return a list of strings, got {problems!r}")
+    if "trainable" in policy.capabilities:
+        ensure(not problems, f"check_layouts objects to the kit dataset (state {state.dim}, action {action.dim}) "
+                             f"that the backend trains on: {problems}")

@@ -131,3 +131,14 @@ def test_state_wider_than_64_is_refused():
     spec = DataSpec(tuple(map(str, range(70))), tuple("abcd"), {"all": (0, 4)}, wide, act, 30.0)
     with pytest.raises(ValueError, match="70 dimensions; the head takes at most 64"):
         make_policy().setup(spec)
+
+
+def test_layouts_wider_than_the_head_are_named_before_any_data_exists():
+    from trajbooster.core.types import Layout
+    from trajbooster_gr00t.backend import Gr00tFlowPolicy
+
+    cfg = make_policy().config
+    state, act32, act35 = (Layout.flat(g, [f"{g}{i}" for i in range(n)]) for g, n in (("s", 50), ("a", 32), ("b", 35)))
+    assert Gr00tFlowPolicy.check_layouts(cfg, state, act32) == []
+    (problem,) = Gr00tFlowPolicy.check_layouts(cfg, state, act35)
+    assert problem == "action has 35 dimensions; the head takes at most 32"

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from trajbooster.core.interfaces import PolicyBackend
-from trajbooster.core.types import TrainReport
+from trajbooster.core.types import Layout, TrainReport
 from trajbooster_gr00t import checkpoint
 from trajbooster_gr00t.augment import ImageTransform
 from trajbooster_gr00t.backbones.base import Backbone
@@ -59,6 +59,11 @@ class Gr00tFlowPolicy(PolicyBackend):
         entry = get_registry().get("gr00t.backbone", config.backbone.type)
         return [(f"backbone.{f}", m) for f, m in entry.cls.check_config(config.backbone)]
 
+    @classmethod
+    def check_layouts(cls, config: Gr00tFlowConfig, state: Layout, action: Layout) -> list[str]:
+        """The head takes at most 64 state and 32 action dimensions."""
+        return _width_problems(state.dim, action.dim)
+
     @property
     def action_horizon(self) -> int:
         """Steps per predicted chunk (16 by default)."""
@@ -85,10 +90,9 @@ class Gr00tFlowPolicy(PolicyBackend):
         Raises:
             ValueError: the state or action is wider than the head's 64 / 32 dimensions.
         """
-        if spec.state.dim > MAX_STATE_DIM:
-            raise ValueError(f"observation.state has {spec.state.dim} dimensions; the head takes at most {MAX_STATE_DIM}")
-        if spec.action.dim > MAX_ACTION_DIM:
-            raise ValueError(f"action has {spec.action.dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
+        problems = _width_problems(spec.state.dim, spec.action.dim)
+        if problems:
+            raise ValueError("; ".join(problems))
         self.spec = spec
         if self.model is None:
             self.model = self.build_model()
@@ -191,3 +195,13 @@ class Gr00tFlowPolicy(PolicyBackend):
         from trajbooster_gr00t.evaluation import evaluate
 
         return evaluate(self, Path(dataset_root), episodes)
+
+
+def _width_problems(state_dim: int, action_dim: int) -> list[str]:
+    """What does not fit the head's padded widths."""
+    out = []
+    if state_dim > MAX_STATE_DIM:
+        out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
+    if action_dim > MAX_ACTION_DIM:
+        out.append(f"action has {action_dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
+    return out
