@@ -137,23 +137,26 @@ def main() -> None:
     parser.add_argument("--full", action="store_true", help="20 random-command episodes of 20 s")
     parser.add_argument("--episodes", type=int, default=None)
     parser.add_argument("--seconds", type=float, default=None)
-    parser.add_argument("--height", type=float, default=0.72, help="pelvis height command while walking (m)")
+    parser.add_argument("--height", type=float, default=0.74,
+                        help="pelvis height command while walking (m); below the worker's min_walk_height that "
+                             "limit is lowered to it for this run")
     parser.add_argument("--warmup", type=float, default=2.0, help="seconds of each command before measuring")
     parser.add_argument("--skip-commands", action="store_true")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     episodes = args.episodes or (20 if args.full else 6)
     seconds = args.seconds or (20.0 if args.full else 10.0)
-    res: dict = {"height_m": args.height}
+    cfg = ModelBasedConfig(walking=True, min_walk_height=min(ModelBasedConfig().min_walk_height, args.height))
+    res: dict = {"height_m": args.height, "min_walk_height": cfg.min_walk_height}
     if not args.skip_commands:
-        res["commands"] = run_commands(args.height, args.warmup)
+        res["commands"] = run_commands(args.height, args.warmup, config=cfg)
         print(f"{'command (vx, vy, vyaw)':28s} {'achieved':28s} falls")
         for r in res["commands"]:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
-    res.update(run_random(episodes, seconds, args.height))
+    res.update(run_random(episodes, seconds, args.height, config=cfg))
     # the same episodes with gentler arms, to show where the falls come from
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3})):
-        r = run_random(episodes, seconds, args.height, **kw)
+        r = run_random(episodes, seconds, args.height, config=cfg, **kw)
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     for k, v in res.items():
         if k != "commands":

@@ -66,11 +66,11 @@ def test_walking_capabilities_and_limits():
     WorkerBase.check_capabilities(worker.command_limits, worker.capabilities)
     assert worker.command_limits.vx == (-0.3, 0.3) and worker.command_limits.vyaw == (-0.4, 0.4)
     with pytest.raises(CommandError, match=r"vy=0\.2 of env 0 is outside"):
-        worker.check_command(np.array([[0.0, 0.2, 0.0, 0.72]]))
+        worker.check_command(np.array([[0.0, 0.2, 0.0, 0.74]]))
     with pytest.raises(CommandError, match="min_walk_height"):
         worker.check_command(np.array([[0.1, 0.0, 0.0, 0.5]]))
     assert "walk" not in ModelBasedWorker().capabilities   # off by default
-    assert worker.command_limits.walk_height == 0.70 and ModelBasedWorker().command_limits.walk_height is None
+    assert worker.command_limits.walk_height == 0.74 and ModelBasedWorker().command_limits.walk_height is None
     with pytest.raises(ValueError, match="walk_height 0.8 is outside"):
         _ = ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8)).command_limits
 
@@ -83,7 +83,7 @@ def test_walks_forward_then_stands_still():
     fallen = False
     for k in range(int(7.0 / sim.dt)):
         t = k * sim.dt
-        cmd = np.array([[0.2 if 1.0 <= t < 4.0 else 0.0, 0.0, 0.0, 0.72]])
+        cmd = np.array([[0.2 if 1.0 <= t < 4.0 else 0.0, 0.0, 0.0, 0.74]])
         out = worker.act(obs, cmd, sim.dt)
         sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
         obs = sim.step()
@@ -94,7 +94,7 @@ def test_walks_forward_then_stands_still():
     assert 0.35 < obs.base_pos[0, 0] < 0.9              # ~0.2 m/s for 3 s, then stops
     assert not worker.loco.walking[0]
     assert np.allclose(obs.foot_pos[0], feet_then, atol=2e-3)   # standing still: the feet no longer move
-    assert abs(obs.base_pos[0, 2] - 0.72) < 0.01
+    assert abs(obs.base_pos[0, 2] - 0.74) < 0.01
     assert set(names.LEG_JOINTS) == set(worker.joint_names)
 
 
@@ -110,7 +110,7 @@ def test_squat_command_waits_until_the_last_step_has_ended():
     for k in range(int(6.0 / sim.dt)):
         t = k * sim.dt
         walk = 1.0 <= t < 2.5
-        cmd = np.array([[0.2 if walk else 0.0, 0.0, 0.0, 0.72 if t < 2.5 else 0.5]])
+        cmd = np.array([[0.2 if walk else 0.0, 0.0, 0.0, 0.74 if t < 2.5 else 0.5]])
         out = worker.act(obs, cmd, sim.dt)
         sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
         obs = sim.step()
@@ -118,7 +118,7 @@ def test_squat_command_waits_until_the_last_step_has_ended():
         np.testing.assert_array_equal(worker.stepping(1), worker.loco.walking)
         if t >= 2.5 and worker.stepping(1)[0]:
             stepped_after_cmd += 1
-            assert worker.h_ref[0] >= 0.72 - 1e-9          # no lowering while the feet still step
+            assert worker.h_ref[0] >= 0.74 - 1e-9          # no lowering while the feet still step
     assert not fallen
     assert stepped_after_cmd > 5                       # the gait did run on after the command went to zero
     assert not worker.stepping(1)[0]

@@ -44,7 +44,7 @@ class TrajectoryConfig(BaseModel):
     min_height: float = Field(0.34, description="lowest pelvis height of the augmentation")
     mobile_min_height: float | None = Field(
         0.70, description="lowest pelvis height of mobile paths (None: min_height); the model-based worker "
-                          "walks from 0.70 m up (a trained HOMIE worker from ~0.58 m): lower walking paths "
+                          "walks from 0.74 m up (a trained HOMIE worker from ~0.58 m): lower walking paths "
                           "cannot be tracked")
     stand_height: float = Field(0.76, description="standing pelvis height")
     stand_prob: float = Field(0.3, ge=0, le=1, description="probability that a height waypoint is standing")

@@ -30,11 +30,14 @@ class ModelBasedConfig(ComponentConfig):
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
             tracked, random commands every 2 s rarely topple it with the arms still or with random arm motion
-            over 30 % of the arm ranges (0 of 20 each; 3 and 5 of 120 over six command seeds), but random arm
-            motion across the full arm ranges while walking still makes it fall (the arms alone then need roll
-            moments beyond what one sole can carry), so it stays off by default.
-        min_walk_height: Lowest pelvis height command with a non-zero velocity (m): walking below it falls
-            (measured: vx 0.2 walks at h 0.72-0.76, falls at h <= 0.65).
+            over 30 % of the arm ranges (at h 0.74: 1 and 3 of 20; 11 of 140 over seven command seeds with the
+            arms at 30 %, 6 of 140 at a steady h 0.72), but random arm motion across the full arm ranges while
+            walking still makes it fall (the arms alone then need roll moments beyond what one sole can
+            carry), so it stays off by default.
+        min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
+            h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
+            (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
+            9-17 % at 0.76 (walking low, and changing height while walking, cost balance).
         max_vx: Largest |forward velocity| command when walking (m/s).
         max_vy: Largest |lateral velocity| command when walking (m/s).
         max_vyaw: Largest |yaw rate| command when walking (rad/s).
@@ -83,7 +86,7 @@ class ModelBasedConfig(ComponentConfig):
     ik_iterations_reset: int = Field(30, ge=1)
     feedforward: bool = True
     walking: bool = False
-    min_walk_height: float = Field(0.70, gt=0.2)
+    min_walk_height: float = Field(0.74, gt=0.2)
     max_vx: float = Field(0.3, ge=0.0)
     max_vy: float = Field(0.15, ge=0.0)
     max_vyaw: float = Field(0.4, ge=0.0)
