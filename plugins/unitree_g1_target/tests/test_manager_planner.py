@@ -53,9 +53,14 @@ def test_low_targets_squat_by_what_the_arms_cannot_cover(obs):
 
 
 def test_far_targets_walk_the_base_with_a_leash(obs):
+    """A task the wide leash would move the base for is followed on the tight one (``follow_band``)."""
     m, plan = _plan(obs, _ramp(np.array([1.0, 0.0, 0.0])), smooth_s=0.0)
     cfg = m.config
-    assert plan[-1, 0] == pytest.approx(HOME[0, 0] + 1.0 - cfg.comfort_x - cfg.reach_band)
+    assert plan[-1, 0] == pytest.approx(HOME[0, 0] + 1.0 - cfg.comfort_x - cfg.follow_band)
+    _, wide = _plan(obs, _ramp(np.array([1.0, 0.0, 0.0])), smooth_s=0.0, follow_band=None)
+    assert wide[-1, 0] == pytest.approx(HOME[0, 0] + 1.0 - cfg.comfort_x - cfg.reach_band)
+    _, short = _plan(obs, _ramp(np.array([0.35, 0.0, 0.0])), smooth_s=0.0, move_threshold=0.5)
+    assert short[-1, 0] == pytest.approx(HOME[0, 0] + 0.35 - cfg.comfort_x - cfg.reach_band)  # not "moving"
     assert np.abs(plan[:, 1]).max() < 1e-9
     cmd = m.act(np.array([150]), obs)
     assert cmd[0, 0] > 0.1 and abs(cmd[0, 1]) < 1e-6

@@ -63,6 +63,11 @@ def test_labels_on_the_stance_ignore_posture_and_small_drift():
     np.testing.assert_allclose(heuristic_labels([ref], k, squat, 50, lim, stance, 0.05)[0, :2], 0.0, atol=1e-12)
     far = ref.base[:1, :2] + [[-0.15, 0.0]]
     assert heuristic_labels([ref], k, squat, 50, lim, far, 0.05)[0, 0] == pytest.approx(0.10, abs=1e-9)
+    # heading noise of a standing robot is no turn label; a heading error beyond the dead zone is, less the zone
+    turned = lambda yaw: obs.__class__(**{**obs.__dict__, "base_quat": np.array([[np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]])})  # noqa: E731
+    assert heuristic_labels([ref], k, turned(0.06), 50, lim)[0, 2] == pytest.approx(-0.06, abs=1e-9)
+    assert heuristic_labels([ref], k, turned(0.06), 50, lim, yaw_deadband=0.1)[0, 2] == 0.0
+    assert heuristic_labels([ref], k, turned(0.3), 50, lim, yaw_deadband=0.1)[0, 2] == pytest.approx(-0.2, abs=1e-9)
 
 def test_ring_buffer_is_bounded_and_round_trips(tmp_path):
     b = RingBuffer(5, 2)

@@ -15,6 +15,10 @@ control grid so both wrists stay in a comfortable region in front of the pelvis:
   worker, leashes of 0.35 rad / 0.12 m turned and stepped the base for targets the waist and arms reach
   anyway (22 % falls, Ep 5.6 cm); 1.0 rad / 0.15 m stand still (0 falls, Ep 1.8 cm); the mobile set is
   unchanged within noise (45 % -> 39 % falls, Ep 11.1 -> 11.2 cm), and a standing worker is unaffected;
+* a task whose wide-leash plan moves the base more than ``move_threshold`` is a moving one: it is planned
+  again with the tight ``follow_band`` leash, since the base must walk anyway and a wide leash only makes it
+  trail the hands (mobile set, 4 x 64 references, walking worker: Ep 10.8 -> 5.2-5.7 cm, Er 8.9 -> 6.3-6.6
+  deg, falls 12 % -> 6-11 %; static tasks keep the wide leash and stand);
 * the leashed path is smoothed with a zero-phase Gaussian (``smooth_s``), which also starts motions before
   they are needed, since the planner knows the future;
 * a worker that walks only from some height up (``CommandLimits.walk_height``): wherever the planned base
@@ -70,6 +74,10 @@ class PlannerManagerConfig(ManagerConfigBase):
     kp_yaw: float = Field(1.0, ge=0, description="heading feedback gain (1/s)")
     pos_deadband: float = Field(0.05, ge=0, description="position error the feedback ignores (m)")
     yaw_deadband: float = Field(0.1, ge=0, description="heading error the feedback ignores (rad)")
+    follow_band: float | None = Field(0.0, ge=0, description="position leash of a task whose wide-leash plan "
+                                                          "moves the base (None: keep reach_band)")
+    move_threshold: float = Field(0.10, ge=0, description="base travel (m) of the wide-leash plan above which "
+                                                          "the task counts as moving")
 
 
 class PlannerManager(ManagerBase):
@@ -95,28 +103,10 @@ class PlannerManager(ManagerBase):
         c = self.config
         self.dt = ref.dt
         lo, hi = self.limits.height
-        stand = hi
-        pos = ref.pos
-        k_steps = pos.shape[0]
-        out = np.empty((k_steps, 4))
-        b = np.asarray(base_xy, float).copy()
-        yaw = yaw0
-        for k in range(k_steps):
-            side = pos[k, 0, :2] - pos[k, 1, :2]
-            if np.linalg.norm(side) > 1e-3:
-                yaw_des = np.arctan2(-side[0], side[1])
-                err = wrap_angle(yaw_des - yaw)
-                if c.yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
-                    yaw = yaw + err - np.sign(err) * c.yaw_band
-            fwd = np.array([np.cos(yaw), np.sin(yaw)])
-            spot = pos[k, :, :2].mean(0) - c.comfort_x * fwd
-            d = spot - b
-            dist = np.linalg.norm(d)
-            if dist > c.reach_band:
-                b = b + d * (1.0 - c.reach_band / dist)
-            z = pos[k, :, 2].min()
-            h = min(stand, z - c.comfort_dz + c.height_band)
-            out[k] = (b[0], b[1], yaw, np.clip(h, lo, hi))
+        out = self._leashed(ref, base_xy, yaw0, c.reach_band, c.yaw_band)
+        k_steps = out.shape[0]
+        if c.follow_band is not None and np.linalg.norm(out[:, :2] - out[0, :2], axis=1).max() > c.move_threshold:
+            out = self._leashed(ref, base_xy, yaw0, c.follow_band, c.yaw_band)
         if c.smooth_s > 0 and k_steps > 1:
             out[:, 2] = np.unwrap(out[:, 2])
             out = gaussian_filter1d(out, c.smooth_s / ref.dt, axis=0, mode="nearest")
@@ -133,6 +123,33 @@ class PlannerManager(ManagerBase):
                 if c.smooth_s > 0:
                     h = gaussian_filter1d(h, c.smooth_s / ref.dt, mode="nearest")
                 out[:, 3] = np.clip(np.where(moving, np.maximum(h, walk_h), h), lo, hi)
+        return out
+
+    def _leashed(self, ref: Reference, base_xy: np.ndarray, yaw0: float, reach_band: float,
+                 yaw_band: float) -> np.ndarray:
+        """The unsmoothed plan: heading and position follow the wrists on leashes of these lengths."""
+        c = self.config
+        lo, hi = self.limits.height
+        pos = ref.pos
+        out = np.empty((pos.shape[0], 4))
+        b = np.asarray(base_xy, float).copy()
+        yaw = yaw0
+        for k in range(pos.shape[0]):
+            side = pos[k, 0, :2] - pos[k, 1, :2]
+            if np.linalg.norm(side) > 1e-3:
+                yaw_des = np.arctan2(-side[0], side[1])
+                err = wrap_angle(yaw_des - yaw)
+                if yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
+                    yaw = yaw + err - np.sign(err) * yaw_band
+            fwd = np.array([np.cos(yaw), np.sin(yaw)])
+            spot = pos[k, :, :2].mean(0) - c.comfort_x * fwd
+            d = spot - b
+            dist = np.linalg.norm(d)
+            if dist > reach_band:
+                b = b + d * (1.0 - reach_band / dist)
+            z = pos[k, :, 2].min()
+            h = min(hi, z - c.comfort_dz + c.height_band)
+            out[k] = (b[0], b[1], yaw, np.clip(h, lo, hi))
         return out
 
     def _act(self, step: np.ndarray, obs: Observation) -> np.ndarray:

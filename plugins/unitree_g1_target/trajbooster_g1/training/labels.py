@@ -8,7 +8,10 @@
   the feet midpoint (shifted by its offset from the path start at reset) with a dead zone, as the planner
   uses, because the pelvis also moves with posture over planted feet and a walking worker would step to undo
   its own squat;
-* ``vyaw*``: the heading error to the path heading ``horizon`` ahead, divided by ``horizon``.
+* ``vyaw*``: the path's heading change over ``horizon`` plus the heading error now beyond ``yaw_deadband``,
+  divided by ``horizon``. Without the dead zone the heading noise of a robot standing on a static path
+  (waist and arm reactions) became turn labels, and a manager trained with the walking worker turned and
+  stepped through static tasks.
 
 Labels are clipped to the paper's ranges (vx [-0.8, 1.2], vy [-0.5, 0.5], vyaw [-1, 1]) and then to the
 worker's command limits, so a worker that cannot walk gets zero velocity labels.
@@ -30,13 +33,14 @@ LABEL_HIGH = np.array([1.2, 0.5, 1.0, 10.0])
 
 
 def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
-                     limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0
-                     ) -> np.ndarray:
+                     limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0,
+                     yaw_deadband: float = 0.0) -> np.ndarray:
     """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
 
     Args:
         base_xy: ``(N, 2)`` measured base positions (world, m); None: the pelvis.
         deadband: Drift (path now minus measured base, m) left uncorrected.
+        yaw_deadband: Heading error (path now minus measured, rad) left uncorrected.
 
     Raises:
         ValueError: a reference has no base path.
@@ -53,5 +57,6 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
         ka = min(k + horizon_steps, r.num_steps - 1)
         drift = dead_zone(r.base[k, :2] - base_xy[i], deadband)
         d = to_heading_frame(r.base[ka, :2] - r.base[k, :2] + drift, yaw[i]) / horizon
-        out[i] = (d[0], d[1], wrap_angle(r.base[ka, 2] - yaw[i]) / horizon, r.base[k, 3])
+        turn = r.base[ka, 2] - r.base[k, 2] + dead_zone(wrap_angle(r.base[k, 2] - yaw[i]), yaw_deadband)
+        out[i] = (d[0], d[1], turn / horizon, r.base[k, 3])
     return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))

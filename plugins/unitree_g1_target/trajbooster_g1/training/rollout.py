@@ -46,7 +46,8 @@ def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryC
 
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,
-            policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05) -> Rollout:
+            policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05,
+            label_yaw_deadband: float = 0.1) -> Rollout:
     """Run ``steps`` manager steps (None: until every reference ends) from freshly reset environments.
 
     Args:
@@ -60,6 +61,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         label_horizon_s: Horizon of the velocity labels (s).
         label_deadband: Base drift the velocity labels leave uncorrected (m); the measured base of the labels
             is the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
+        label_yaw_deadband: Heading error the yaw labels leave uncorrected (rad).
     """
     n = env.num_envs
     if obs is None:
@@ -79,7 +81,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         alive = ~env.done
         if record:
             x = manager.features(env.k, obs)
-            y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset, label_deadband)
+            y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset, label_deadband,
+                                 label_yaw_deadband)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))
             manager.push_history(cmd)
             xs.append(x[alive])

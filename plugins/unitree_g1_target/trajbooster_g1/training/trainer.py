@@ -66,6 +66,7 @@ class TrainConfig(BaseModel):
     lr: float = Field(1e-3, gt=0)
     label_horizon_s: float = Field(1.0, gt=0)
     label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected (m)")
+    label_yaw_deadband: float = Field(0.1, ge=0, description="heading error the yaw labels leave uncorrected (rad)")
     mobile_fraction: float | None = Field(None, ge=0, le=1,
                                           description="share of mobile references; None: 0.5 if the worker walks")
     seed: int = 0
@@ -113,7 +114,7 @@ class ManagerTrainer:
         obs = self.env.reset(list(range(n)), seeds)
         refs = make_references(self.env, obs, seed, cfgs, self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
-                    label_deadband=c.label_deadband)
+                    label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband)
         self.env_steps += r.env_steps
         return r
 
