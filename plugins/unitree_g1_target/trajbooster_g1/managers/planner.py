@@ -26,8 +26,11 @@ control grid so both wrists stay in a comfortable region in front of the pelvis:
   and while the plan squats below it and stands still the position feedback waits, so the command never
   chatters between squatting and walking.
 
-Commands: ``v = R(yaw)^T db/dt (k + lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the heading
-frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. The measured base position of the feedback is the
+Commands: ``v = R(yaw)^T db/dt (k + velocity_lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the
+heading frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. Velocities look further ahead than the
+height (0.7 s against 0.3 s) because the walking worker answers a command after up to one step; on the
+mobile set that and ``kp_pos`` 2 (was 1) took Ep 5.4 -> 4.6 cm and falls 9 -> 5 % (64 references), while
+the height keeps its lookahead (0.7 s there cost the static set 1.9 -> 3.1 cm). The measured base position of the feedback is the
 midpoint of the feet (plus its offset from the plan's start), not the pelvis: walking moves the feet, while
 the pelvis also moves with posture (a squat or a lean shifts it ~10 cm over planted feet), and pelvis feedback
 made a standing robot step to undo its own posture. Errors inside ``pos_deadband`` / ``yaw_deadband`` get no
@@ -69,8 +72,10 @@ class PlannerManagerConfig(ManagerConfigBase):
     reach_band: float = Field(0.15, ge=0, description="horizontal leash of the pelvis to its comfortable spot")
     yaw_band: float = Field(1.0, ge=0, description="heading leash (the waist yaw and the arms cover the rest)")
     smooth_s: float = Field(0.4, ge=0, description="Gaussian smoothing sigma of the plan")
-    lookahead_s: float = Field(0.3, ge=0, description="how far ahead velocity and height commands look")
-    kp_pos: float = Field(1.0, ge=0, description="position feedback gain (1/s)")
+    lookahead_s: float = Field(0.3, ge=0, description="how far ahead height commands look")
+    velocity_lookahead_s: float = Field(0.7, ge=0, description="how far ahead velocity commands look (a walking "
+                                                               "worker answers a command after up to a step)")
+    kp_pos: float = Field(2.0, ge=0, description="position feedback gain (1/s)")
     kp_yaw: float = Field(1.0, ge=0, description="heading feedback gain (1/s)")
     pos_deadband: float = Field(0.05, ge=0, description="position error the feedback ignores (m)")
     yaw_deadband: float = Field(0.1, ge=0, description="heading error the feedback ignores (rad)")
@@ -115,7 +120,7 @@ class PlannerManager(ManagerBase):
         if walk_h is not None and k_steps > 1:
             speed = np.abs(np.gradient(out[:, :3], ref.dt, axis=0)).max(axis=1)
             moving = speed > _MOVING
-            reach = int(round((c.lookahead_s + 2 * c.smooth_s) / ref.dt))
+            reach = int(round((max(c.lookahead_s, c.velocity_lookahead_s) + 2 * c.smooth_s) / ref.dt))
             if moving.any() and reach > 0:
                 moving = np.convolve(moving, np.ones(2 * reach + 1), mode="same") > 0
             if moving.any():
@@ -159,11 +164,13 @@ class PlannerManager(ManagerBase):
         yaw_m = heading(obs.base_quat)
         base_m = stance_xy(obs) + self.offsets
         la = int(round(c.lookahead_s / self.dt))
+        lv = int(round(c.velocity_lookahead_s / self.dt))
         for i in range(n):
             p = self.plans[i]
             k = min(int(step[i]), p.shape[0] - 1)
             ka = min(k + la, p.shape[0] - 1)
-            k0, k1 = max(ka - 1, 0), min(ka + 1, p.shape[0] - 1)
+            kv = min(k + lv, p.shape[0] - 1)
+            k0, k1 = max(kv - 1, 0), min(kv + 1, p.shape[0] - 1)
             vel = (p[k1] - p[k0]) / (max(k1 - k0, 1) * self.dt)
             err_xy = dead_zone(p[k, :2] - base_m[i], c.pos_deadband)
             v = to_heading_frame(vel[:2] + c.kp_pos * err_xy, yaw_m[i])
