@@ -8,7 +8,9 @@ worker. Ep = mean over both hands of ``|p - p*|`` (cm), Er = mean over both hand
 falls (the fall rate is reported beside). Mobile references need a worker that walks; with a worker
 without the ``walk`` capability the mobile columns are reported as null. ``--walking`` trains with and
 evaluates the mobile set on the model-based worker's walking mode (``walking=True``; training then mixes
-static and mobile references half and half); the static set is always tracked by the standing worker.
+static and mobile references half and half); the static columns are always tracked by the standing worker,
+and ``--walking`` adds ``static_walking_ep_cm`` / ``_er_deg`` / ``_fall_rate``: the static set on the walking
+worker.
 Mobile references keep the pelvis at >= 0.70 m (``TrajectoryConfig.mobile_min_height``: the worker does not
 walk crouched).
 
@@ -145,6 +147,9 @@ def main() -> None:
         static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
         mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker)
                   if walks else None)
+        # the static set once more on the walking worker: does a worker that can step cost static tasks?
+        static_w = (evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, mobile_worker)
+                    if args.walking and walks else None)
         long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration)
                 if args.long_duration > 0 else None)
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
@@ -155,6 +160,7 @@ def main() -> None:
                          "mobile_ep_cm": mobile["ep_cm"] if mobile else None,
                          "mobile_er_deg": mobile["er_deg"] if mobile else None,
                          "mobile_fall_rate": mobile["fall_rate"] if mobile else None,
+                         **({f"static_walking_{k}": v for k, v in static_w.items()} if static_w else {}),
                          "seconds": round(time.perf_counter() - t0, 1), **info}
     if args.merge and args.out.exists():  # keep other methods' results from an earlier run with the same budget
         old = json.loads(args.out.read_text())
