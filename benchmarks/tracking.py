@@ -14,6 +14,9 @@ worker.
 Mobile references keep the pelvis at >= 0.70 m (``TrajectoryConfig.mobile_min_height``: the worker does not
 walk crouched).
 
+``online_dagger_m10_planner`` (not in the paper) is M = 10 trained on the offline planner's commands
+instead of the heuristic labels (``TrainConfig.expert``).
+
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
     python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
@@ -54,12 +57,15 @@ PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (c
     "online_dagger_m1": (3.358, 7.165, 2.025, 5.327),
     "online_dagger_m10": (2.851, 6.231, 1.893, 5.331),
     "planner": (None, None, None, None),
+    "online_dagger_m10_planner": (None, None, None, None),
 }
 VARIANTS = {
     "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
     "online_dagger_m1": {"variant": "online_dagger", "aggregate_every": 1},
     "standard_dagger": {"variant": "standard_dagger"},
     "online_learning": {"variant": "online_learning"},
+    # not in the paper: M = 10 with the offline planner's commands as labels instead of the heuristic ones
+    "online_dagger_m10_planner": {"variant": "online_dagger", "aggregate_every": 10, "expert": "planner"},
 }
 ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
 MOBILE_SPEED = (0.25, 0.1, 0.3)
@@ -175,7 +181,8 @@ def main() -> None:
     fmt = lambda v: "   n/a" if v is None else f"{v:6.2f}"  # noqa: E731
     print(f"{'method':20s} | {'mobile Ep':>9s} {'Er':>6s} | {'static Ep':>9s} {'Er':>6s} | {'paper static Ep':>15s} "
           f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | fall | long Ep   Er")
-    for name in ("ppo", "standard_dagger", "online_learning", "online_dagger_m1", "online_dagger_m10", "planner"):
+    for name in ("ppo", "standard_dagger", "online_learning", "online_dagger_m1", "online_dagger_m10",
+                 "online_dagger_m10_planner", "planner"):
         if name not in results:
             continue
         r, p = results[name], PAPER[name]

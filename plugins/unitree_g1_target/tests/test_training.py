@@ -94,6 +94,30 @@ def test_variants_aggregate_as_specified(tmp_path, variant, m):
         assert (tmp_path / f).is_file(), f
 
 
+def test_planner_expert_labels_are_the_planners_commands(tmp_path):
+    """With ``expert: planner`` the labels are what the planner would command in the visited states."""
+    from trajbooster_g1.managers.planner import PlannerManager
+
+    tr = ManagerTrainer(_cfg(expert="planner", iterations=1), tmp_path)
+    sent = []
+    act = PlannerManager.act
+
+    def recording(self, step, obs):
+        out = act(self, step, obs)
+        sent.append(out.copy())
+        return out
+
+    PlannerManager.act = recording
+    try:
+        r = tr.rollout("probe", "learner")
+    finally:
+        PlannerManager.act = act
+    assert sent and len(r.y) == sum(len(c) for c in sent)
+    np.testing.assert_array_equal(r.y, np.concatenate(sent).astype(np.float32))
+    tr.run()
+    assert (tmp_path / "manager.safetensors").is_file()
+
+
 def test_resume_reproduces_an_uninterrupted_run(tmp_path):
     full = ManagerTrainer(_cfg(iterations=3, aggregate_every=2), tmp_path / "a")
     full.run()

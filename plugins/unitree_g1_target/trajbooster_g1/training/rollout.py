@@ -47,7 +47,7 @@ def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryC
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,
             policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05,
-            label_yaw_deadband: float = 0.1) -> Rollout:
+            label_yaw_deadband: float = 0.1, expert=None) -> Rollout:
     """Run ``steps`` manager steps (None: until every reference ends) from freshly reset environments.
 
     Args:
@@ -62,6 +62,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         label_deadband: Base drift the velocity labels leave uncorrected (m); the measured base of the labels
             is the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
         label_yaw_deadband: Heading error the yaw labels leave uncorrected (rad).
+        expert: A manager whose commands are the labels (reset here with the same references), instead of
+            the heuristic labels; None: heuristic labels.
     """
     n = env.num_envs
     if obs is None:
@@ -69,6 +71,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     env.begin(list(range(n)), refs)
     limits = env.worker.command_limits
     manager.reset(n, list(range(n)), refs, obs, limits)
+    if expert is not None and policy in ("expert", "learner"):
+        expert.reset(n, list(range(n)), refs, obs, limits)
     dec = manager.decimation(env.dt)
     horizon = int(round(label_horizon_s / env.dt))
     record = policy in ("expert", "learner")
@@ -81,8 +85,11 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         alive = ~env.done
         if record:
             x = manager.features(env.k, obs)
-            y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset, label_deadband,
-                                 label_yaw_deadband)
+            if expert is None:
+                y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset,
+                                     label_deadband, label_yaw_deadband)
+            else:
+                y = expert.act(env.k, obs)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))
             manager.push_history(cmd)
             xs.append(x[alive])

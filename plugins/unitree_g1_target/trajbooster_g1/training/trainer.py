@@ -34,6 +34,7 @@ from trajbooster.core import progress
 from trajbooster.core.config import component
 from trajbooster.core.seeding import derive_seed
 from trajbooster_g1.managers.learned import ACTION_CENTER, ACTION_SCALE, LearnedManager, LearnedManagerConfig
+from trajbooster_g1.managers.planner import PlannerManager, PlannerManagerConfig
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.sim import SimConfig
@@ -67,6 +68,9 @@ class TrainConfig(BaseModel):
     label_horizon_s: float = Field(1.0, gt=0)
     label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected (m)")
     label_yaw_deadband: float = Field(0.1, ge=0, description="heading error the yaw labels leave uncorrected (rad)")
+    expert: Literal["heuristic", "planner"] = Field(
+        "heuristic", description="labels: the paper's heuristic labels from the augmentation's base path, or "
+                                 "the commands of the offline planner manager on the same references")
     mobile_fraction: float | None = Field(None, ge=0, le=1,
                                           description="share of mobile references; None: 0.5 if the worker walks")
     seed: int = 0
@@ -98,6 +102,7 @@ class ManagerTrainer:
         self.env_steps = 0
         ds = config.trajectories.seed_dataset
         self.motions = load_arm_motions(ds) if ds is not None else None
+        self.expert = PlannerManager(PlannerManagerConfig()) if config.expert == "planner" else None
         walks = "walk" in self.env.worker.capabilities
         self.mobile_fraction = config.mobile_fraction if config.mobile_fraction is not None else (0.5 if walks else 0.0)
 
@@ -114,7 +119,7 @@ class ManagerTrainer:
         obs = self.env.reset(list(range(n)), seeds)
         refs = make_references(self.env, obs, seed, cfgs, self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
-                    label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband)
+                    label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband, expert=self.expert)
         self.env_steps += r.env_steps
         return r
 
