@@ -94,7 +94,7 @@ def test_variants_aggregate_as_specified(tmp_path, variant, m):
         assert (tmp_path / f).is_file(), f
 
 
-def test_planner_expert_labels_are_the_planners_commands(tmp_path):
+def test_planner_expert_labels_are_the_planners_commands(tmp_path, monkeypatch):
     """With ``expert: planner`` the labels are what the planner would command in the visited states."""
     from trajbooster_g1.managers.planner import PlannerManager
 
@@ -107,11 +107,9 @@ def test_planner_expert_labels_are_the_planners_commands(tmp_path):
         sent.append(out.copy())
         return out
 
-    PlannerManager.act = recording
-    try:
+    with monkeypatch.context() as m:
+        m.setattr(PlannerManager, "act", recording)
         r = tr.rollout("probe", "learner")
-    finally:
-        PlannerManager.act = act
     assert sent and len(r.y) == sum(len(c) for c in sent)
     np.testing.assert_array_equal(r.y, np.concatenate(sent).astype(np.float32))
     tr.run()

@@ -30,8 +30,8 @@ Commands: ``v = R(yaw)^T db/dt (k + velocity_lookahead) + kp_pos R(yaw)^T (b(k) 
 heading frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. Velocities look further ahead than the
 height (0.7 s against 0.3 s) because the walking worker answers a command after up to one step; on the
 mobile set that and ``kp_pos`` 2 (was 1) took Ep 5.4 -> 4.6 cm and falls 9 -> 5 % (64 references), while
-the height keeps its lookahead (0.7 s there cost the static set 1.9 -> 3.1 cm). The measured base position of the feedback is the
-midpoint of the feet (plus its offset from the plan's start), not the pelvis: walking moves the feet, while
+the height keeps its lookahead (0.7 s there cost the static set 1.9 -> 3.1 cm). The measured base position
+of the feedback is the midpoint of the feet (plus its offset from the plan's start), not the pelvis: walking moves the feet, while
 the pelvis also moves with posture (a squat or a lean shifts it ~10 cm over planted feet), and pelvis feedback
 made a standing robot step to undo its own posture. Errors inside ``pos_deadband`` / ``yaw_deadband`` get no
 feedback (a soft dead zone), so a static task with a walking worker stands instead of stepping to correct
@@ -108,10 +108,10 @@ class PlannerManager(ManagerBase):
         c = self.config
         self.dt = ref.dt
         lo, hi = self.limits.height
-        out = self._leashed(ref, base_xy, yaw0, c.reach_band, c.yaw_band)
+        out = self._leashed(ref, base_xy, yaw0, c.reach_band)
         k_steps = out.shape[0]
         if c.follow_band is not None and np.linalg.norm(out[:, :2] - out[0, :2], axis=1).max() > c.move_threshold:
-            out = self._leashed(ref, base_xy, yaw0, c.follow_band, c.yaw_band)
+            out = self._leashed(ref, base_xy, yaw0, c.follow_band)
         if c.smooth_s > 0 and k_steps > 1:
             out[:, 2] = np.unwrap(out[:, 2])
             out = gaussian_filter1d(out, c.smooth_s / ref.dt, axis=0, mode="nearest")
@@ -130,9 +130,9 @@ class PlannerManager(ManagerBase):
                 out[:, 3] = np.clip(np.where(moving, np.maximum(h, walk_h), h), lo, hi)
         return out
 
-    def _leashed(self, ref: Reference, base_xy: np.ndarray, yaw0: float, reach_band: float,
-                 yaw_band: float) -> np.ndarray:
-        """The unsmoothed plan: heading and position follow the wrists on leashes of these lengths."""
+    def _leashed(self, ref: Reference, base_xy: np.ndarray, yaw0: float, reach_band: float) -> np.ndarray:
+        """The unsmoothed plan: heading and position follow the wrists on the ``yaw_band`` / ``reach_band``
+        leashes."""
         c = self.config
         lo, hi = self.limits.height
         pos = ref.pos
@@ -144,8 +144,8 @@ class PlannerManager(ManagerBase):
             if np.linalg.norm(side) > 1e-3:
                 yaw_des = np.arctan2(-side[0], side[1])
                 err = wrap_angle(yaw_des - yaw)
-                if yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
-                    yaw = yaw + err - np.sign(err) * yaw_band
+                if c.yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
+                    yaw = yaw + err - np.sign(err) * c.yaw_band
             fwd = np.array([np.cos(yaw), np.sin(yaw)])
             spot = pos[k, :, :2].mean(0) - c.comfort_x * fwd
             d = spot - b

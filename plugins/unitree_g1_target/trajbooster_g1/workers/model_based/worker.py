@@ -72,6 +72,7 @@ class ModelBasedWorker(WorkerBase):
                                       swing_height=c.swing_height, max_adjust=c.max_adjust,
                                       swing_margin=c.swing_margin, min_width=c.min_width)
         self._num_envs = 0
+        self.loco: Locomotion | None = None
         self._obs_cols: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     @property
@@ -97,7 +98,7 @@ class ModelBasedWorker(WorkerBase):
 
     def stepping(self, num_envs: int) -> np.ndarray:
         """Environments whose gait is active (walking, or finishing its last steps)."""
-        if getattr(self, "loco", None) is None or self._num_envs != num_envs:
+        if self.loco is None or self._num_envs != num_envs:
             return np.zeros(num_envs, bool)
         return self.loco.walking.copy()
 
