@@ -94,6 +94,19 @@ def test_variants_aggregate_as_specified(tmp_path, variant, m):
         assert (tmp_path / f).is_file(), f
 
 
+def test_mobile_references_must_stay_inside_the_workers_velocity_limits(tmp_path):
+    from trajbooster_g1.training.trainer import check_mobile_speeds
+
+    walk = CommandLimits(vx=(-0.3, 0.3), vy=(-0.15, 0.15), vyaw=(-0.4, 0.4), height=(0.3, 0.76))
+    check_mobile_speeds(TrajectoryConfig(), walk)             # the default speeds fit the walking worker
+    with pytest.raises(ValueError, match=r"max_speed: \|vy\| 0.25 .* limit 0.15"):
+        check_mobile_speeds(TrajectoryConfig(max_speed=(0.25, 0.25, 0.3)), walk)
+    # a worker that cannot walk gets no mobile references at all
+    with pytest.raises(ValueError, match=r"\|vx\| 0.25 .* limit 0.0"):
+        ManagerTrainer(_cfg(mobile_fraction=1.0), tmp_path)
+    ManagerTrainer(_cfg(mobile_fraction=0.0), tmp_path)
+
+
 def test_planner_expert_labels_are_the_planners_commands(tmp_path, monkeypatch):
     """With ``expert: planner`` the labels are what the planner would command in the visited states."""
     from trajbooster_g1.managers.planner import PlannerManager

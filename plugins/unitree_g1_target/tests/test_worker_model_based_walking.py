@@ -98,6 +98,32 @@ def test_walks_forward_then_stands_still():
     assert set(names.LEG_JOINTS) == set(worker.joint_names)
 
 
+def test_restart_mid_step_stands_again():
+    """Resetting an environment while it walks (a batch of retargeting episodes ending) starts it standing:
+    both feet loaded, no CoM velocity reference (before, every episode after a walking one fell at ~1 s)."""
+    sim = VecSim(2)
+    obs = sim.reset(seeds=[0, 1])
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(2, obs=obs)
+
+    def run(seconds, vx):
+        nonlocal obs
+        fell = np.zeros(2, bool)
+        for _ in range(int(seconds / sim.dt)):
+            out = worker.act(obs, np.array([[vx, 0.0, 0.0, 0.74]] * 2), sim.dt)
+            sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+            obs = sim.step()
+            fell |= sim.fallen(obs)[0]
+        return fell
+
+    assert not run(2.3, 0.2).any()
+    assert worker.loco.walking.all() and (worker.support.min(axis=1) < 1e-3).any()   # some foot is in the air
+    obs = sim.reset(seeds=[2, 3])
+    worker.reset(2, obs=obs)
+    np.testing.assert_array_equal(worker.support, 0.5)
+    assert not run(2.5, 0.0).any()
+
+
 def test_squat_command_waits_until_the_last_step_has_ended():
     """A zero-velocity squat command arriving mid-walk: the feet finish their steps at the walking height
     (squatting on one foot fell in 5 of 32 static retargeting episodes), then the pelvis goes down."""

@@ -88,7 +88,7 @@ class PPOTrainer(ManagerTrainer):
         seed = derive_seed(c.seed, f"iter/{it}")
         seeds = [derive_seed(seed, "env", i) for i in range(n)]
         obs = env.reset(list(range(n)), seeds)
-        refs = make_references(env, obs, seed, [c.trajectories] * n, self.robot, self.motions)
+        refs = make_references(env, obs, seed, self.reference_configs(seed), self.robot, self.motions)
         env.begin(list(range(n)), refs)
         m.reset(n, list(range(n)), refs, obs, env.worker.command_limits)
         dec = m.decimation(env.dt)

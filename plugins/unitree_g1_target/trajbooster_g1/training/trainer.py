@@ -105,6 +105,14 @@ class ManagerTrainer:
         self.expert = PlannerManager(PlannerManagerConfig()) if config.expert == "planner" else None
         walks = "walk" in self.env.worker.capabilities
         self.mobile_fraction = config.mobile_fraction if config.mobile_fraction is not None else (0.5 if walks else 0.0)
+        if self.mobile_fraction > 0:
+            check_mobile_speeds(config.trajectories, self.env.worker.command_limits)
+
+    def reference_configs(self, seed: int) -> list[TrajectoryConfig]:
+        """One reference config per environment: mobile with probability ``mobile_fraction`` (seeded)."""
+        n = self.env.num_envs
+        mobile = np.random.default_rng(derive_seed(seed, "mobile")).uniform(size=n) < self.mobile_fraction
+        return [self.config.trajectories.model_copy(update={"mobile": bool(m)}) for m in mobile]
 
     # data -----------------------------------------------------------------------------------------
     def rollout(self, tag: str, policy: str) -> Rollout:
@@ -113,11 +121,8 @@ class ManagerTrainer:
         seed = derive_seed(c.seed, tag)
         n = self.env.num_envs
         seeds = [derive_seed(seed, "env", i) for i in range(n)]
-        rng = np.random.default_rng(derive_seed(seed, "mobile"))
-        mobile = rng.uniform(size=n) < self.mobile_fraction
-        cfgs = [c.trajectories.model_copy(update={"mobile": bool(m)}) for m in mobile]
         obs = self.env.reset(list(range(n)), seeds)
-        refs = make_references(self.env, obs, seed, cfgs, self.robot, self.motions)
+        refs = make_references(self.env, obs, seed, self.reference_configs(seed), self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
                     label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband, expert=self.expert)
         self.env_steps += r.env_steps
@@ -254,6 +259,25 @@ class ManagerTrainer:
     def name(self) -> str:
         """Variant name used in logs and plots."""
         return self.config.variant
+
+
+def check_mobile_speeds(cfg: TrajectoryConfig, limits) -> None:
+    """Refuse mobile training references whose base moves faster than the worker can walk.
+
+    A base path beyond the worker's velocity limits cannot be followed: the robot falls behind, the episode
+    ends (wrist too far) or falls, and the labels then describe states no manager can recover from (measured
+    with the walking ``model_based`` worker and the former default speeds 0.5 / 0.25 / 0.5: 44 % of the
+    expert's own training rollouts fell and every learner rollout after the second iteration).
+
+    Raises:
+        ValueError: naming the speed component and both values.
+    """
+    for name, speed, (lo, hi) in zip(("vx", "vy", "vyaw"), cfg.max_speed, (limits.vx, limits.vy, limits.vyaw),
+                                     strict=True):
+        limit = min(abs(lo), abs(hi))
+        if speed > limit + 1e-9:
+            raise ValueError(f"trajectories.max_speed: |{name}| {speed} of the mobile references exceeds the worker's "
+                             f"limit {limit}; lower it or give the worker higher limits")
 
 
 def plot_curves(runs: dict[str, list[dict[str, float]]], path: Path) -> None:

@@ -50,7 +50,9 @@ class TrajectoryConfig(BaseModel):
     stand_prob: float = Field(0.3, ge=0, le=1, description="probability that a height waypoint is standing")
     hand_z: tuple[float, float] = Field((0.15, 1.25), description="wrist heights are clipped to this range")
     mobile: bool = Field(False, description="also walk and turn the base")
-    max_speed: tuple[float, float, float] = Field((0.5, 0.25, 0.5), description="|vx|, |vy|, |vyaw| of mobile paths")
+    max_speed: tuple[float, float, float] = Field(
+        (0.25, 0.1, 0.3), description="largest |vx|, |vy|, |vyaw| of mobile paths (inside the walking model_based "
+                                      "worker's 0.3 / 0.15 / 0.4, so the base path can be followed)")
     seed_dataset: Path | None = Field(None, description="G1 LeRobot dataset whose arm motions seed the references; "
                                                         "None: generated arm motions")
 

@@ -133,6 +133,9 @@ class ModelBasedWorker(WorkerBase):
             self.floor[i] = self.stance_pos[i, 0, 2]
             self._since_reset[i] = 0.0
             self.walk_cmd[i] = 0.0
+            # a restart mid-step must not keep the gait's foot loads (one foot carrying all: it fell at ~1 s)
+            self.support[i] = 0.5
+            self.com_vel_ref[i] = 0.0
             if self.config.walking:
                 feet = np.column_stack([pos[:, :2], [yaw_of(r) for r in self.stance_rot[i]]])
                 self.loco.reset_env(i, feet, self.com_ref[i])
