@@ -15,7 +15,8 @@ Mobile references keep the pelvis at >= 0.70 m (``TrajectoryConfig.mobile_min_he
 walk crouched).
 
 ``online_dagger_m10_planner`` (not in the paper) is M = 10 trained on the offline planner's commands
-instead of the heuristic labels (``TrainConfig.expert``).
+instead of the heuristic labels (``TrainConfig.expert``); ``online_dagger_m10_gate`` is M = 10 with a walk /
+stand output (``LearnedManagerConfig.walk_gate``).
 
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
@@ -58,6 +59,7 @@ PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (c
     "online_dagger_m10": (2.851, 6.231, 1.893, 5.331),
     "planner": (None, None, None, None),
     "online_dagger_m10_planner": (None, None, None, None),
+    "online_dagger_m10_gate": (None, None, None, None),
 }
 VARIANTS = {
     "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
@@ -66,6 +68,9 @@ VARIANTS = {
     "online_learning": {"variant": "online_learning"},
     # not in the paper: M = 10 with the offline planner's commands as labels instead of the heuristic ones
     "online_dagger_m10_planner": {"variant": "online_dagger", "aggregate_every": 10, "expert": "planner"},
+    # not in the paper: M = 10 whose MLP also decides walk / stand (LearnedManagerConfig.walk_gate)
+    "online_dagger_m10_gate": {"variant": "online_dagger", "aggregate_every": 10,
+                               "manager": {"type": "learned", "init": "random", "walk_gate": True}},
 }
 ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
 MOBILE_SPEED = (0.25, 0.1, 0.3)
@@ -145,7 +150,7 @@ def main() -> None:
             curves[name] = trainer.rows
             info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
                     "rollout_steps": args.rollout_steps, "train_final_ep_cm": trainer.rows[-1]["ep_cm"]}
-            mcfg = {"type": "learned", "checkpoint": str(weights)}
+            mcfg = {"type": "learned", "checkpoint": str(weights), "walk_gate": tcfg.manager.walk_gate}
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())
         else:

@@ -57,3 +57,36 @@ def test_checkpoint_roundtrip_and_mismatch(tmp_path):
         LearnedManager(LearnedManagerConfig(checkpoint=path, hidden=(64,)))
     with pytest.raises(FileNotFoundError):
         LearnedManager(LearnedManagerConfig(checkpoint=tmp_path / "none.safetensors"))
+
+
+def test_walk_gate_zeroes_velocities_where_its_logit_says_stand(tmp_path):
+    import torch
+
+    m = LearnedManager(LearnedManagerConfig(init="random", walk_gate=True, hidden=(8,)))
+    with torch.no_grad():
+        last = m.net.net[-1]
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([0.1, 0.2, 0.3, 0.0, 0.0]))
+        last.weight[4, 0] = 1.0          # gate logit = first hidden unit: its sign decides walk / stand
+    x = np.random.default_rng(1).normal(size=(64, m.in_dim))
+    with torch.no_grad():
+        walks = m.net(torch.from_numpy(x))[:, 4].numpy() >= 0
+    assert 0 < walks.sum() < len(x)
+    cmd = m.predict(x)
+    np.testing.assert_allclose(cmd[walks, :3], [[0.3, 0.1, 0.3]] * int(walks.sum()))
+    assert np.all(cmd[~walks, :3] == 0.0)
+    np.testing.assert_allclose(cmd[:, 3], 0.55)                 # the height is not gated
+    # the gate is part of the architecture a checkpoint carries; older files (no key) have none
+    path = tmp_path / "g.safetensors"
+    m.save(path)
+    with pytest.raises(ValueError, match="walk_gate"):
+        LearnedManager(LearnedManagerConfig(checkpoint=path, hidden=(8,)))
+    np.testing.assert_allclose(LearnedManager(LearnedManagerConfig(checkpoint=path, hidden=(8,), walk_gate=True)
+                                              ).predict(x), cmd, atol=1e-6)
+    plain = LearnedManager(LearnedManagerConfig(init="random", hidden=(8,)))
+    meta = {k: v for k, v in plain.metadata().items() if k != "walk_gate"}
+    from safetensors.torch import save_file
+
+    save_file({k: v.float().contiguous() for k, v in plain.net.state_dict().items()}, str(tmp_path / "old.safetensors"),
+              metadata=meta)
+    LearnedManager(LearnedManagerConfig(checkpoint=tmp_path / "old.safetensors", hidden=(8,)))

@@ -107,6 +107,27 @@ def test_mobile_references_must_stay_inside_the_workers_velocity_limits(tmp_path
     ManagerTrainer(_cfg(mobile_fraction=0.0), tmp_path)
 
 
+def test_walk_gate_is_trained_on_whether_the_label_walks(tmp_path):
+    tr = ManagerTrainer(_cfg(manager={"type": "learned", "init": "random", "hidden": [16], "walk_gate": True}),
+                        tmp_path)
+    x = np.random.default_rng(0).normal(size=(6, tr.manager.in_dim)).astype(np.float32)
+    y = np.tile([0.0, 0.0, 0.0, 0.6], (6, 1)).astype(np.float32)
+    y[:3, 0] = 0.2                                        # three walking labels, three standing ones
+    plain = TrainConfig(**{**TINY, "gate_weight": 0.0})
+    with_gate = tr._loss(x, y).item()
+    tr.config = plain
+    assert with_gate > tr._loss(x, y).item()              # the gate's cross-entropy is in the loss
+    tr.config = _cfg(manager={"type": "learned", "init": "random", "hidden": [16], "walk_gate": True})
+    for _ in range(200):
+        tr._step(x, y)
+    assert np.array_equal(tr.manager.predict(x.astype(np.float64))[:, 0] != 0, y[:, 0] != 0)
+    from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
+
+    with pytest.raises(ValueError, match="walk_gate"):
+        PPOTrainer(PPOConfig(**{**TINY, "manager": {"type": "learned", "init": "random", "walk_gate": True}}),
+                   tmp_path / "ppo")
+
+
 def test_planner_expert_labels_are_the_planners_commands(tmp_path, monkeypatch):
     """With ``expert: planner`` the labels are what the planner would command in the visited states."""
     from trajbooster_g1.managers.planner import PlannerManager

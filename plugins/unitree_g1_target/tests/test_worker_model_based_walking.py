@@ -98,6 +98,30 @@ def test_walks_forward_then_stands_still():
     assert set(names.LEG_JOINTS) == set(worker.joint_names)
 
 
+def test_steps_stay_below_max_walk_height_and_rise_once_standing():
+    """A height command above ``max_walk_height`` with a velocity: the pelvis walks at the limit (higher,
+    walking fell in 72 % of mobile retargeting episodes) and rises to the command once the feet stand."""
+    sim = VecSim(1)
+    obs = sim.reset()
+    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
+    worker.reset(1, obs=obs)
+    limit, stepping_max, fell = worker.config.max_walk_height, 0.0, False
+    for k in range(int(6.0 / sim.dt)):
+        t = k * sim.dt
+        cmd = np.array([[0.2 if 0.5 <= t < 3.0 else 0.0, 0.0, 0.0, 0.76]])
+        out = worker.act(obs, cmd, sim.dt)
+        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
+        obs = sim.step()
+        fell |= bool(sim.fallen(obs)[0][0])
+        if worker.stepping(1)[0]:
+            stepping_max = max(stepping_max, worker.h_ref[0])
+    assert not fell
+    assert 0.74 <= stepping_max <= limit + 1e-9
+    assert not worker.stepping(1)[0] and worker.h_ref[0] == pytest.approx(0.76)
+    with pytest.raises(ValueError, match="max_walk_height"):
+        ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.75, max_walk_height=0.74))
+
+
 def test_restart_mid_step_stands_again():
     """Resetting an environment while it walks (a batch of retargeting episodes ending) starts it standing:
     both feet loaded, no CoM velocity reference (before, every episode after a walking one fell at ~1 s)."""

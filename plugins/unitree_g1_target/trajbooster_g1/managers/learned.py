@@ -5,6 +5,12 @@ Weights live in a safetensors file (loaded weights-only; tensors ``net.*``, ``ob
 metadata holds the architecture (``hidden``, ``future_steps``, ``history``, ``rate_hz``); the rate in the
 file must equal the config's, so a manager trained at one rate cannot be played at another. Outputs are
 learned in units normalised by :data:`ACTION_SCALE` around :data:`ACTION_CENTER`.
+
+With ``walk_gate`` the MLP has a fifth output, the logit of "the expert walks here" (any non-zero velocity
+label); where it is negative the velocities are sent as exactly zero. A walking worker steps for any non-zero
+velocity, and a regression head alone never outputs exactly zero: trained on static tasks, where the expert
+says zero, it still sent creeping velocities (98 % of commands non-zero, median |vyaw| 0.06 rad/s), so the
+worker stepped 86 % of the time and fell in 22-41 % of static episodes (measured).
 """
 
 from __future__ import annotations
@@ -45,19 +51,20 @@ class LearnedManagerConfig(ManagerConfigBase):
     init: Literal["checkpoint", "random"] = Field(
         "checkpoint", description="'random' starts untrained (training); 'checkpoint' loads weights")
     seed: int = Field(0, description="seed of a random initialisation")
+    walk_gate: bool = Field(False, description="a fifth output decides walk / stand; standing sends zero velocities")
 
 
 class ManagerNet(torch.nn.Module):
-    """Normalised-input MLP: ``(B, D)`` features -> ``(B, 4)`` normalised command."""
+    """Normalised-input MLP: ``(B, D)`` features -> ``(B, 4)`` normalised command (and the walk logit)."""
 
-    def __init__(self, in_dim: int, hidden: tuple[int, ...]):
+    def __init__(self, in_dim: int, hidden: tuple[int, ...], outputs: int = 4):
         super().__init__()
         layers: list[torch.nn.Module] = []
         d = in_dim
         for h in hidden:
             layers += [torch.nn.Linear(d, h), torch.nn.ELU()]
             d = h
-        layers.append(torch.nn.Linear(d, 4))
+        layers.append(torch.nn.Linear(d, outputs))
         self.net = torch.nn.Sequential(*layers)
         self.register_buffer("obs_mean", torch.zeros(in_dim))
         self.register_buffer("obs_std", torch.ones(in_dim))
@@ -74,7 +81,7 @@ class LearnedManager(ManagerBase):
         self.dt = 0.02
         self.in_dim = feature_dim(len(config.future_s), config.history)
         torch.manual_seed(config.seed)
-        self.net = ManagerNet(self.in_dim, tuple(config.hidden)).double()
+        self.net = ManagerNet(self.in_dim, tuple(config.hidden), 5 if config.walk_gate else 4).double()
         if config.init == "checkpoint":
             self.load(config.checkpoint or default_checkpoint())
         self.hist = np.zeros((0, config.history, 4))
@@ -84,7 +91,8 @@ class LearnedManager(ManagerBase):
         """Architecture stored beside the weights."""
         c = self.config
         return {"format": "trajbooster_g1.manager/1", "hidden": json.dumps(list(c.hidden)),
-                "future_s": json.dumps(list(c.future_s)), "history": str(c.history), "rate_hz": repr(c.rate_hz)}
+                "future_s": json.dumps(list(c.future_s)), "history": str(c.history), "rate_hz": repr(c.rate_hz),
+                "walk_gate": json.dumps(c.walk_gate)}
 
     def save(self, path: Path, extra: dict[str, str] | None = None, exact: bool = False) -> None:
         """Write the weights and architecture metadata to a safetensors file.
@@ -112,7 +120,8 @@ class LearnedManager(ManagerBase):
         with safe_open(str(path), "pt") as f:
             meta = f.metadata() or {}
         mine = self.metadata()
-        for key in ("hidden", "future_s", "history", "rate_hz"):
+        meta.setdefault("walk_gate", "false")    # checkpoints written before the gate existed
+        for key in ("hidden", "future_s", "history", "rate_hz", "walk_gate"):
             if meta.get(key) != mine[key]:
                 raise ValueError(f"manager checkpoint {path}: {key} is {meta.get(key)} but the config says "
                                  f"{mine[key]}")
@@ -135,10 +144,13 @@ class LearnedManager(ManagerBase):
         return manager_features(obs, self.refs, step, self.future_steps(self.dt), self.hist)
 
     def predict(self, feats: np.ndarray) -> np.ndarray:
-        """``(N, D)`` features -> ``(N, 4)`` command in physical units (not clipped)."""
+        """``(N, D)`` features -> ``(N, 4)`` command in physical units (not clipped; gated velocities zero)."""
         with torch.no_grad():
             out = self.net(torch.from_numpy(np.ascontiguousarray(feats, dtype=np.float64))).numpy()
-        return ACTION_CENTER + ACTION_SCALE * out
+        cmd = ACTION_CENTER + ACTION_SCALE * out[:, :4]
+        if self.config.walk_gate:
+            cmd[out[:, 4] < 0.0, :3] = 0.0
+        return cmd
 
     def push_history(self, cmd: np.ndarray) -> None:
         """Append the commands actually sent (clipped) to the history."""

@@ -47,6 +47,9 @@ class PPOTrainer(ManagerTrainer):
     """PPO training of the manager into ``output_dir`` (same files as :class:`ManagerTrainer`)."""
 
     def __init__(self, config: PPOConfig, output_dir: Path, registry=None):
+        if config.manager.walk_gate:
+            raise ValueError("PPOTrainer: manager.walk_gate is trained by imitation only (the PPO actor has the four "
+                             "command outputs); set walk_gate false")
         super().__init__(config, output_dir, registry)
         from rsl_rl.algorithms import PPO
         from rsl_rl.modules import ActorCritic

@@ -65,6 +65,7 @@ class TrainConfig(BaseModel):
     da_updates: int = Field(50, ge=1, description="L_DA batches per aggregation")
     da_batch: int = Field(2048, ge=1, description="L_DA batch size")
     lr: float = Field(1e-3, gt=0)
+    gate_weight: float = Field(0.1, ge=0, description="weight of the walk-gate loss (managers with walk_gate)")
     label_horizon_s: float = Field(1.0, gt=0)
     label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected (m)")
     label_yaw_deadband: float = Field(0.1, ge=0, description="heading error the yaw labels leave uncorrected (rad)")
@@ -130,8 +131,16 @@ class ManagerTrainer:
 
     # optimisation ---------------------------------------------------------------------------------
     def _loss(self, x: np.ndarray, y: np.ndarray) -> torch.Tensor:
+        """MSE on the normalised command; with a walk gate, plus ``gate_weight`` times the binary cross-entropy
+        of the gate logit against "the label has a non-zero velocity"."""
         target = torch.from_numpy((y - ACTION_CENTER) / ACTION_SCALE)
-        return torch.nn.functional.mse_loss(self.manager.net(torch.from_numpy(x.astype(np.float64))), target)
+        out = self.manager.net(torch.from_numpy(x.astype(np.float64)))
+        loss = torch.nn.functional.mse_loss(out[:, :4], target)
+        if self.manager.config.walk_gate:
+            walks = torch.from_numpy(np.any(np.abs(y[:, :3]) > 1e-6, axis=1).astype(np.float64))
+            loss = loss + self.config.gate_weight * torch.nn.functional.binary_cross_entropy_with_logits(
+                out[:, 4], walks)
+        return loss
 
     def _step(self, x: np.ndarray, y: np.ndarray) -> float:
         loss = self._loss(x, y)

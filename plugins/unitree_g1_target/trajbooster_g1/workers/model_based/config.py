@@ -38,6 +38,11 @@ class ModelBasedConfig(ComponentConfig):
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
             9-17 % at 0.76 (walking low, and changing height while walking, cost balance).
+        max_walk_height: Highest pelvis height while stepping (m): a higher height command is followed once
+            the feet stand still. Measured on 32 held-out mobile retargeting references (learned M = 10
+            manager, whose height commands spread over 0.72-0.76 while walking): 72 % of episodes fell when
+            walking followed them, 31 % with this limit at 0.75, 3 % at 0.745 (the nearly straight stance knee
+            leaves the leg IK no room to keep the pelvis level).
         max_vx: Largest |forward velocity| command when walking (m/s).
         max_vy: Largest |lateral velocity| command when walking (m/s).
         max_vyaw: Largest |yaw rate| command when walking (rad/s).
@@ -87,6 +92,7 @@ class ModelBasedConfig(ComponentConfig):
     feedforward: bool = True
     walking: bool = False
     min_walk_height: float = Field(0.74, gt=0.2)
+    max_walk_height: float = Field(0.745, gt=0.2)
     max_vx: float = Field(0.3, ge=0.0)
     max_vy: float = Field(0.15, ge=0.0)
     max_vyaw: float = Field(0.4, ge=0.0)

@@ -63,6 +63,9 @@ class ModelBasedWorker(WorkerBase):
         c = self.config
         if c.min_height >= c.max_height:
             raise ValueError(f"model_based: min_height {c.min_height} must be below max_height {c.max_height}")
+        if c.walking and not c.min_walk_height <= c.max_walk_height:
+            raise ValueError(f"model_based: min_walk_height {c.min_walk_height} must not exceed max_walk_height "
+                             f"{c.max_walk_height}")
         self._weights = np.ones(18)
         self._weights[:12] = 10.0
         self._weights[16] = c.pitch_weight
@@ -191,8 +194,11 @@ class ModelBasedWorker(WorkerBase):
             # Stopping steps (gait still running, velocity command zero) keep the walking height: a squat
             # command waits until the last step has ended (squatting on one foot fell in 5 of 32 static
             # retargeting episodes; lowering only to min_walk_height while stopping from 0.2 m/s fell too).
-            stopping = self.loco.walking & np.all(command[:, :3] == 0.0, axis=1)
+            moving = np.any(command[:, :3] != 0.0, axis=1)
+            stopping = self.loco.walking & ~moving
             h_cmd = np.where(stopping, np.maximum(h_cmd, self.h_ref), h_cmd)
+            # ... and no step is taken above max_walk_height (nearly straight knees: see the config)
+            h_cmd = np.where(self.loco.walking | moving, np.minimum(h_cmd, c.max_walk_height), h_cmd)
         self.h_ref += np.clip(h_cmd - self.h_ref, -step, step)
         h_err = self.h_ref - (obs.base_pos[:, 2] - self.floor)
         self.h_int = np.clip(self.h_int + c.height_ki * h_err * dt, -_MAX_HEIGHT_INTEGRAL, _MAX_HEIGHT_INTEGRAL)
