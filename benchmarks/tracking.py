@@ -185,15 +185,15 @@ def main() -> None:
         plot_curves(curves, args.runs / "curves_all.png")
     fmt = lambda v: "   n/a" if v is None else f"{v:6.2f}"  # noqa: E731
     print(f"{'method':20s} | {'mobile Ep':>9s} {'Er':>6s} | {'static Ep':>9s} {'Er':>6s} | {'paper static Ep':>15s} "
-          f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | fall | long Ep   Er")
-    for name in ("ppo", "standard_dagger", "online_learning", "online_dagger_m1", "online_dagger_m10",
-                 "online_dagger_m10_planner", "planner"):
+          f"{'Er':>6s} | {'paper mobile Ep':>15s} {'Er':>6s} | falls static mobile | long Ep   Er")
+    for name in PAPER:   # the paper's methods in its order, then ours
         if name not in results:
             continue
         r, p = results[name], PAPER[name]
         print(f"{name:20s} | {fmt(r['mobile_ep_cm']):>9s} {fmt(r['mobile_er_deg'])} | {fmt(r['static_ep_cm']):>9s} "
               f"{fmt(r['static_er_deg'])} | {fmt(p[2]):>15s} {fmt(p[3])} | {fmt(p[0]):>15s} {fmt(p[1])} | "
-              f"{fmt(r.get('static_fall_rate'))} | {fmt(r.get('static_long_ep_cm'))} {fmt(r.get('static_long_er_deg'))}")
+              f"      {fmt(r.get('static_fall_rate'))} {fmt(r.get('mobile_fall_rate'))} | "
+              f"{fmt(r.get('static_long_ep_cm'))} {fmt(r.get('static_long_er_deg'))}")
     payload = {"methods": results, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
                                                           "static_er_deg"), v, strict=True)) for k, v in PAPER.items()},
                "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
