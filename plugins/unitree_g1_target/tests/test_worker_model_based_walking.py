@@ -72,52 +72,67 @@ def test_walking_capabilities_and_limits():
     assert "walk" not in ModelBasedWorker().capabilities   # off by default
     assert worker.command_limits.walk_height == 0.74 and ModelBasedWorker().command_limits.walk_height is None
     with pytest.raises(ValueError, match="walk_height 0.8 is outside"):
-        _ = ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8)).command_limits
+        _ = ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.8, max_walk_height=0.8)).command_limits
+
+
+class _Walker:
+    """``n`` simulated G1s on a walking ``model_based`` worker, stepped in closed loop by :meth:`run`."""
+
+    def __init__(self, n: int = 1, seeds=None, **config):
+        self.sim = VecSim(n)
+        self.obs = self.sim.reset(seeds=seeds)
+        self.worker = ModelBasedWorker(ModelBasedConfig(walking=True, **config))
+        self.worker.reset(n, obs=self.obs)
+        self.fell = np.zeros(n, bool)
+
+    def restart(self, seeds) -> None:
+        self.obs = self.sim.reset(seeds=seeds)
+        self.worker.reset(self.sim.num_envs, obs=self.obs)
+
+    def run(self, seconds: float, command, each=None) -> None:
+        """Step for ``seconds``; ``command`` is an ``(n, 4)`` array or ``t -> (n, 4)``; ``each(t)`` after every
+        step (``t`` the time at its start, from 0)."""
+        sim, w = self.sim, self.worker
+        for k in range(int(seconds / sim.dt)):
+            t = k * sim.dt
+            cmd = np.atleast_2d(command(t) if callable(command) else command)
+            out = w.act(self.obs, cmd, sim.dt)
+            sim.set_targets(out.q_target, joint_names=w.joint_names, tau_ff=out.tau_ff)
+            self.obs = sim.step()
+            self.fell |= sim.fallen(self.obs)[0]
+            if each is not None:
+                each(t)
 
 
 def test_walks_forward_then_stands_still():
-    sim = VecSim(1)
-    obs = sim.reset()
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
-    worker.reset(1, obs=obs)
-    fallen = False
-    for k in range(int(7.0 / sim.dt)):
-        t = k * sim.dt
-        cmd = np.array([[0.2 if 1.0 <= t < 4.0 else 0.0, 0.0, 0.0, 0.74]])
-        out = worker.act(obs, cmd, sim.dt)
-        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
-        obs = sim.step()
-        fallen |= bool(sim.fallen(obs)[0][0])
+    r = _Walker()
+    seen = {}
+
+    def at_six(t):
         if abs(t - 6.0) < 1e-9:
-            feet_then = obs.foot_pos[0].copy()
-    assert not fallen
+            seen["feet"] = r.obs.foot_pos[0].copy()
+
+    r.run(7.0, lambda t: [0.2 if 1.0 <= t < 4.0 else 0.0, 0.0, 0.0, 0.74], at_six)
+    obs = r.obs
+    assert not r.fell.any()
     assert 0.35 < obs.base_pos[0, 0] < 0.9              # ~0.2 m/s for 3 s, then stops
-    assert not worker.loco.walking[0]
-    assert np.allclose(obs.foot_pos[0], feet_then, atol=2e-3)   # standing still: the feet no longer move
+    assert not r.worker.loco.walking[0]
+    assert np.allclose(obs.foot_pos[0], seen["feet"], atol=2e-3)   # standing still: the feet no longer move
     assert abs(obs.base_pos[0, 2] - 0.74) < 0.01
-    assert set(names.LEG_JOINTS) == set(worker.joint_names)
+    assert set(names.LEG_JOINTS) == set(r.worker.joint_names)
 
 
 def test_steps_stay_below_max_walk_height_and_rise_once_standing():
     """A height command above ``max_walk_height`` with a velocity: the pelvis walks at the limit (higher,
     walking fell in 72 % of mobile retargeting episodes) and rises to the command once the feet stand."""
-    sim = VecSim(1)
-    obs = sim.reset()
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
-    worker.reset(1, obs=obs)
-    limit, stepping_max, fell = worker.config.max_walk_height, 0.0, False
-    for k in range(int(6.0 / sim.dt)):
-        t = k * sim.dt
-        cmd = np.array([[0.2 if 0.5 <= t < 3.0 else 0.0, 0.0, 0.0, 0.76]])
-        out = worker.act(obs, cmd, sim.dt)
-        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
-        obs = sim.step()
-        fell |= bool(sim.fallen(obs)[0][0])
-        if worker.stepping(1)[0]:
-            stepping_max = max(stepping_max, worker.h_ref[0])
-    assert not fell
-    assert 0.74 <= stepping_max <= limit + 1e-9
-    assert not worker.stepping(1)[0] and worker.h_ref[0] == pytest.approx(0.76)
+    r = _Walker()
+    w = r.worker
+    stepping_h = []
+    r.run(6.0, lambda t: [0.2 if 0.5 <= t < 3.0 else 0.0, 0.0, 0.0, 0.76],
+          lambda t: stepping_h.append(w.h_ref[0]) if w.stepping(1)[0] else None)
+    assert not r.fell.any()
+    assert stepping_h and 0.74 <= max(stepping_h) <= w.config.max_walk_height + 1e-9
+    assert not w.stepping(1)[0] and w.h_ref[0] == pytest.approx(0.76)
     with pytest.raises(ValueError, match="max_walk_height"):
         ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.75, max_walk_height=0.74))
 
@@ -125,54 +140,35 @@ def test_steps_stay_below_max_walk_height_and_rise_once_standing():
 def test_restart_mid_step_stands_again():
     """Resetting an environment while it walks (a batch of retargeting episodes ending) starts it standing:
     both feet loaded, no CoM velocity reference (before, every episode after a walking one fell at ~1 s)."""
-    sim = VecSim(2)
-    obs = sim.reset(seeds=[0, 1])
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
-    worker.reset(2, obs=obs)
-
-    def run(seconds, vx):
-        nonlocal obs
-        fell = np.zeros(2, bool)
-        for _ in range(int(seconds / sim.dt)):
-            out = worker.act(obs, np.array([[vx, 0.0, 0.0, 0.74]] * 2), sim.dt)
-            sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
-            obs = sim.step()
-            fell |= sim.fallen(obs)[0]
-        return fell
-
-    assert not run(2.3, 0.2).any()
-    assert worker.loco.walking.all() and (worker.support.min(axis=1) < 1e-3).any()   # some foot is in the air
-    obs = sim.reset(seeds=[2, 3])
-    worker.reset(2, obs=obs)
-    np.testing.assert_array_equal(worker.support, 0.5)
-    assert not run(2.5, 0.0).any()
+    r = _Walker(2, seeds=[0, 1])
+    r.run(2.3, np.array([[0.2, 0.0, 0.0, 0.74]] * 2))
+    assert not r.fell.any()
+    assert r.worker.loco.walking.all() and (r.worker.support.min(axis=1) < 1e-3).any()   # a foot is in the air
+    r.restart([2, 3])
+    np.testing.assert_array_equal(r.worker.support, 0.5)
+    r.run(2.5, np.array([[0.0, 0.0, 0.0, 0.74]] * 2))
+    assert not r.fell.any()
 
 
 def test_squat_command_waits_until_the_last_step_has_ended():
     """A zero-velocity squat command arriving mid-walk: the feet finish their steps at the walking height
     (squatting on one foot fell in 5 of 32 static retargeting episodes), then the pelvis goes down."""
-    sim = VecSim(1)
-    obs = sim.reset()
-    worker = ModelBasedWorker(ModelBasedConfig(walking=True))
-    worker.reset(1, obs=obs)
-    assert not worker.stepping(1).any() and not ModelBasedWorker().stepping(3).any()
-    stepped_after_cmd, fallen = 0, False
-    for k in range(int(6.0 / sim.dt)):
-        t = k * sim.dt
-        walk = 1.0 <= t < 2.5
-        cmd = np.array([[0.2 if walk else 0.0, 0.0, 0.0, 0.74 if t < 2.5 else 0.5]])
-        out = worker.act(obs, cmd, sim.dt)
-        sim.set_targets(out.q_target, joint_names=worker.joint_names, tau_ff=out.tau_ff)
-        obs = sim.step()
-        fallen |= bool(sim.fallen(obs)[0][0])
-        np.testing.assert_array_equal(worker.stepping(1), worker.loco.walking)
-        if t >= 2.5 and worker.stepping(1)[0]:
-            stepped_after_cmd += 1
-            assert worker.h_ref[0] >= 0.74 - 1e-9          # no lowering while the feet still step
-    assert not fallen
-    assert stepped_after_cmd > 5                       # the gait did run on after the command went to zero
-    assert not worker.stepping(1)[0]
-    assert abs(obs.base_pos[0, 2] - 0.5) < 0.03         # and the squat followed once it stood
+    r = _Walker()
+    w = r.worker
+    assert not w.stepping(1).any() and not ModelBasedWorker().stepping(3).any()
+    after = []
+
+    def check(t):
+        np.testing.assert_array_equal(w.stepping(1), w.loco.walking)
+        if t >= 2.5 and w.stepping(1)[0]:
+            after.append(w.h_ref[0])
+
+    r.run(6.0, lambda t: [0.2 if 1.0 <= t < 2.5 else 0.0, 0.0, 0.0, 0.74 if t < 2.5 else 0.5], check)
+    assert not r.fell.any()
+    assert len(after) > 5                              # the gait did run on after the command went to zero
+    assert min(after) >= 0.74 - 1e-9                   # no lowering while the feet still step
+    assert not w.stepping(1)[0]
+    assert abs(r.obs.base_pos[0, 2] - 0.5) < 0.03       # and the squat followed once it stood
 
 
 def _rel(yaw, v):
