@@ -29,10 +29,10 @@ class ModelBasedConfig(ComponentConfig):
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
-            tracked, random commands every 2 s rarely topple it with the arms still or with random arm motion
-            over 30 % of the arm ranges (at h 0.74: 1 and 3 of 20; 11 of 140 over seven command seeds with the
-            arms at 30 %, 6 of 140 at a steady h 0.72), but random arm motion across the full arm ranges while
-            walking still makes it fall (the arms alone then need roll moments beyond what one sole can
+            tracked within 16 %, random commands every 2 s do not topple it with the arms still or with random
+            arm motion over 30 % of the arm ranges (0 of 20 each; 2 of 280 over 14 command seeds at 30 %, 0 of 140 over 7 with the arms still),
+            but random arm motion over wider ranges while walking still makes it fall (2 of 20 at 50 %, 10 at
+            70 %, 20 at the full ranges: the arms alone then need roll moments beyond what one sole can
             carry), so it stays off by default.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
@@ -48,8 +48,15 @@ class ModelBasedConfig(ComponentConfig):
         max_vyaw: Largest |yaw rate| command when walking (rad/s).
         single_support: Swing duration of a step (s).
         double_support: Double-support duration of a step (s).
-        swing_height: Swing-foot clearance (m).
+        swing_height: Swing-foot clearance (m; flat ground).
         dcm_gain: Gain of the desired ZMP on the error of the divergent component of motion while walking.
+
+            ``single_support`` 0.4, ``swing_height`` 0.04, ``dcm_gain`` 1.5 and ``walk_com_kd`` 3.5 came out
+            of a random search over nine walking parameters (random commands, arms at 30 %, 3 command seeds x
+            20 episodes; 42 settings run to the end), checked on five more command seeds. Over 8 seeds x 20
+            episodes: 1 fall, against 19 with a swing of 0.5 s (the former default), 5 with a clearance of
+            0.06, 3 with ``dcm_gain`` 1.0, 2 with ``walk_com_kd`` 2.5; the former defaults together fell in
+            10 of 140. Shorter swings leave the CoM less time to drift out over one sole.
         attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
         upper_body_filter: Per-step low-pass factor of the measured upper-body joints the IK uses when
             walking (1 = raw measurement).
@@ -68,8 +75,8 @@ class ModelBasedConfig(ComponentConfig):
         settle_time: After a reset, velocity commands wait this long (s) before the first step.
         command_rate: Largest rate of change of the walking command ``(vx, vy, vyaw)`` (m/s^2, m/s^2, rad/s^2).
         walk_com_kd: ``com_kd`` of environments that are walking (None: ``com_kd``); more velocity damping
-            than standing needs (random commands, arms at 30 %, 120 episodes: with ``capture_gain`` 0.5, 8
-            falls at 1.5, 5 at 2.5).
+            than standing needs (random commands, arms at 30 %, 120 episodes: with ``capture_gain`` 0.5 and a
+            0.5 s swing, 8 falls at 1.5, 5 at 2.5; see ``dcm_gain`` for 3.5).
         single_support_gain: Factor on the ankle feedback gains while on one foot.
         ankle_margin: Share of the sole's half length / width the centre of pressure may use: the ankle
             targets are moved so that the predicted ankle torque stays within what the measured foot load
@@ -96,10 +103,10 @@ class ModelBasedConfig(ComponentConfig):
     max_vx: float = Field(0.3, ge=0.0)
     max_vy: float = Field(0.15, ge=0.0)
     max_vyaw: float = Field(0.4, ge=0.0)
-    single_support: float = Field(0.50, gt=0.0)
+    single_support: float = Field(0.40, gt=0.0)
     double_support: float = Field(0.10, gt=0.0)
-    swing_height: float = Field(0.06, ge=0.0)
-    dcm_gain: float = Field(1.0, ge=0.0)
+    swing_height: float = Field(0.04, ge=0.0)
+    dcm_gain: float = Field(1.5, ge=0.0)
     attitude_gain: float = Field(0.5, ge=0.0)
     attitude_feedback: bool = False
     upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)
@@ -111,5 +118,5 @@ class ModelBasedConfig(ComponentConfig):
     settle_time: float = Field(0.8, ge=0.0)
     command_rate: tuple[float, float, float] = (0.4, 0.3, 0.8)
     single_support_gain: float = Field(1.0, ge=0.0)
-    walk_com_kd: float | None = Field(2.5, ge=0.0)
+    walk_com_kd: float | None = Field(3.5, ge=0.0)
     ankle_margin: float | None = Field(0.6, gt=0.0, le=1.0)
