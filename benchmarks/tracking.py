@@ -16,7 +16,8 @@ walk crouched).
 
 ``online_dagger_m10_planner`` (not in the paper) is M = 10 trained on the offline planner's commands
 instead of the heuristic labels (``TrainConfig.expert``); ``online_dagger_m10_gate`` is M = 10 with a walk /
-stand output (``LearnedManagerConfig.walk_gate``).
+stand output (``LearnedManagerConfig.walk_gate``); ``online_dagger_m10_planner_2s`` uses the planner's labels
+and wrist targets up to 2 s ahead (``LearnedManagerConfig.future_s``).
 
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
@@ -60,6 +61,7 @@ PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (c
     "planner": (None, None, None, None),
     "online_dagger_m10_planner": (None, None, None, None),
     "online_dagger_m10_gate": (None, None, None, None),
+    "online_dagger_m10_planner_2s": (None, None, None, None),
 }
 VARIANTS = {
     "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
@@ -71,6 +73,10 @@ VARIANTS = {
     # not in the paper: M = 10 whose MLP also decides walk / stand (LearnedManagerConfig.walk_gate)
     "online_dagger_m10_gate": {"variant": "online_dagger", "aggregate_every": 10,
                                "manager": {"type": "learned", "init": "random", "walk_gate": True}},
+    # not in the paper: planner labels and wrist targets up to 2 s ahead (the default looks 1 s ahead)
+    "online_dagger_m10_planner_2s": {"variant": "online_dagger", "aggregate_every": 10, "expert": "planner",
+                                     "manager": {"type": "learned", "init": "random",
+                                                 "future_s": (0.2, 0.4, 0.6, 1.0, 1.5, 2.0)}},
 }
 ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
 MOBILE_SPEED = (0.25, 0.1, 0.3)
@@ -150,7 +156,8 @@ def main() -> None:
             curves[name] = trainer.rows
             info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
                     "rollout_steps": args.rollout_steps, "train_final_ep_cm": trainer.rows[-1]["ep_cm"]}
-            mcfg = {"type": "learned", "checkpoint": str(weights), "walk_gate": tcfg.manager.walk_gate}
+            arch = tcfg.manager.model_dump(include={"hidden", "future_s", "history", "walk_gate", "rate_hz"})
+            mcfg = {"type": "learned", "checkpoint": str(weights), **arch}
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())
         else:
