@@ -8,6 +8,8 @@ a single-support phase (ZMP on the stance sole, the other foot swings). Footstep
 assuming the command stays) is rebuilt from the latest command, so a command change acts after at most one
 step. With a zero command the feet are brought side by side and the robot stops: a final double support
 moves the ZMP to the centre of the soles and the gait returns to standing once the CoM reference has settled.
+A command that returns while the gait is stopping resumes walking at the next touchdown with the slow first
+double support of a start (``first_double_support``): with the normal one the CoM drifted out sideways.
 
 Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-down), horizontal position
 and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing, re-solved every period
@@ -135,6 +137,7 @@ class EnvGait:
     _adjust: np.ndarray = field(default_factory=lambda: np.zeros(2))
     _next_swing: int = 0
     _swing: SwingPath | None = None
+    _moving: bool = False
 
     @classmethod
     def standing(cls, params: GaitParams, feet: np.ndarray) -> EnvGait:
@@ -165,8 +168,9 @@ class EnvGait:
         feet[:, :2] -= self.offset
         return feet
 
-    def _plan(self, command: np.ndarray, first_swing: int, first: bool) -> None:
-        """Rebuild the phases from the planned feet / centre (a step starts now)."""
+    def _plan(self, command: np.ndarray, first_swing: int, first: bool, slow_start: bool = False) -> None:
+        """Rebuild the phases from the planned feet / centre (a step starts now); ``slow_start``: the first
+        double support takes ``first_double_support`` (also when not starting from standing)."""
         p = self.params
         feet, center = self.planned_feet(), self.center.copy()
         moving = bool(np.any(np.abs(command[:3]) > 1e-6))
@@ -183,7 +187,7 @@ class EnvGait:
                 break
             stance = 1 - swing
             zmp_st = feet[stance, :2].copy()
-            ds = p.ticks(p.first_double_support if first and not phases else p.double_support)
+            ds = p.ticks(p.first_double_support if (first or slow_start) and not phases else p.double_support)
             share = (1.0, 0.0) if stance == _LEFT else (0.0, 1.0)
             phases.append(Phase(ds, zmp_prev, zmp_st, share))
             # The centre moves along the heading it has at the end of the step. The commanded velocity is in
@@ -214,6 +218,7 @@ class EnvGait:
         # Swing first the foot on the side the robot moves / turns towards.
         lateral = command[1] if abs(command[1]) > 1e-6 else command[2]
         self.walking = True
+        self._moving = True
         self._plan(command, _RIGHT if lateral < 0 else _LEFT, first=True)
 
     # stepping ------------------------------------------------------------------------------------
@@ -292,7 +297,9 @@ class EnvGait:
     def replan(self, command: np.ndarray) -> None:
         """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
         self.touchdown = None
-        self._plan(command, self._next_swing, first=False)
+        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        self._plan(command, self._next_swing, first=False, slow_start=moving and not self._moving)
+        self._moving = moving
 
     def _keep_width(self, xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float) -> np.ndarray:
         """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
