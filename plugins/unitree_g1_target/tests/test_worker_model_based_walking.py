@@ -137,17 +137,26 @@ def test_steps_stay_below_max_walk_height_and_rise_once_standing():
         ModelBasedWorker(ModelBasedConfig(walking=True, min_walk_height=0.75, max_walk_height=0.74))
 
 
-def test_walking_again_right_after_a_stopping_step():
-    """A short zero command (0.3 s at 0.1 m/s) makes the gait plan its stopping step; walking resumes at the
-    next touchdown with the slow first weight shift of a start (with the normal 0.1 s one it fell ~1.5 s
-    later, for pauses of 0.2-0.6 s at 0.1 m/s and 0.8-1.0 s at 0.2 m/s)."""
+@pytest.mark.parametrize("pause", [0.3, 0.7])
+def test_walking_again_while_stopping(pause):
+    """A short zero command at 0.1 m/s makes the gait plan its stop. After 0.3 s the command is back during the
+    stopping step: walking resumes at its touchdown with the slow first weight shift of a start (with the
+    normal 0.1 s one it fell ~1.5 s later, for pauses of 0.2-0.6 s at 0.1 m/s and 0.8-1.0 s at 0.2 m/s).
+    After 0.7 s it is back in the final double support: the steps go on alternating from the current ZMP
+    (restarting like from standing swung the foot that had just landed, and fell)."""
     r = _Walker()
-    stopped = []
-    r.run(6.0, lambda t: [0.1 if 1.0 <= t < 3.0 or t >= 3.3 else 0.0, 0.0, 0.0, 0.74],
-          lambda t: stopped.append(t) if 3.0 < t < 3.4 and r.worker.walk_cmd[0, 0] == 0.0 else None)
+    stopped, x_back = [], []
+
+    def watch(t):
+        if 3.0 < t < 3.0 + pause and r.worker.walk_cmd[0, 0] == 0.0:
+            stopped.append(t)
+        if abs(t - (3.0 + pause)) < 1e-9:
+            x_back.append(r.obs.base_pos[0, 0])
+
+    r.run(6.0, lambda t: [0.1 if 1.0 <= t < 3.0 or t >= 3.0 + pause else 0.0, 0.0, 0.0, 0.74], watch)
     assert stopped                                  # the velocity did reach zero: a stop was planned
     assert not r.fell.any() and r.worker.loco.walking[0]
-    assert r.obs.base_pos[0, 0] > 0.3
+    assert r.obs.base_pos[0, 0] - x_back[0] > 0.1    # and it walked on afterwards
 
 
 def test_restart_mid_step_stands_again():

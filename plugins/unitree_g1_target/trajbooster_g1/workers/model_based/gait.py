@@ -8,8 +8,10 @@ a single-support phase (ZMP on the stance sole, the other foot swings). Footstep
 assuming the command stays) is rebuilt from the latest command, so a command change acts after at most one
 step. With a zero command the feet are brought side by side and the robot stops: a final double support
 moves the ZMP to the centre of the soles and the gait returns to standing once the CoM reference has settled.
-A command that returns while the gait is stopping resumes walking at the next touchdown with the slow first
-double support of a start (``first_double_support``): with the normal one the CoM drifted out sideways.
+A command that returns while the gait is stopping resumes walking with the slow first double support of a
+start (``first_double_support``; with the normal one the CoM drifted out sideways): at the next touchdown
+during the stopping step, or at once during the final double support, where the steps go on alternating
+from the current ZMP reference (restarting as from standing swung the foot that had just landed, and fell).
 
 Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-down), horizontal position
 and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing, re-solved every period
@@ -168,14 +170,19 @@ class EnvGait:
         feet[:, :2] -= self.offset
         return feet
 
-    def _plan(self, command: np.ndarray, first_swing: int, first: bool, slow_start: bool = False) -> None:
+    def _plan(self, command: np.ndarray, first_swing: int, first: bool, slow_start: bool = False,
+              zmp_from: np.ndarray | None = None) -> None:
         """Rebuild the phases from the planned feet / centre (a step starts now); ``slow_start``: the first
-        double support takes ``first_double_support`` (also when not starting from standing)."""
+        double support takes ``first_double_support`` (also when not starting from standing); ``zmp_from``:
+        where the first double support takes the ZMP from (default: the centre of the feet when ``first``,
+        else the foot about to swing)."""
         p = self.params
         feet, center = self.planned_feet(), self.center.copy()
         moving = bool(np.any(np.abs(command[:3]) > 1e-6))
         t_step = p.step_period
         zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
+        if zmp_from is not None:
+            zmp_prev = np.array(zmp_from, dtype=float)
         swing = first_swing
         phases: list[Phase] = []
         total = 0
@@ -230,7 +237,12 @@ class EnvGait:
         if not self.walking or (moving and self.phases[0].stop):
             if not moving:
                 return
-            self.start(command)
+            if self.walking:   # the command is back while stopping: keep alternating, from the current ZMP
+                self._moving = True
+                self._plan(command, self._next_swing, first=False, slow_start=True,
+                           zmp_from=self._zmp[min(self._zmp_pos, len(self._zmp) - 1)])
+            else:
+                self.start(command)
         ph = self.phases[0]
         if self.tick == 0:
             self._support0 = self.support.copy()
