@@ -30,10 +30,10 @@ class ModelBasedConfig(ComponentConfig):
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
             tracked within 16 %, random commands every 2 s do not topple it with the arms still or with random
-            arm motion over 30 % of the arm ranges (0 of 20 each; 2 of 280 over 14 command seeds at 30 %, 0 of 140 over 7 with the arms still),
-            but random arm motion over wider ranges while walking still makes it fall (2 of 20 at 50 %, 10 at
-            70 %, 20 at the full ranges: the arms alone then need roll moments beyond what one sole can
-            carry), so it stays off by default.
+            arm motion over 30 % of the arm ranges (0 of 20 each; 2 of 280 over 14 command seeds at 30 %, 0 of
+            140 over 7 with the arms still), but random arm motion over wider ranges while walking still makes
+            it fall (3 of 20 at 50 %, 12 at 70 %, 20 at the full ranges: the arms alone then need roll moments
+            beyond what one sole can carry), so it stays off by default.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
