@@ -8,7 +8,9 @@
    (each component uniform in the worker's limits, or zero with probability 1/4 for all three), random arm
    targets across the arm joint ranges every second (interpolated); counts falls (a fallen environment is
    restarted standing and counted once). Repeated with the arms still and with arm targets drawn from 30 % of
-   each range around the standing pose (``random_command_falls_arms_still`` / ``_arms_30pct``).
+   each range around the standing pose (``random_command_falls_arms_still`` / ``_arms_30pct``), and at 30 %
+   with pauses: every 0.3 s the velocity command is zero for 0.3 s with probability 0.3 (stop and restart,
+   ``random_command_falls_arms_30pct_pauses``).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 
@@ -88,8 +90,12 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
 
 
 def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
-               config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True) -> dict:
-    """Random command changes every 2 s with random arm motion; returns falls and timing."""
+               config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True,
+               pause_share: float = 0.0) -> dict:
+    """Random command changes every 2 s with random arm motion; returns falls and timing.
+
+    ``pause_share``: every 0.3 s each environment's velocity command is zero for the next 0.3 s with this
+    probability (stop / restart); the pauses have their own RNG, so the drawn commands are the same."""
     sim = VecSim(episodes)
     seeds = list(range(2000, 2000 + episodes))
     obs = sim.reset(seeds=seeds)
@@ -97,6 +103,10 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
     worker.reset(episodes, obs=obs)
     lim = worker.command_limits.as_array()[:3]
     rng = np.random.default_rng(seed)
+    pauses = np.random.default_rng([seed, 1])
+    drawn = np.zeros((episodes, 3))
+    paused = np.zeros(episodes, bool)
+    pause_every = int(round(0.3 / sim.dt))
     arms = RandomArmTargets(seeds, period=1.0, fraction=arm_fraction)
     cmd = np.zeros((episodes, 4))
     cmd[:, 3] = height
@@ -108,8 +118,11 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
     every = int(round(2.0 / sim.dt))
     for k in range(steps):
         if k % every == 0:
-            cmd[:, :3] = rng.uniform(lim[:, 0], lim[:, 1], (episodes, 3))
-            cmd[rng.random(episodes) < 0.25, :3] = 0.0
+            drawn = rng.uniform(lim[:, 0], lim[:, 1], (episodes, 3))
+            drawn[rng.random(episodes) < 0.25] = 0.0
+        if pause_share > 0 and k % pause_every == 0:
+            paused = pauses.random(episodes) < pause_share
+        cmd[:, :3] = np.where(paused[:, None], 0.0, drawn)
         if moving_arms:
             sim.set_targets(arms(k * sim.dt), joint_names=names.ARM_JOINTS)
         out = worker.act(obs, cmd, sim.dt)
@@ -155,7 +168,8 @@ def main() -> None:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
     res.update(run_random(episodes, seconds, args.height, config=cfg))
     # the same episodes with gentler arms, to show where the falls come from
-    for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3})):
+    for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
+                     ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3})):
         r = run_random(episodes, seconds, args.height, config=cfg, **kw)
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     for k, v in res.items():
