@@ -43,7 +43,7 @@ from _results import write_json
 
 from trajbooster.core.plugins import get_registry
 from trajbooster.core.seeding import derive_seed
-from trajbooster_g1.managers.learned import default_checkpoint
+from trajbooster_g1.managers.learned import ARCHITECTURE_FIELDS, default_checkpoint
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.training import ManagerTrainer, TrainConfig
@@ -156,7 +156,7 @@ def main() -> None:
             curves[name] = trainer.rows
             info = {"env_steps": trainer.env_steps, "iterations": args.iterations, "num_envs": args.num_envs,
                     "rollout_steps": args.rollout_steps, "train_final_ep_cm": trainer.rows[-1]["ep_cm"]}
-            arch = tcfg.manager.model_dump(include={"hidden", "future_s", "history", "walk_gate", "rate_hz"})
+            arch = tcfg.manager.model_dump(include=set(ARCHITECTURE_FIELDS))
             mcfg = {"type": "learned", "checkpoint": str(weights), **arch}
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())

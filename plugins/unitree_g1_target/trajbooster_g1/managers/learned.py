@@ -35,6 +35,10 @@ ACTION_SCALE = np.array([1.0, 0.5, 1.0, 0.25])
 """Half-widths of those ranges."""
 
 
+ARCHITECTURE_FIELDS = ("hidden", "future_s", "history", "rate_hz", "walk_gate")
+"""Config fields a checkpoint carries and must match: a manager is played with the settings it was trained with."""
+
+
 def default_checkpoint() -> Path:
     """The committed default manager checkpoint inside the package."""
     return Path(str(resources.files("trajbooster_g1") / "checkpoints" / "manager_default.safetensors"))
@@ -121,7 +125,7 @@ class LearnedManager(ManagerBase):
             meta = f.metadata() or {}
         mine = self.metadata()
         meta.setdefault("walk_gate", "false")    # checkpoints written before the gate existed
-        for key in ("hidden", "future_s", "history", "rate_hz", "walk_gate"):
+        for key in ARCHITECTURE_FIELDS:
             if meta.get(key) != mine[key]:
                 raise ValueError(f"manager checkpoint {path}: {key} is {meta.get(key)} but the config says "
                                  f"{mine[key]}")

@@ -42,6 +42,7 @@ from trajbooster_g1.training.buffer import RingBuffer
 from trajbooster_g1.training.rollout import Rollout, collect, make_references
 from trajbooster_g1.training.seed_data import load_arm_motions
 from trajbooster_g1.training.trajectories import TrajectoryConfig
+from trajbooster_g1.workers.base import CommandLimits
 
 log = logging.getLogger(__name__)
 LOG_FIELDS = ("iteration", "env_steps", "wall_s", "loss_rollout", "loss_da", "buffer", "ep_cm", "er_deg", "fall_rate")
@@ -270,7 +271,7 @@ class ManagerTrainer:
         return self.config.variant
 
 
-def check_mobile_speeds(cfg: TrajectoryConfig, limits) -> None:
+def check_mobile_speeds(cfg: TrajectoryConfig, limits: CommandLimits) -> None:
     """Refuse mobile training references whose base moves faster than the worker can walk.
 
     A base path beyond the worker's velocity limits cannot be followed: the robot falls behind, the episode

@@ -104,6 +104,11 @@ def _rot2(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def _is_moving(command: np.ndarray) -> bool:
+    """Whether a ``(vx, vy, vyaw)`` command asks for any motion."""
+    return bool(np.any(np.abs(command[:3]) > 1e-6))
+
+
 def _wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
@@ -178,7 +183,7 @@ class EnvGait:
         else the foot about to swing)."""
         p = self.params
         feet, center = self.planned_feet(), self.center.copy()
-        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        moving = _is_moving(command)
         t_step = p.step_period
         zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
         if zmp_from is not None:
@@ -233,7 +238,7 @@ class EnvGait:
         """Move one control period along the plan (re-planning when a step starts)."""
         if self.touchdown is not None:  # the caller did not re-plan after the last touchdown
             self.replan(command)
-        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        moving = _is_moving(command)
         if not self.walking or (moving and self.phases[0].stop):
             if not moving:
                 return
@@ -309,7 +314,7 @@ class EnvGait:
     def replan(self, command: np.ndarray) -> None:
         """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
         self.touchdown = None
-        moving = bool(np.any(np.abs(command[:3]) > 1e-6))
+        moving = _is_moving(command)
         self._plan(command, self._next_swing, first=False, slow_start=moving and not self._moving)
         self._moving = moving
 
