@@ -74,7 +74,7 @@ def test_make_sample_without_video(tmp_path, make_source):
     assert sorted(p.name for p in (out / "proprio_stats").iterdir()) == ["103"]
     a = make_source(out, cameras=[]).load("103-1030001")
     b = make_source(task_ids=["103"]).load("103-1030001")
-    np.testing.assert_array_equal(a.ee_pos, b.ee_pos)
+    np.testing.assert_allclose(a.ee_pos, b.ee_pos, rtol=1e-12, atol=1e-12)  # last-bit rounding varies with numpy
     out1 = tmp_path / "seed1"
     assert CliRunner().invoke(make_sample_command, [str(out1), "--seed", "1", "--task", "103", "--no-video"]).exit_code == 0
     c = make_source(out1, cameras=[]).load("103-1030001")

@@ -21,6 +21,15 @@ def _arrays(path):
     return out
 
 
+def _assert_same(a, b, key):
+    """Equal, up to rounding in the last bits for floats: numpy releases differ there (2.4.6 moved two values of
+    this sample by 1e-16), which is not a change of the generator."""
+    if np.issubdtype(np.asarray(a).dtype, np.floating):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=key)
+    else:
+        np.testing.assert_array_equal(a, b, err_msg=key)
+
+
 def test_regenerated_task_matches_committed_sample(tmp_path):
     os.environ.setdefault("MUJOCO_GL", "egl")
     task = "103"
@@ -34,7 +43,7 @@ def test_regenerated_task_matches_committed_sample(tmp_path):
         a, b = _arrays(proprio_path(out, task, eid)), _arrays(proprio_path(ref, task, eid))
         assert sorted(a) == sorted(b)
         for key in a:
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+            _assert_same(a[key], b[key], key)
         for stem in ("head_color", "hand_left_color", "hand_right_color"):
             va = Mp4Video(video_path(out, task, eid, stem)).read()
             vb = Mp4Video(video_path(ref, task, eid, stem)).read()
