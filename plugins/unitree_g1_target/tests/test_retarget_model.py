@@ -175,3 +175,46 @@ def test_export_waist_adds_the_solved_waist_to_state_and_action():
     assert np.abs(waist_action[-1]).max() > 0.02  # the IK moved the waist ...
     np.testing.assert_allclose(waist_state[-1], waist_action[-1], atol=0.02)  # ... and the servos followed
     np.testing.assert_allclose(waist_state, out.extras["waist"], atol=1e-6)
+
+
+def _moving_wrist_error(velocity_feedforward: float) -> float:
+    """Mean wrist error (m) over the last second of a 2 s figure the wrists draw at ~0.3 m/s (welded pelvis)."""
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.retarget.reference import Reference
+    from trajbooster_g1.sim import SimConfig
+
+    reg = registry()
+    env = HierarchicalEnv(1, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls", "iterations_per_step": 1}),
+                          reg.create("g1.worker", {"type": "test_stand_still"}),
+                          velocity_feedforward=velocity_feedforward)
+    env.reset([0], [0])
+    steps = 100
+    t = np.arange(steps) * env.dt
+    pos = np.repeat(env.obs.ee_pos[0][None], steps, 0)
+    pos[:, :, 0] += 0.06 * np.sin(2 * np.pi * 0.8 * t)[:, None]
+    pos[:, :, 2] += 0.05 * (1 - np.cos(2 * np.pi * 0.8 * t))[:, None]
+    quat = np.repeat(env.obs.ee_quat[0][None], steps, 0)
+    env.begin([0], [Reference(dt=env.dt, pos=pos, quat=quat, hands=np.zeros((steps, 0)), hand_names=(),
+                              traj_start=0, source_times=t)])
+    err = []
+    for k in range(steps - 1):
+        obs = env.step(np.array([[0.0, 0.0, 0.0, names.NOMINAL_PELVIS_HEIGHT]]))
+        if k >= steps // 2:
+            err.append(np.linalg.norm(obs.ee_pos[0] - pos[env.k[0]], axis=-1).mean())
+    return float(np.mean(err))
+
+
+def test_arm_velocity_feedforward_cuts_the_lag_behind_moving_targets():
+    without, with_ff = _moving_wrist_error(0.0), _moving_wrist_error(0.5)
+    assert with_ff < 0.85 * without, (with_ff, without)
+
+
+def test_velocity_feedforward_settings_are_checked():
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.sim import SimConfig
+
+    reg = registry()
+    for kw in ({"velocity_feedforward": -0.1}, {"velocity_filter": 0.0}, {"velocity_filter": 1.5}):
+        with pytest.raises(ValueError, match="velocity_"):
+            HierarchicalEnv(1, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls"}),
+                            reg.create("g1.worker", {"type": "test_stand_still"}), **kw)

@@ -13,7 +13,8 @@ One control step of environment ``i`` at reference step ``k``:
    the IK solves the waist); waist joints the IK does not solve are held at their measured values in the
    IK model;
 3. hand targets of step ``k + 1`` are set by name; arm and hand joints get a gravity / Coriolis
-   feed-forward torque from the environment's own MjData (``qfrc_bias``), optional;
+   feed-forward torque from the environment's own MjData (``qfrc_bias``), optional, and a velocity
+   feed-forward (below), optional;
 4. the simulation advances one control period; falls (pelvis low, tilt, torso contact) and wrists more
    than ``terminate_distance`` from their targets end the environment's episode. Environments whose episode
    ended are no longer stepped (their state freezes until the next reset).
@@ -54,6 +55,15 @@ class HierarchicalEnv:
         arm_ik: The arm policy (one solver per environment is created on reset).
         worker: The lower-body worker.
         gravity_compensation: Add ``qfrc_bias`` feed-forward torques to arm and hand joints.
+        velocity_feedforward: Gain on the velocity feed-forward ``kd qd*`` of the joints the arm IK drives
+            (0 disables; hands get none, their targets are often steps). The PD law ``kp (q* - q) - kd qd`` alone makes a joint moving at ``qd``
+            trail its target by ``kd / kp qd`` (37.5 ms on the shoulders and elbows); ``qd*`` is the target's
+            step-to-step speed, low-passed (``velocity_filter``) because one IK iteration per step leaves it
+            noisy. Measured with the planner on 5 x 32 held-out references of 6 s: mobile (walking) Ep 4.26 ->
+            3.88 cm, Er 5.54 -> 4.85 deg, falls 3 -> 5 of 160; static (standing) Ep 1.59 -> 1.45 cm, Er 3.00 ->
+            2.52 deg. A gain of 1 tracked the mobile set slightly better (3.82 cm) but fell in 14 of 160: the
+            faster arms' reaction torques topple the robot on one foot.
+        velocity_filter: Weight of the newest target speed in the low-pass of ``qd*`` (1 = unfiltered).
         terminate_distance: A wrist farther than this from its target ends the episode (m).
         walking_hold: IK-solved joints held at their current solution while an environment's command has a
             velocity (walking): by default waist roll and pitch, whose lean shifts the CoM sideways and forwards
@@ -74,8 +84,13 @@ class HierarchicalEnv:
 
     def __init__(self, num_envs: int, sim_config: SimConfig, arm_ik: ArmIKBase, worker: WorkerBase,
                  gravity_compensation: bool = True, terminate_distance: float = 0.9,
-                 walking_hold: Sequence[str] = ("waist_roll_joint", "waist_pitch_joint")):
+                 walking_hold: Sequence[str] = ("waist_roll_joint", "waist_pitch_joint"),
+                 velocity_feedforward: float = 0.5, velocity_filter: float = 0.5):
+        if velocity_feedforward < 0 or not 0 < velocity_filter <= 1:
+            raise ValueError(f"velocity_feedforward must be >= 0 and velocity_filter in (0, 1], got "
+                             f"{velocity_feedforward} and {velocity_filter}")
         self.sim = VecSim(num_envs, sim_config)
+        self.velocity_feedforward, self.velocity_filter = velocity_feedforward, velocity_filter
         self.arm_ik, self.worker = arm_ik, worker
         self.gravity_compensation = gravity_compensation
         self.terminate_distance = terminate_distance
@@ -109,6 +124,11 @@ class HierarchicalEnv:
         self._ff_joints = self.arm_names + self.hand_names + self._waist_solved
         m = self.sim.model
         self._ff_dofs = np.array([m.joint(j).dofadr[0] for j in self._ff_joints])
+        # velocity feed-forward on the IK joints only: hand targets are often steps (grasp open / close)
+        self._ff_kd = np.where(np.isin(self._ff_joints, self.hand_names), 0.0,
+                               self.sim.kd[self.sim.joint_index(self._ff_joints)])
+        self._upper_prev = np.zeros((n, len(self._ff_joints)))   # upper-body targets sent last
+        self._upper_speed = np.zeros((n, len(self._ff_joints)))  # their low-passed speed qd*
         self.arm_ik.reset(n)
         self.worker.reset(n)
         self.obs = self.sim.observe()
@@ -142,6 +162,8 @@ class HierarchicalEnv:
         self.arm_target[ids] = obs.q(self.arm_names)[ids]
         self.hand_target[ids] = obs.q(self.hand_names)[ids]
         self.waist_target[ids] = obs.q(names.WAIST_JOINTS)[ids]
+        self._upper_prev[ids] = obs.q(self._ff_joints)[ids]
+        self._upper_speed[ids] = 0.0
         self.command[ids] = (0.0, 0.0, 0.0, self.worker.command_limits.height[1])
         self.obs = obs
         return obs
@@ -200,9 +222,14 @@ class HierarchicalEnv:
         self.waist_target[:, self._waist_solved_cols] = q_ik[:, self._ik_waist_cols]
         self.hand_target = hands
         upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)
-        tau = None
+        tau = np.zeros_like(upper)
         if self.gravity_compensation:
-            tau = np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
+            tau += np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
+        if self.velocity_feedforward > 0:
+            a = self.velocity_filter
+            self._upper_speed = a * (upper - self._upper_prev) / sim.dt + (1 - a) * self._upper_speed
+            tau += self.velocity_feedforward * self._ff_kd * self._upper_speed
+        self._upper_prev = upper
         sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
         # finished environments wait for the batch without physics (a fallen robot kept stepping can blow up)
         obs = sim.step(skip=self.done)

@@ -45,6 +45,9 @@ class G1HierarchicalConfig(ComponentConfig):
     blend_s: float = Field(1.0, ge=0, description="blend from the start pose to the first frame (s)")
     z_offset: float = Field(0.0, description="added to every wrist target height (m)")
     gravity_compensation: bool = Field(True, description="gravity / Coriolis feed-forward on arm and hand joints")
+    velocity_feedforward: float = Field(0.5, ge=0, description="gain of the arm velocity feed-forward kd qd* (0: "
+                                                               "off; see HierarchicalEnv)")
+    velocity_filter: float = Field(0.5, gt=0, le=1, description="low-pass weight of the newest arm target speed")
     terminate_distance: float = Field(0.9, gt=0, description="a wrist this far from its target ends the episode (m)")
     export_waist: bool = Field(False, description="add waist groups to the state and the action: with a waist-solving "
                                                   "IK the exported action then reproduces the motion, but it has 35 "
@@ -116,7 +119,8 @@ class G1HierarchicalRetarget(RetargetModel):
         return HierarchicalEnv(num_envs, c.sim, self.registry.create("g1.arm_ik", c.arm_ik),
                                self.registry.create("g1.worker", c.worker),
                                gravity_compensation=c.gravity_compensation, terminate_distance=c.terminate_distance,
-                               walking_hold=c.walking_hold)
+                               walking_hold=c.walking_hold, velocity_feedforward=c.velocity_feedforward,
+                               velocity_filter=c.velocity_filter)
 
     def _environment(self, n: int) -> HierarchicalEnv:
         if self._env is None or self._env.num_envs != n:
