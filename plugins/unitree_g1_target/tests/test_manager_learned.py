@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_retarget_support import wrist_reference
 
 from trajbooster_g1.managers.features import feature_dim, pose_features
 from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
-from trajbooster_g1.retarget.reference import Reference, yaw_quat
+from trajbooster_g1.retarget.reference import yaw_quat
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandLimits
 
@@ -15,8 +16,7 @@ from trajbooster_g1.workers.base import CommandLimits
 def _ref(k=100):
     pos = np.tile([[0.3, 0.15, 0.9], [0.3, -0.15, 0.9]], (k, 1, 1))
     q = np.repeat(yaw_quat(np.zeros(k))[:, None], 2, 1)
-    return Reference(dt=0.02, pos=pos, quat=q, hands=np.zeros((k, 0)), hand_names=(), traj_start=0,
-                     source_times=np.arange(k) * 0.02)
+    return wrist_reference(pos, q)
 
 
 def test_pose_features_are_heading_relative():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_retarget_support import wrist_reference
 
 from trajbooster_g1.managers import PlannerManager, PlannerManagerConfig
 from trajbooster_g1.managers.base import heading
@@ -18,8 +19,7 @@ HOME = np.array([[0.30, 0.15, 0.90], [0.30, -0.15, 0.90]])
 def _ref(pos: np.ndarray, yaw: np.ndarray | None = None) -> Reference:
     k = pos.shape[0]
     q = np.repeat(yaw_quat(np.zeros(k) if yaw is None else yaw)[:, None], 2, 1)
-    return Reference(dt=0.02, pos=pos, quat=q, hands=np.zeros((k, 0)), hand_names=(), traj_start=0,
-                     source_times=np.arange(k) * 0.02)
+    return wrist_reference(pos, q)
 
 
 def _ramp(delta: np.ndarray, k: int = 300) -> np.ndarray:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_retarget_support import FIXED, registry
+from test_retarget_support import FIXED, registry, wrist_reference
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import JointTrajectory
@@ -110,7 +110,6 @@ def test_walking_commands_respect_the_workers_walk_height():
 
 def test_waist_roll_and_pitch_are_held_while_walking():
     from trajbooster_g1.retarget.env import HierarchicalEnv
-    from trajbooster_g1.retarget.reference import Reference
     from trajbooster_g1.sim import SimConfig
 
     reg = registry()
@@ -119,8 +118,7 @@ def test_waist_roll_and_pitch_are_held_while_walking():
     env.reset([0, 1], [0, 1])
     pos, quat = env.obs.ee_pos.copy(), env.obs.ee_quat.copy()
     pos[:, :, 2] -= 0.25  # low targets: a free waist bends to reach them
-    ref = Reference(dt=0.02, pos=np.repeat(pos[:, None], 50, 1)[0], quat=np.repeat(quat[:, None], 50, 1)[0],
-                    hands=np.zeros((50, 0)), hand_names=(), traj_start=0, source_times=np.arange(50) * 0.02)
+    ref = wrist_reference(np.repeat(pos[:, None], 50, 1)[0], np.repeat(quat[:, None], 50, 1)[0])
     env.begin([0, 1], [ref, ref])
     cols = [env.arm_ik.joint_names.index(j) for j in ("waist_roll_joint", "waist_pitch_joint")]
     start = env.arm_ik.solver.q[:, cols].copy()
@@ -136,7 +134,6 @@ def test_waist_stays_held_while_the_worker_still_steps_after_a_zero_command():
     from test_retarget_support import StandStillConfig, StandStillWorker
 
     from trajbooster_g1.retarget.env import HierarchicalEnv
-    from trajbooster_g1.retarget.reference import Reference
     from trajbooster_g1.sim import SimConfig
 
     class StillStepping(StandStillWorker):
@@ -149,8 +146,7 @@ def test_waist_stays_held_while_the_worker_still_steps_after_a_zero_command():
     env.reset([0, 1], [0, 1])
     pos, quat = env.obs.ee_pos.copy(), env.obs.ee_quat.copy()
     pos[:, :, 2] -= 0.25
-    ref = Reference(dt=0.02, pos=np.repeat(pos[:, None], 50, 1)[0], quat=np.repeat(quat[:, None], 50, 1)[0],
-                    hands=np.zeros((50, 0)), hand_names=(), traj_start=0, source_times=np.arange(50) * 0.02)
+    ref = wrist_reference(np.repeat(pos[:, None], 50, 1)[0], np.repeat(quat[:, None], 50, 1)[0])
     env.begin([0, 1], [ref, ref])
     cols = [env.arm_ik.joint_names.index(j) for j in ("waist_roll_joint", "waist_pitch_joint")]
     start = env.arm_ik.solver.q[:, cols].copy()
@@ -180,7 +176,6 @@ def test_export_waist_adds_the_solved_waist_to_state_and_action():
 def _moving_wrist_error(velocity_feedforward: float) -> float:
     """Mean wrist error (m) over the last second of a 2 s figure the wrists draw at ~0.3 m/s (welded pelvis)."""
     from trajbooster_g1.retarget.env import HierarchicalEnv
-    from trajbooster_g1.retarget.reference import Reference
     from trajbooster_g1.sim import SimConfig
 
     reg = registry()
@@ -194,8 +189,7 @@ def _moving_wrist_error(velocity_feedforward: float) -> float:
     pos[:, :, 0] += 0.06 * np.sin(2 * np.pi * 0.8 * t)[:, None]
     pos[:, :, 2] += 0.05 * (1 - np.cos(2 * np.pi * 0.8 * t))[:, None]
     quat = np.repeat(env.obs.ee_quat[0][None], steps, 0)
-    env.begin([0], [Reference(dt=env.dt, pos=pos, quat=quat, hands=np.zeros((steps, 0)), hand_names=(),
-                              traj_start=0, source_times=t)])
+    env.begin([0], [wrist_reference(pos, quat, env.dt)])
     err = []
     for k in range(steps - 1):
         obs = env.step(np.array([[0.0, 0.0, 0.0, names.NOMINAL_PELVIS_HEIGHT]]))

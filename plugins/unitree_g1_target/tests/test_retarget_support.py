@@ -13,6 +13,7 @@ import numpy as np
 
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.plugins import get_registry
+from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.robot import names
 from trajbooster_g1.workers.base import CommandLimits, WorkerBase, WorkerOutput
 
@@ -47,3 +48,11 @@ def registry():
 
 FIXED = {"model": {"fixed_base": True}}
 """Sim settings with a welded pelvis."""
+
+
+def wrist_reference(pos: np.ndarray, quat: np.ndarray, dt: float = 0.02) -> Reference:
+    """A reference of wrist targets only (``(K, 2, 3)`` positions, ``(K, 2, 4)`` wxyz), no hands, tracked from
+    step 0."""
+    k = pos.shape[0]
+    return Reference(dt=dt, pos=pos, quat=quat, hands=np.zeros((k, 0)), hand_names=(), traj_start=0,
+                     source_times=np.arange(k) * dt)
