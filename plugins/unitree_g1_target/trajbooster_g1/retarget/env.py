@@ -124,11 +124,10 @@ class HierarchicalEnv:
         self._ff_joints = self.arm_names + self.hand_names + self._waist_solved
         m = self.sim.model
         self._ff_dofs = np.array([m.joint(j).dofadr[0] for j in self._ff_joints])
+        self._ff_cols = self.sim.joint_index(self._ff_joints)
         # velocity feed-forward on the IK joints only: hand targets are often steps (grasp open / close)
-        self._ff_kd = np.where(np.isin(self._ff_joints, self.hand_names), 0.0,
-                               self.sim.kd[self.sim.joint_index(self._ff_joints)])
-        self._upper_prev = np.zeros((n, len(self._ff_joints)))   # upper-body targets sent last
-        self._upper_speed = np.zeros((n, len(self._ff_joints)))  # their low-passed speed qd*
+        self._ff_kd = np.where(np.isin(self._ff_joints, self.hand_names), 0.0, self.sim.kd[self._ff_cols])
+        self._upper_speed = np.zeros((n, len(self._ff_joints)))  # low-passed speed qd* of their targets
         self.arm_ik.reset(n)
         self.worker.reset(n)
         self.obs = self.sim.observe()
@@ -162,7 +161,6 @@ class HierarchicalEnv:
         self.arm_target[ids] = obs.q(self.arm_names)[ids]
         self.hand_target[ids] = obs.q(self.hand_names)[ids]
         self.waist_target[ids] = obs.q(names.WAIST_JOINTS)[ids]
-        self._upper_prev[ids] = obs.q(self._ff_joints)[ids]
         self._upper_speed[ids] = 0.0
         self.command[ids] = (0.0, 0.0, 0.0, self.worker.command_limits.height[1])
         self.obs = obs
@@ -227,9 +225,9 @@ class HierarchicalEnv:
             tau += np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
         if self.velocity_feedforward > 0:
             a = self.velocity_filter
-            self._upper_speed = a * (upper - self._upper_prev) / sim.dt + (1 - a) * self._upper_speed
+            sent = sim.q_target[:, self._ff_cols]   # the targets of the last step (a reset: the joints)
+            self._upper_speed = a * (upper - sent) / sim.dt + (1 - a) * self._upper_speed
             tau += self.velocity_feedforward * self._ff_kd * self._upper_speed
-        self._upper_prev = upper
         sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
         # finished environments wait for the batch without physics (a fallen robot kept stepping can blow up)
         obs = sim.step(skip=self.done)
