@@ -10,12 +10,12 @@ export HF_HUB_OFFLINE := 1
 export MUJOCO_GL ?= egl
 export PYOPENGL_PLATFORM ?= egl
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint bench clean lock
 
-$(VENV)/.installed: pyproject.toml $(PLUGINS)
+$(VENV)/.installed: pyproject.toml $(PLUGINS) constraints.txt
 	@$(UV) --version >/dev/null 2>&1 || $(PYTHON) -m pip install --quiet "uv>=0.5"
 	$(UV) venv --allow-existing --python $(PYTHON) $(VENV)
-	$(UV) pip install --python $(PY) $(EDITABLES)
+	$(UV) pip install --python $(PY) -c constraints.txt $(EDITABLES)
 	touch $@
 
 install: $(VENV)/.installed
@@ -31,6 +31,15 @@ lint: install
 
 bench: install
 	@set -e; for b in benchmarks/[!_]*.py; do echo "== $$b"; $(PY) $$b; done
+
+# Re-resolve every dependency at its newest allowed version (no constraints) and pin the result.
+lock:
+	@$(UV) --version >/dev/null 2>&1 || $(PYTHON) -m pip install --quiet "uv>=0.5"
+	rm -rf .venv-lock && $(UV) venv --python $(PYTHON) .venv-lock
+	$(UV) pip install --python .venv-lock/bin/python $(EDITABLES)
+	( echo "# Versions CI and \`make install\` resolve to (checked by a fresh-clone \`make test\`). Regenerate: \`make lock\`."; \
+	  $(UV) pip freeze --python .venv-lock/bin/python --exclude-editable ) > constraints.txt
+	rm -rf .venv-lock
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache
