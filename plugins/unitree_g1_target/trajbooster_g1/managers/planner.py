@@ -40,6 +40,7 @@ millimetres.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import numpy as np
@@ -132,30 +133,38 @@ class PlannerManager(ManagerBase):
 
     def _leashed(self, ref: Reference, base_xy: np.ndarray, yaw0: float, reach_band: float) -> np.ndarray:
         """The unsmoothed plan: heading and position follow the wrists on the ``yaw_band`` / ``reach_band``
-        leashes."""
+        leashes.
+
+        What does not depend on the leashed state (hand line direction, wrist midpoint, height) is computed
+        for all steps at once; the leash recursion itself runs on Python floats, whose arithmetic is the same
+        IEEE double arithmetic as numpy's (one reference step costs ~3 us instead of ~50 us with small arrays).
+        """
         c = self.config
         lo, hi = self.limits.height
         pos = ref.pos
-        out = np.empty((pos.shape[0], 4))
-        b = np.asarray(base_xy, float).copy()
-        yaw = yaw0
+        side = pos[:, 0, :2] - pos[:, 1, :2]
+        has_line = (np.linalg.norm(side, axis=1) > 1e-3).tolist()
+        yaw_des = np.arctan2(-side[:, 0], side[:, 1]).tolist()
+        mid = pos[:, :, :2].mean(1).tolist()
+        h = np.clip(np.minimum(hi, pos[:, :, 2].min(1) - c.comfort_dz + c.height_band), lo, hi)
+        xyyaw = np.empty((pos.shape[0], 3))
+        bx, by = (float(v) for v in base_xy)
+        yaw = float(yaw0)
+        cos, sin = math.cos(yaw), math.sin(yaw)
         for k in range(pos.shape[0]):
-            side = pos[k, 0, :2] - pos[k, 1, :2]
-            if np.linalg.norm(side) > 1e-3:
-                yaw_des = np.arctan2(-side[0], side[1])
-                err = wrap_angle(yaw_des - yaw)
+            if has_line[k]:
+                err = (yaw_des[k] - yaw + math.pi) % (2 * math.pi) - math.pi   # wrap_angle
                 if c.yaw_band < abs(err) < 2.0:  # ignore crossed hands (a flipped hand line)
-                    yaw = yaw + err - np.sign(err) * c.yaw_band
-            fwd = np.array([np.cos(yaw), np.sin(yaw)])
-            spot = pos[k, :, :2].mean(0) - c.comfort_x * fwd
-            d = spot - b
-            dist = np.linalg.norm(d)
+                    yaw = yaw + err - math.copysign(c.yaw_band, err)
+                    cos, sin = math.cos(yaw), math.sin(yaw)
+            dx = mid[k][0] - c.comfort_x * cos - bx
+            dy = mid[k][1] - c.comfort_x * sin - by
+            dist = math.sqrt(dx * dx + dy * dy)
             if dist > reach_band:
-                b = b + d * (1.0 - reach_band / dist)
-            z = pos[k, :, 2].min()
-            h = min(hi, z - c.comfort_dz + c.height_band)
-            out[k] = (b[0], b[1], yaw, np.clip(h, lo, hi))
-        return out
+                f = 1.0 - reach_band / dist
+                bx, by = bx + dx * f, by + dy * f
+            xyyaw[k] = (bx, by, yaw)
+        return np.column_stack([xyyaw, h])
 
     def _act(self, step: np.ndarray, obs: Observation) -> np.ndarray:
         c = self.config

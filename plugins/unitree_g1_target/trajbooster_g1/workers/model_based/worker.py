@@ -174,7 +174,7 @@ class ModelBasedWorker(WorkerBase):
     # control ---------------------------------------------------------------------------------------
     def _ik_step(self, ids: np.ndarray) -> None:
         pelvis_z = self.floor + self.h_ref + self.h_int
-        pelvis_rot = np.stack([rot_z(y) for y in self.heading])
+        pelvis_rot = rot_z(self.heading)
         self.ik.step(self.stance_pos, self.stance_rot, self.com_ref, pelvis_z, pelvis_rot, envs=ids)
 
     def _act(self, obs: Observation, command: np.ndarray, dt: float) -> WorkerOutput:
