@@ -36,6 +36,8 @@ SOLE_OFFSET = np.array([FOOT_BOX_CENTER[0], 0.0, -0.035])
 SOLE_FRAMES = ("left_sole", "right_sole")
 NROWS = 18
 NCOLS = 18
+_LEG_COLS = np.arange(6, NCOLS)
+"""Columns of the 12 leg joints among the 18 decision variables (base twist first)."""
 
 
 def sole_model() -> pin.Model:
@@ -100,9 +102,9 @@ class LegIK:
         self.q0 = q0
         self.q = np.tile(q0, (num_envs, 1))
         self.com = np.zeros((num_envs, 3))
-        self._jac = np.zeros((num_envs, NROWS, NCOLS))
-        self._err = np.zeros((num_envs, NROWS))
-        self._jc = np.zeros((num_envs, 12, m.nv))  # contact Jacobians of both soles (world aligned)
+        # contact Jacobians of both soles (world aligned), columns: base twist, 12 leg joints (the only ones
+        # that move a sole)
+        self._jc = np.zeros((num_envs, 12, NCOLS))
         self.at_limit = np.zeros((num_envs, 12), bool)
         self._q_prev = self.q.copy()
         self.v = np.zeros((num_envs, m.nv))
@@ -178,8 +180,7 @@ class LegIK:
                 strongly, pitch weakly.
         """
         envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        self._linearise(envs, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
-        jac, err = self._jac[envs], self._err[envs]
+        jac, err = self._linearise(envs, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
         q_leg = self.q[np.ix_(envs, self.leg_q)]
         free = np.ones((len(envs), NCOLS), bool)
         fixed = np.zeros((len(envs), NCOLS))
@@ -195,10 +196,10 @@ class LegIK:
         norm = np.abs(dq[:, 6:]).max(axis=1, keepdims=True)
         dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-12))
         self.at_limit[envs] = ~free[:, 6:]
-        dv = np.zeros(self.model.nv)
+        dv = np.zeros((len(envs), self.model.nv))
+        dv[:, self.cols] = dq
         for k, i in enumerate(envs):
-            dv[self.cols] = dq[k]
-            self.q[i] = pin.integrate(self.model, self.q[i], dv)
+            self.q[i] = pin.integrate(self.model, self.q[i], dv[k])
         self.q[np.ix_(envs, self.leg_q)] = np.clip(self.q[np.ix_(envs, self.leg_q)], self.lower, self.upper)
 
     def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray) -> np.ndarray:
@@ -209,8 +210,10 @@ class LegIK:
         a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
         return np.linalg.solve(a, jwt @ err[..., None])[..., 0]
 
-    def _linearise(self, envs: np.ndarray, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot) -> None:
-        """Task Jacobians and errors of ``envs`` into :attr:`_jac` / :attr:`_err` (and :attr:`_jc`).
+    def _linearise(self, envs: np.ndarray, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """Task Jacobians ``(k, 18, 18)`` and errors ``(k, 18)`` of ``envs`` (the sole rows also go into
+        :attr:`_jc`, the CoM into :attr:`com`).
 
         Pinocchio evaluates each environment's kinematics (one ``pin.Data`` each); the frame Jacobians are
         then formed for all environments at once from the world joint Jacobians ``J`` (:func:`point_jacobians`:
@@ -218,19 +221,21 @@ class LegIK:
         calls to ``getFrameJacobian`` / ``log3`` cost several times the kinematics itself.
         """
         m, k = self.model, len(envs)
-        jw = np.empty((k, 6, NCOLS))        # world joint Jacobians, columns: base twist, 12 leg joints
-        jcom = np.empty((k, 2, NCOLS))
+        jw = np.empty((k, 6, m.nv))         # world joint Jacobians
+        jcom = np.empty((k, 3, m.nv))
         pose = np.empty((k, 3, 4, 4))       # left sole, right sole, pelvis
         com = np.empty((k, 3))
+        left, right = self.sole_ids
         for r, i in enumerate(envs):
             d = self.datas[i]
             pin.computeJointJacobians(m, d, self.q[i])
-            jcom[r] = pin.jacobianCenterOfMass(m, d, False)[:2, self.cols]
+            jcom[r] = pin.jacobianCenterOfMass(m, d, False)
             com[r] = d.com[0]
-            pose[r, 0] = pin.updateFramePlacement(m, d, self.sole_ids[0]).homogeneous
-            pose[r, 1] = pin.updateFramePlacement(m, d, self.sole_ids[1]).homogeneous
+            pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
+            pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous
             pose[r, 2] = d.oMi[1].homogeneous
-            jw[r] = d.J[:, self.cols]
+            jw[r] = d.J
+        jw, jcom = jw[:, :, self.cols], jcom[:, :2, self.cols]   # columns: base twist, 12 leg joints
         self.com[envs] = com
         pos, rot = pose[:, :, :3, 3], pose[:, :, :3, :3]
         points = point_jacobians(jw, pos, self._supports)                     # (k, 3 points, 6, 18)
@@ -239,7 +244,7 @@ class LegIK:
         jac[:, 0:12] = points[:, :2].reshape(k, 12, NCOLS)
         err[:, 0:12] = np.concatenate([foot_pos[envs] - pos[:, :2], matrix_to_rotvec(
             foot_rot[envs] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
-        self._jc[np.ix_(envs, np.arange(12), self.cols)] = jac[:, 0:12]
+        self._jc[envs] = jac[:, 0:12]
         jac[:, 12:14] = jcom
         err[:, 12:14] = com_xy[envs] - com[:, :2]
         jac[:, 14] = points[:, 2, 2]
@@ -248,7 +253,7 @@ class LegIK:
         heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
         jac[:, 15:18] = heading @ points[:, 2, 3:]
         err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
-        self._jac[envs], self._err[envs] = jac, err
+        return jac, err
 
     def reset_motion(self, env: int) -> None:
         """Forget env ``env``'s motion history (velocity and acceleration estimates restart at zero)."""
@@ -300,10 +305,11 @@ class LegIK:
             self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
         share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
-        jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, nv)
+        jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, 18)
         qinv = share / cost
         a = np.swapaxes(jc[:, :, :6], 1, 2)                                        # (n, 6, 12)
         normal = np.einsum("nrc,nc,nsc->nrs", a, qinv, a) + 1e-9 * np.eye(6)
         lam = np.linalg.solve(normal, g[:, :6, None])[..., 0]
         f = qinv * np.einsum("nrc,nr->nc", a, lam)                                 # (n, 12) contact wrenches
-        return g[:, self.leg_v] - np.einsum("ncv,nc->nv", jc[:, :, self.leg_v], f)
+        # a gather, not the slice [6:]: its memory layout sets einsum's summation order, kept as it was
+        return g[:, self.leg_v] - np.einsum("ncv,nc->nv", jc[:, :, _LEG_COLS], f)
