@@ -222,7 +222,7 @@ class HierarchicalEnv:
         upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)
         tau = np.zeros_like(upper)
         if self.gravity_compensation:
-            tau += np.stack([d.qfrc_bias[self._ff_dofs] for d in sim.datas])
+            tau += np.stack([d.qfrc_bias for d in sim.datas])[:, self._ff_dofs]
         if self.velocity_feedforward > 0:
             a = self.velocity_filter
             sent = sim.q_target[:, self._ff_cols]   # the targets of the last step (a reset: the joints)

@@ -264,23 +264,26 @@ class VecSim:
         row. Contacts without constraint rows (``efc_address < 0``) carry nothing.
         """
         n = self.num_envs
-        pairs, adr, dim, env, forces = [], [], [], [], []
-        offset = 0
-        for i, d in enumerate(self.datas):
-            if not d.ncon:
+        pairs, adr, dim, forces, counts, rows = [], [], [], [], [], []
+        for d in self.datas:
+            ncon = d.ncon
+            counts.append(ncon)
+            efc = d.efc_force
+            rows.append(len(efc))
+            if not ncon:
                 continue
             con = d.contact
-            pairs.append(con.geom[:d.ncon])
-            a = con.efc_address[:d.ncon]
-            adr.append(np.where(a >= 0, a + offset, -1))
-            dim.append(con.dim[:d.ncon])
-            env.append(np.full(d.ncon, i))
-            forces.append(d.efc_force)
-            offset += len(d.efc_force)
+            pairs.append(con.geom[:ncon])
+            adr.append(con.efc_address[:ncon])
+            dim.append(con.dim[:ncon])
+            forces.append(efc)
         foot_contact, foot_force, torso_contact = np.zeros((n, 2), bool), np.zeros((n, 2)), np.zeros(n, bool)
         if not pairs:
             return foot_contact, foot_force, torso_contact
-        pairs, adr, dim, env = np.concatenate(pairs), np.concatenate(adr), np.concatenate(dim), np.concatenate(env)
+        pairs, adr, dim = np.concatenate(pairs), np.concatenate(adr), np.concatenate(dim)
+        env = np.repeat(np.arange(n), counts)
+        offset = np.repeat(np.cumsum(rows) - rows, counts)  # each environment's first row in the concatenation
+        adr = np.where(adr >= 0, adr + offset, -1)
         other = np.where(pairs[:, 0] == self._floor, pairs[:, 1], np.where(pairs[:, 1] == self._floor, pairs[:, 0], -1))
         on_floor = other >= 0
         torso_contact[env[on_floor & self._geom_torso[other]]] = True
