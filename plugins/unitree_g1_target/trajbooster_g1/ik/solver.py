@@ -128,19 +128,18 @@ class BatchedArmSolver:
 
     def _kinematics(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Wrist poses and world joint Jacobians of ``rows``: ``(k, 2, 3)``, ``(k, 2, 3, 3)``, ``(k, 6, n)``."""
-        k = len(rows)
+        k, m = len(rows), self.model
         pose = np.empty((k, 2, 4, 4))
-        jac = np.empty((k, 6, len(self.iv)))
-        m, iq, iv = self.model, self.iq, self.iv
+        jac = np.empty((k, 6, m.nv))
+        self.q_full[np.ix_(rows, self.iq)] = self.q[rows]
+        left, right = self.ee_frame_ids
         for r, i in enumerate(rows):
             d = self.datas[i]
-            q_full = self.q_full[i]
-            q_full[iq] = self.q[i]
-            pin.computeJointJacobians(m, d, q_full)
-            for h, fid in enumerate(self.ee_frame_ids):
-                pose[r, h] = pin.updateFramePlacement(m, d, fid).homogeneous
-            jac[r] = d.J[:, iv]
-        return pose[:, :, :3, 3], pose[:, :, :3, :3], jac
+            pin.computeJointJacobians(m, d, self.q_full[i])
+            pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
+            pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous
+            jac[r] = d.J
+        return pose[:, :, :3, 3], pose[:, :, :3, :3], np.ascontiguousarray(jac[:, :, self.iv])
 
     def errors(self, target_pos: np.ndarray, target_rot: np.ndarray, rows: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
