@@ -171,7 +171,7 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
     manager.reset(n, list(range(n)), refs, obs, env.worker.command_limits)
     dec = manager.decimation(env.dt)
     rec_obs = [_snap(obs)]
-    issued: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    issued: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     end_step = np.full(n, -1)
     cmd = env.command.copy()
     s = 0
@@ -183,16 +183,18 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
         rec_obs.append(_snap(obs))
         s += 1
         end_step[(end_step < 0) & env.done] = s
+    seen = {k: np.stack([o[k] for o in rec_obs], axis=1) for k in rec_obs[0]}    # (N, S+1, ...) each
+    sent = [np.stack([x[j] for x in issued], axis=1) for j in range(4)]          # (N, S, ...) each
     traces = []
     for i in range(n):
         e = int(end_step[i])
-        cols = {k: np.stack([o[k][i] for o in rec_obs[:e + 1]]) for k in rec_obs[0]}
+        cols = {k: v[i, :e + 1].copy() for k, v in seen.items()}
+        command, arm_target, hand_target, waist_target = (v[i, :e].copy() for v in sent)
         traces.append(Trace(
             joint_pos=cols["joint_pos"], base_pos=cols["base_pos"], base_quat=cols["base_quat"],
             base_lin_vel=cols["base_lin_vel"], ee_pos=cols["ee_pos"], ee_quat=cols["ee_quat"],
-            command=np.stack([x[0][i] for x in issued[:e]]), arm_target=np.stack([x[1][i] for x in issued[:e]]),
-            hand_target=np.stack([x[2][i] for x in issued[:e]]), end_reason=env.end_reason[i],
-            waist_target=np.stack([x[3][i] for x in issued[:e]])))
+            command=command, arm_target=arm_target, hand_target=hand_target, end_reason=env.end_reason[i],
+            waist_target=waist_target))
     return traces
 
 
