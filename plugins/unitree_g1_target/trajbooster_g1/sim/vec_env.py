@@ -73,6 +73,7 @@ class VecSim:
         self.datas = [mujoco.MjData(self.model) for _ in range(num_envs)]
         m = self.model
         self.joint_names = names.ALL_JOINTS
+        self._column = {n: i for i, n in enumerate(self.joint_names)}
         self._qadr = np.array([m.joint(n).qposadr[0] for n in self.joint_names])
         self._vadr = np.array([m.joint(n).dofadr[0] for n in self.joint_names])
         act = [m.actuator(i).name for i in range(m.nu)]
@@ -119,13 +120,10 @@ class VecSim:
 
     def joint_index(self, joint_names: Sequence[str]) -> np.ndarray:
         """Column indices of ``joint_names`` in :attr:`joint_names`."""
-        out = []
-        for j in joint_names:
-            try:
-                out.append(self.joint_names.index(j))
-            except ValueError:
-                raise KeyError(f"joint {j!r} not in the G1 sim; joints are {list(self.joint_names)}") from None
-        return np.array(out, dtype=np.int64)
+        try:
+            return np.array([self._column[j] for j in joint_names], dtype=np.int64)
+        except KeyError as exc:
+            raise KeyError(f"joint {exc.args[0]!r} not in the G1 sim; joints are {list(self.joint_names)}") from None
 
     def _standing_height(self) -> float:
         d = mujoco.MjData(self.model)
@@ -184,21 +182,24 @@ class VecSim:
             tau_ff: ``(n, K)`` feed-forward torques (Nm) for the same joints; None sets them to zero.
             env_ids: The ``n`` environments; all when None.
         """
-        ids = np.arange(self.num_envs) if env_ids is None else np.asarray(env_ids)
-        cols = np.arange(len(self.joint_names)) if joint_names is None else self.joint_index(joint_names)
+        rows = slice(None) if env_ids is None else np.asarray(env_ids)
+        cols = slice(None) if joint_names is None else self.joint_index(joint_names)
+        n = self.num_envs if env_ids is None else len(rows)
+        k = len(self.joint_names) if joint_names is None else len(cols)
+        at = np.ix_(rows, cols) if env_ids is not None and joint_names is not None else (rows, cols)
         q_target = np.asarray(q_target, dtype=float)
-        if q_target.shape != (len(ids), len(cols)):
-            raise ValueError(f"q_target must be {(len(ids), len(cols))}, got {q_target.shape}")
+        if q_target.shape != (n, k):
+            raise ValueError(f"q_target must be {(n, k)}, got {q_target.shape}")
         if not np.all(np.isfinite(q_target)):
             raise ValueError("q_target holds NaN or inf")
-        self.q_target[np.ix_(ids, cols)] = q_target
+        self.q_target[at] = q_target
         if tau_ff is None:
-            self.tau_ff[np.ix_(ids, cols)] = 0.0
+            self.tau_ff[at] = 0.0
         else:
             tau_ff = np.asarray(tau_ff, dtype=float)
             if tau_ff.shape != q_target.shape:
                 raise ValueError(f"tau_ff must be {q_target.shape}, got {tau_ff.shape}")
-            self.tau_ff[np.ix_(ids, cols)] = tau_ff
+            self.tau_ff[at] = tau_ff
 
     def step(self, skip: np.ndarray | None = None) -> Observation:
         """Advance every environment by one control period and return the new observation.
