@@ -17,7 +17,9 @@ walk crouched).
 ``online_dagger_m10_planner`` (not in the paper) is M = 10 trained on the offline planner's commands
 instead of the heuristic labels (``TrainConfig.expert``); ``online_dagger_m10_gate`` is M = 10 with a walk /
 stand output (``LearnedManagerConfig.walk_gate``); ``online_dagger_m10_planner_2s`` uses the planner's labels
-and wrist targets up to 2 s ahead (``LearnedManagerConfig.future_s``).
+and wrist targets up to 2 s ahead (``LearnedManagerConfig.future_s``). ``heuristic_labels`` is no manager: the
+heuristic labels themselves (privileged: they read the reference's base path) command the worker, the teacher
+every heuristic-label variant imitates, so its row bounds what imitation alone can reach.
 
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
@@ -62,6 +64,7 @@ PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (c
     "online_dagger_m10_planner": (None, None, None, None),
     "online_dagger_m10_gate": (None, None, None, None),
     "online_dagger_m10_planner_2s": (None, None, None, None),
+    "heuristic_labels": (None, None, None, None),
 }
 VARIANTS = {
     "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
@@ -84,8 +87,9 @@ MOBILE_SPEED = (0.25, 0.1, 0.3)
 
 
 def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float,
-             worker: dict | None = None) -> dict[str, float]:
-    """Track ``n`` held-out references with one manager; returns Ep (cm), Er (deg), fall rate."""
+             worker: dict | None = None, policy: str = "eval") -> dict[str, float]:
+    """Track ``n`` held-out references with one manager (``policy="expert"``: with the heuristic labels, made
+    with the trainer's label settings); returns Ep (cm), Er (deg), fall rate."""
     reg = get_registry()
     env = HierarchicalEnv(n, TrainConfig().sim, reg.create("g1.arm_ik", ARM_IK),
                           reg.create("g1.worker", worker or {"type": "model_based"}))
@@ -94,7 +98,9 @@ def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float
     obs = env.reset(list(range(n)), seeds)
     cfg = TrajectoryConfig(duration_s=duration, mobile=mobile, max_speed=MOBILE_SPEED)
     refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
-    r = collect(env, manager, refs, seeds, None, "eval", obs=obs)
+    t = TrainConfig()
+    r = collect(env, manager, refs, seeds, None, policy, t.label_horizon_s, obs=obs, label_deadband=t.label_deadband,
+                label_yaw_deadband=t.label_yaw_deadband)
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
 
 
@@ -119,7 +125,7 @@ def main() -> None:
     ap.add_argument("--long-envs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
-    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner"])
+    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner", "heuristic_labels"])
     ap.add_argument("--walking", action="store_true",
                     help="evaluate the mobile set with the model_based worker's walking mode (walking=True)")
     ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
@@ -133,12 +139,14 @@ def main() -> None:
     eval_seed = derive_seed(args.seed, "tracking-heldout")
     results: dict[str, dict] = {}
     curves = {}
-    t_start = time.perf_counter()
     for name in args.methods:
         t0 = time.perf_counter()
         info: dict = {}
+        policy = "eval"
         if name == "planner":
             mcfg: dict = {"type": "planner"}
+        elif name == "heuristic_labels":
+            mcfg, policy = {"type": "learned"}, "expert"   # the manager only builds the (unused) features
         elif name == "ppo":
             pcfg = PPOConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
                              seed=args.seed, arm_ik=ARM_IK, worker=train_worker)
@@ -161,14 +169,14 @@ def main() -> None:
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())
         else:
-            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner']}")
-        static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration)
-        mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker)
+            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner', 'heuristic_labels']}")
+        static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, policy=policy)
+        mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker, policy)
                   if walks else None)
         # the static set once more on the walking worker: does a worker that can step cost static tasks?
-        static_w = (evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, mobile_worker)
+        static_w = (evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, mobile_worker, policy)
                     if args.walking and walks else None)
-        long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration)
+        long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration, policy=policy)
                 if args.long_duration > 0 else None)
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
                          "static_fall_rate": static["fall_rate"],
@@ -206,7 +214,9 @@ def main() -> None:
                "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
                "eval_duration_s": args.eval_duration, "long_duration_s": args.long_duration,
                "long_envs": args.long_envs, "iterations": args.iterations, "num_envs": args.num_envs,
-               "rollout_steps": args.rollout_steps, "seconds": round(time.perf_counter() - t_start, 1),
+               "rollout_steps": args.rollout_steps,
+               # over every method in the file, so a --merge run keeps the earlier methods' time
+               "seconds": round(sum(r.get("seconds", 0.0) for r in results.values()), 1),
                "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}
     write_json(payload, args.out)
     print(f"wrote {args.out}")
