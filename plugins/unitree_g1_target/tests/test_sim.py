@@ -65,25 +65,33 @@ def test_fixed_base_and_contact_options():
         _ = SimConfig(control_dt=0.013).substeps
 
 
+def _foot_forces(sim: VecSim, i: int) -> np.ndarray:
+    """``(2,)`` normal floor forces on the feet of env ``i`` from MuJoCo's per-contact ``mj_contactForce``."""
+    import mujoco
+
+    force6, ref = np.zeros(6), np.zeros(2)
+    floor = sim.model.geom("floor").id
+    feet = [sim.model.body(b).id for b in names.FOOT_BODIES]
+    d = sim.datas[i]
+    for c in range(d.ncon):
+        g1, g2 = d.contact.geom[c]
+        if floor not in (g1, g2):
+            continue
+        body = sim.model.geom_bodyid[g2 if g1 == floor else g1]
+        if body in feet:
+            mujoco.mj_contactForce(sim.model, d, c, force6)
+            ref[feet.index(body)] += abs(force6[0])
+    return ref
+
+
 def test_vectorised_observation_matches_mujoco_per_contact_and_per_site_calls(sim):
     """Foot forces, end-effector quaternions and the CoM velocity equal MuJoCo's own per-call answers."""
     import mujoco
 
     for _ in range(30):  # standing, then starting to tip over: changing contact sets
         obs = sim.step()
-    force6 = np.zeros(6)
-    floor = sim.model.geom("floor").id
-    feet = [sim.model.body(b).id for b in names.FOOT_BODIES]
     for i, d in enumerate(sim.datas):
-        ref = np.zeros(2)
-        for c in range(d.ncon):
-            g1, g2 = d.contact.geom[c]
-            if floor not in (g1, g2):
-                continue
-            body = sim.model.geom_bodyid[g2 if g1 == floor else g1]
-            if body in feet:
-                mujoco.mj_contactForce(sim.model, d, c, force6)
-                ref[feet.index(body)] += abs(force6[0])
+        ref = _foot_forces(sim, i)
         assert np.allclose(obs.foot_force[i], ref, atol=1e-9) and ref.sum() > 100.0
         for h, site in enumerate(names.EE_SITES):
             q = np.zeros(4)
@@ -101,3 +109,20 @@ def test_skipped_environments_are_left_as_they_are():
         obs = sim.step(skip=np.array([False, True]))
     assert np.array_equal(sim.datas[1].qpos, before) and obs.time[1] == 0.0
     assert obs.time[0] == pytest.approx(5 * sim.dt)
+
+
+def test_foot_forces_with_an_airborne_env_whose_joint_limits_have_constraint_rows():
+    """An env without contacts but with constraint rows (a joint at its limit) before a standing one: the
+    standing env's forces are still read from its own rows (regression: they were read at a shifted offset)."""
+    sim = VecSim(2)
+    sim.reset()
+    d = sim.datas[0]
+    d.qpos[2] += 1.0                                    # env 0 in the air
+    knee = sim.model.joint("left_knee_joint")
+    d.qpos[knee.qposadr[0]] = knee.range[1] + 0.2        # and past a joint limit
+    for _ in range(3):
+        obs = sim.step()
+    assert sim.datas[0].ncon == 0 and len(sim.datas[0].efc_force) > 0
+    assert np.all(obs.foot_force[0] == 0.0) and not obs.foot_contact[0].any()
+    ref = _foot_forces(sim, 1)
+    assert ref.sum() > 100.0 and np.allclose(obs.foot_force[1], ref, atol=1e-9)

@@ -270,7 +270,8 @@ class VecSim:
             ncon = d.ncon
             counts.append(ncon)
             efc = d.efc_force
-            rows.append(len(efc))
+            # only environments with contacts add their constraint rows (joint limits have rows too)
+            rows.append(len(efc) if ncon else 0)
             if not ncon:
                 continue
             con = d.contact
