@@ -2,15 +2,15 @@
 
 Mapped episodes (``"target_workspace"``, 30 fps, generated G1 arm motions with squats) go in, target
 episodes come out, through the registered retarget model with the real ``model_based`` worker and the
-default (``planner``) manager, in the model's default number of parallel environments (16). Reported:
+default (``planner``) manager, in the model's default number of parallel environments (32). Reported:
 source frames per CPU second of this single-threaded process (one core; CPU time, not wall time, because
 the machine is shared), the real-time factor (source seconds per CPU second, hold and blend included in the
 cost), the physics-only limit (the same number of environments and control steps with only ``mj_step``,
-measured in the same run), and the projected wall time of the paper's 35 h / 1,960 episodes on all cores
+measured in the same run, batch by batch after each retargeted batch), and the projected wall time of the paper's 35 h / 1,960 episodes on all cores
 of this machine (episodes split across cores, one process each).
 
     python benchmarks/retarget_throughput.py                          # quick: 16 episodes x 10 s
-    python benchmarks/retarget_throughput.py --episodes 32 --duration 60   # the committed JSON
+    python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (2 batches)
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=16)
     ap.add_argument("--duration", type=float, default=10.0, help="source seconds per episode")
     ap.add_argument("--num-envs", type=int, default=None,
-                    help="parallel environments per process (default: the retarget model's default, 16)")
+                    help="parallel environments per process (default: the retarget model's default, 32)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "retarget_throughput.json")
     args = ap.parse_args()
@@ -75,23 +75,30 @@ def main() -> None:
     eps = episodes(args.episodes, args.duration, args.seed)
     hands = [JointTrajectory(names.HAND_JOINTS, np.zeros((e.num_frames, 14))) for e in eps]
     model.retarget(eps[:1], hands[:1], [0])  # warm-up: model compile, caches
-    t0 = time.process_time()  # CPU time of this single-threaded process: one core, robust to a busy machine
-    outs = model.retarget(eps, hands, list(range(len(eps))))
-    wall = time.process_time() - t0
-    frames = sum(e.num_frames for e in eps)
-    src_seconds = frames / FPS
-    valid = float(np.mean([o.valid.mean() for o in outs]))
     # physics only: the same envs and control steps, constant targets, nothing else
     steps_per_ep = int(round((model.config.hold_s + model.config.blend_s + args.duration) / 0.02))
     sim = VecSim(args.num_envs, SimConfig())
+    # Each batch is retargeted and then its physics-only twin is stepped, so both are timed over the same
+    # stretch of the run (with the physics loop after all batches, the ratio of one commit moved by a quarter
+    # between runs of one session: the machine's speed drifts). CPU time of this single-threaded process:
+    # one core, robust to a busy machine.
+    wall = phys_wall = 0.0
+    outs = []
     batches = int(np.ceil(args.episodes / args.num_envs))
-    t1 = time.process_time()
-    for _ in range(batches):
+    for b in range(batches):
+        sl = slice(b * args.num_envs, (b + 1) * args.num_envs)
+        t0 = time.process_time()
+        outs += model.retarget(eps[sl], hands[sl], list(range(len(eps)))[sl])
+        t1 = time.process_time()
         sim.reset()
         for _ in range(steps_per_ep):
             for d in sim.datas:
                 mujoco.mj_step(sim.model, d, nstep=sim.substeps)
-    phys_wall = time.process_time() - t1
+        wall += t1 - t0
+        phys_wall += time.process_time() - t1
+    frames = sum(e.num_frames for e in eps)
+    src_seconds = frames / FPS
+    valid = float(np.mean([o.valid.mean() for o in outs]))
     phys_frames = batches * args.num_envs * args.duration * FPS
     fps_core = frames / wall
     cores = os.cpu_count() or 1

@@ -28,7 +28,7 @@ ee_mapper:
 
 retarget:
   type: g1_hierarchical
-  num_envs: 16
+  num_envs: 32
   manager: {type: planner}
   worker: {type: model_based}
 

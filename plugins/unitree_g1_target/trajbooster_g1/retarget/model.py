@@ -32,7 +32,11 @@ class G1HierarchicalConfig(ComponentConfig):
     """Settings of the hierarchical G1 retarget model."""
 
     type: Literal["g1_hierarchical"] = "g1_hierarchical"
-    num_envs: int = Field(16, ge=1, description="parallel environments = episodes per retarget() call")
+    num_envs: int = Field(32, ge=1, description=(
+        "parallel environments = episodes per retarget() call; results do not depend on it. Measured "
+        "(benchmarks/retarget_throughput.py, 32 episodes x 60 s, one core): 16 -> 32 environments 37.0x -> 41.7x "
+        "real time (the per-step numpy and Python work is shared by the batch), 64 gave 43x but a slower physics "
+        "loop (cache)"))
     arm_ik: component("g1.arm_ik") = Field(
         default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True)
     manager: component("g1.manager") = Field(
