@@ -48,6 +48,11 @@ def test_mobile_reference_and_real_velocity_labels():
     assert y[3] == pytest.approx(ref.base[k, 3])
     # a worker that cannot walk gets zero velocity labels
     assert np.all(heuristic_labels([ref], np.array([k]), obs_on, 50, CommandLimits(height=(0.3, 0.76)))[0, :3] == 0)
+    # on this moving path the drift dead zone is off: 3 cm of drift are corrected over the horizon
+    assert np.hypot(*d) > 0.05
+    behind = ref.base[k:k + 1, :2] - 0.03 * np.array([[np.cos(yaw), np.sin(yaw)]])
+    y_behind = heuristic_labels([ref], np.array([k]), obs_on, 50, lim, behind, deadband=0.05)[0]
+    assert y_behind[0] - y[0] == pytest.approx(0.03, abs=1e-9)
 
 
 

@@ -7,7 +7,10 @@
   it is drift correction only. The measured base is the pelvis by default; :func:`~.rollout.collect` passes
   the feet midpoint (shifted by its offset from the path start at reset) with a dead zone, as the planner
   uses, because the pelvis also moves with posture over planted feet and a walking worker would step to undo
-  its own squat;
+  its own squat. The dead zone applies only while the path is still (it moves less than ``still_path`` over
+  the horizon): on a moving path every bit of drift is corrected, since there the dead zone only let the base
+  trail its path (measured, the labels themselves commanding the walking worker on the 32 held-out mobile
+  references of ``benchmarks/tracking.py``: 6.94 -> 5.77 cm wrist error; static references unchanged, 1.69 cm);
 * ``vyaw*``: the path's heading change over ``horizon`` plus the heading error now beyond ``yaw_deadband``,
   divided by ``horizon``. Without the dead zone the heading noise of a robot standing on a static path
   (waist and arm reactions) became turn labels, and a manager trained with the walking worker turned and
@@ -30,17 +33,20 @@ from trajbooster_g1.workers.base import CommandLimits
 
 LABEL_LOW = np.array([-0.8, -0.5, -1.0, 0.0])
 LABEL_HIGH = np.array([1.2, 0.5, 1.0, 10.0])
+STILL_PATH = 0.01
+"""Path displacement over the label horizon (m) below which the path counts as still (drift dead zone on)."""
 
 
 def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
                      limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0,
-                     yaw_deadband: float = 0.0) -> np.ndarray:
+                     yaw_deadband: float = 0.0, still_path: float = STILL_PATH) -> np.ndarray:
     """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
 
     Args:
         base_xy: ``(N, 2)`` measured base positions (world, m); None: the pelvis.
-        deadband: Drift (path now minus measured base, m) left uncorrected.
+        deadband: Drift (path now minus measured base, m) left uncorrected while the path is still.
         yaw_deadband: Heading error (path now minus measured, rad) left uncorrected.
+        still_path: The path is still where it moves less than this over the horizon (m).
 
     Raises:
         ValueError: a reference has no base path.
@@ -55,8 +61,10 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
             raise ValueError("heuristic labels need references with a base path (Reference.base)")
         k = min(int(step[i]), r.num_steps - 1)
         ka = min(k + horizon_steps, r.num_steps - 1)
-        drift = dead_zone(r.base[k, :2] - base_xy[i], deadband)
-        d = to_heading_frame(r.base[ka, :2] - r.base[k, :2] + drift, yaw[i]) / horizon
+        path = r.base[ka, :2] - r.base[k, :2]
+        still = np.hypot(path[0], path[1]) < still_path
+        drift = dead_zone(r.base[k, :2] - base_xy[i], deadband if still else 0.0)
+        d = to_heading_frame(path + drift, yaw[i]) / horizon
         turn = r.base[ka, 2] - r.base[k, 2] + dead_zone(wrap_angle(r.base[k, 2] - yaw[i]), yaw_deadband)
         out[i] = (d[0], d[1], turn / horizon, r.base[k, 3])
     return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))
