@@ -9,7 +9,7 @@ cost), the physics-only limit (the same number of environments and control steps
 measured in the same run, batch by batch after each retargeted batch), and the projected wall time of the paper's 35 h / 1,960 episodes on all cores
 of this machine (episodes split across cores, one process each).
 
-    python benchmarks/retarget_throughput.py                          # quick: 16 episodes x 10 s
+    python benchmarks/retarget_throughput.py                          # quick: 32 episodes x 10 s
     python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (2 batches)
 """
 
@@ -60,7 +60,7 @@ def episodes(n: int, duration: float, seed: int) -> list[SourceEpisode]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=16)
+    ap.add_argument("--episodes", type=int, default=32, help="episodes (default: one batch of the default model)")
     ap.add_argument("--duration", type=float, default=10.0, help="source seconds per episode")
     ap.add_argument("--num-envs", type=int, default=None,
                     help="parallel environments per process (default: the retarget model's default, 32)")
@@ -77,7 +77,7 @@ def main() -> None:
     model.retarget(eps[:1], hands[:1], [0])  # warm-up: model compile, caches
     # physics only: the same envs and control steps, constant targets, nothing else
     steps_per_ep = int(round((model.config.hold_s + model.config.blend_s + args.duration) / 0.02))
-    sim = VecSim(args.num_envs, SimConfig())
+    sims: dict[int, VecSim] = {}   # one per batch size: a short last batch runs in fewer environments
     # Each batch is retargeted and then its physics-only twin is stepped, so both are timed over the same
     # stretch of the run (with the physics loop after all batches, the ratio of one commit moved by a quarter
     # between runs of one session: the machine's speed drifts). CPU time of this single-threaded process:
@@ -87,6 +87,10 @@ def main() -> None:
     batches = int(np.ceil(args.episodes / args.num_envs))
     for b in range(batches):
         sl = slice(b * args.num_envs, (b + 1) * args.num_envs)
+        n_batch = len(eps[sl])
+        if n_batch not in sims:
+            sims[n_batch] = VecSim(n_batch, SimConfig())
+        sim = sims[n_batch]
         t0 = time.process_time()
         outs += model.retarget(eps[sl], hands[sl], list(range(len(eps)))[sl])
         t1 = time.process_time()
@@ -99,7 +103,7 @@ def main() -> None:
     frames = sum(e.num_frames for e in eps)
     src_seconds = frames / FPS
     valid = float(np.mean([o.valid.mean() for o in outs]))
-    phys_frames = batches * args.num_envs * args.duration * FPS
+    phys_frames = args.episodes * args.duration * FPS
     fps_core = frames / wall
     cores = os.cpu_count() or 1
     phys_fps = phys_frames / phys_wall
