@@ -6,8 +6,8 @@ default (``planner``) manager, in the model's default number of parallel environ
 source frames per CPU second of this single-threaded process (one core; CPU time, not wall time, because
 the machine is shared), the real-time factor (source seconds per CPU second, hold and blend included in the
 cost), the physics-only limit (the same number of environments and control steps with only ``mj_step``,
-measured in the same run, batch by batch after each retargeted batch), and the projected wall time of the paper's 35 h / 1,960 episodes on all cores
-of this machine (episodes split across cores, one process each).
+measured in the same run, batch by batch after each retargeted batch), and the projected wall time of the
+paper's 35 h / 1,960 episodes on all cores of this machine (episodes split across cores, one process each).
 
     python benchmarks/retarget_throughput.py                          # quick: 32 episodes x 10 s
     python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (2 batches)

@@ -90,17 +90,16 @@ def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float
              worker: dict | None = None, policy: str = "eval") -> dict[str, float]:
     """Track ``n`` held-out references with one manager (``policy="expert"``: with the heuristic labels, made
     with the trainer's label settings); returns Ep (cm), Er (deg), fall rate."""
-    reg = get_registry()
-    env = HierarchicalEnv(n, TrainConfig().sim, reg.create("g1.arm_ik", ARM_IK),
+    reg, t = get_registry(), TrainConfig()
+    env = HierarchicalEnv(n, t.sim, reg.create("g1.arm_ik", ARM_IK),
                           reg.create("g1.worker", worker or {"type": "model_based"}))
     manager = reg.create("g1.manager", manager_cfg)
     seeds = [derive_seed(seed, "env", i) for i in range(n)]
     obs = env.reset(list(range(n)), seeds)
     cfg = TrajectoryConfig(duration_s=duration, mobile=mobile, max_speed=MOBILE_SPEED)
     refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
-    t = TrainConfig()
-    r = collect(env, manager, refs, seeds, None, policy, t.label_horizon_s, obs=obs, label_deadband=t.label_deadband,
-                label_yaw_deadband=t.label_yaw_deadband)
+    r = collect(env, manager, refs, seeds, None, policy, t.label_horizon_s, obs=obs,
+                label_deadband=t.label_deadband, label_yaw_deadband=t.label_yaw_deadband)
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
 
 

@@ -59,9 +59,9 @@ class HierarchicalEnv:
             (0 disables; hands get none, their targets are often steps). The PD law ``kp (q* - q) - kd qd``
             alone makes a joint moving at ``qd`` trail its target by ``kd / kp qd`` (37.5 ms on the shoulders
             and elbows); ``qd*`` is the target's step-to-step speed, low-passed (``velocity_filter``) because
-            one IK iteration per step leaves it noisy. Measured with the planner on 5 x 32 held-out references of 6 s: mobile (walking) Ep 4.26 ->
-            3.91 cm, Er 5.54 -> 4.91 deg, falls 3 -> 5 of 160; static (standing) Ep 1.59 -> 1.45 cm, Er 3.00 ->
-            2.51 deg. A gain of 1 (tried with the hands fed forward too) tracked the mobile set slightly better
+            one IK iteration per step leaves it noisy. Measured with the planner on 5 x 32 held-out references
+            of 6 s: mobile (walking) Ep 4.26 -> 3.91 cm, Er 5.54 -> 4.91 deg, falls 3 -> 5 of 160; static
+            (standing) Ep 1.59 -> 1.45 cm, Er 3.00 -> 2.51 deg. A gain of 1 (tried with the hands fed forward too) tracked the mobile set slightly better
             (3.82 cm) but fell in 14 of 160: the faster arms' reaction torques topple the robot on one foot.
         velocity_filter: Weight of the newest target speed in the low-pass of ``qd*`` (1 = unfiltered).
         terminate_distance: A wrist farther than this from its target ends the episode (m).

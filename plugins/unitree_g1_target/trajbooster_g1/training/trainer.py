@@ -68,7 +68,8 @@ class TrainConfig(BaseModel):
     lr: float = Field(1e-3, gt=0)
     gate_weight: float = Field(0.1, ge=0, description="weight of the walk-gate loss (managers with walk_gate)")
     label_horizon_s: float = Field(1.0, gt=0)
-    label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected while the reference's path is still (m)")
+    label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected while "
+                                                          "the reference's path is still (m)")
     label_yaw_deadband: float = Field(0.1, ge=0, description="heading error the yaw labels leave uncorrected (rad)")
     expert: Literal["heuristic", "planner"] = Field(
         "heuristic", description="labels: the paper's heuristic labels from the augmentation's base path, or "
