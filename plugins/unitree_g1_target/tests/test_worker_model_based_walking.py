@@ -8,7 +8,7 @@ from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandError, WorkerBase
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker
 from trajbooster_g1.workers.model_based.gait import EnvGait, GaitParams
-from trajbooster_g1.workers.model_based.preview import preview_gains, preview_step
+from trajbooster_g1.workers.model_based.preview import momentum_acceleration, preview_gains, preview_step
 from trajbooster_g1.workers.model_based.walking import clip_zmp
 
 FEET = np.array([[0.0, 0.1185, 0.0], [0.0, -0.1185, 0.0]])
@@ -292,3 +292,62 @@ def test_swing_path_is_min_jerk_with_a_fixed_landing_and_smooth_when_re_aimed():
     # per tick the acceleration changes by jerk * dt only (~3.5 m/s^2 here); moving the end of a min-jerk
     # profile instead would jump the position by ~1 cm in one tick (acceleration ~50 m/s^2)
     assert np.abs(np.diff(np.array(acc)[:17, 1])).max() < 5.0
+
+
+def test_momentum_term_keeps_the_zmp_under_the_com_when_an_arm_accelerates():
+    """The CoM-acceleration shift of ``momentum_gain`` (:func:`momentum_acceleration`) takes the angular-momentum
+    part out of the ZMP of the inverse-dynamics wrench of a standing robot whose shoulder accelerates: what is
+    left is the linear part, ``c - (z / g) c''`` with the CoM acceleration the arm causes."""
+    import pinocchio as pin
+
+    from trajbooster_g1.workers.model_based.leg_ik import LegIK
+
+    ik = LegIK(1, np.ones(18))
+    m = ik.model
+    shoulder = m.joints[m.getJointId("left_shoulder_pitch_joint")].idx_v
+    ik.a[0, shoulder] = 30.0                 # rad/s^2, from rest
+    q = ik.q[0]
+    dl = ik.angular_momentum_rate(np.array([0]))[0]
+    com = pin.centerOfMass(m, ik.datas[0], q)
+    floor = min(pin.updateFramePlacement(m, ik.datas[0], f).translation[2] for f in ik.sole_ids)
+    z = com[2] - floor
+    assert abs(dl[1]) > 1.0                  # the arm's pitch swing is a real moment (Nm)
+
+    def zmp(acc_xy):
+        grav = m.gravity.linear.copy()
+        m.gravity.linear = grav - np.array([acc_xy[0], acc_xy[1], 0.0])
+        try:
+            tau = pin.rnea(m, ik.datas[0], q, np.zeros(m.nv), ik.a[0])
+        finally:
+            m.gravity.linear = grav
+        f, n = tau[:3], tau[3:6]              # base wrench (the base frame is aligned with the world here)
+        o = q[:3] - np.array([0.0, 0.0, floor])
+        return np.array([o[0] - (n[1] + o[2] * f[0]) / f[2], o[1] + (n[0] - o[2] * f[1]) / f[2]])
+
+    com_acc = ik.datas[0].dhg.linear / ik.mass                          # left by angular_momentum_rate
+    linear = com[:2] - z / 9.81 * com_acc[:2]
+    shift = momentum_acceleration(dl[None], ik.mass, np.array([z]))[0]
+    moment_part = np.linalg.norm(zmp(np.zeros(2)) - linear)
+    assert moment_part > 0.005                                          # the swing's moment moves the ZMP
+    # what is left comes from the vertical CoM acceleration (f_z is not m g) the linear ZMP leaves out
+    assert np.linalg.norm(zmp(shift) - linear) < 0.2 * moment_part
+    assert np.linalg.norm(zmp(-shift) - linear) > 1.8 * moment_part     # the opposite sign doubles it
+
+
+def test_walks_with_upper_body_dynamics_and_fast_arm_motion():
+    from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets
+
+    r = _Walker(seeds=[3], upper_body_dynamics=True, momentum_gain=0.5)
+    arms = RandomArmTargets([3], period=1.0, fraction=0.5)
+    moved = []
+
+    def each(t):
+        r.sim.set_targets(arms(t + r.sim.dt), joint_names=names.ARM_JOINTS)
+        v = r.worker.ik.v[0, [r.worker.ik.model.joints[r.worker.ik.model.getJointId(n)].idx_v
+                              for n in names.ARM_JOINTS]]
+        moved.append(np.abs(v).max())
+
+    r.run(5.0, lambda t: [0.2 if t >= 1.0 else 0.0, 0.0, 0.0, 0.74], each)
+    assert not r.fell.any()
+    assert r.obs.base_pos[0, 0] > 0.4
+    assert max(moved) > 0.5                 # the feed-forward saw the arms move (rad/s)

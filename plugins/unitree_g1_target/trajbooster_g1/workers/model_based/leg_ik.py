@@ -78,6 +78,7 @@ class LegIK:
         q0: ``(nq,)`` the default standing configuration (pelvis at the origin).
         q: ``(N, nq)`` current IK configurations (Pinocchio layout, quaternion xyzw).
         com: ``(N, 3)`` CoM of :attr:`q` at the last :meth:`step` (before the update), world (m).
+        mass: Total mass of the model (kg).
     """
 
     def __init__(self, num_envs: int, weights: np.ndarray, damping: float = 1e-6, max_step: float = 0.3):
@@ -102,6 +103,7 @@ class LegIK:
         self.q0 = q0
         self.q = np.tile(q0, (num_envs, 1))
         self.com = np.zeros((num_envs, 3))
+        self.mass = float(pin.computeTotalMass(m))
         # contact Jacobians of both soles (world aligned), columns: base twist, 12 leg joints (the only ones
         # that move a sole)
         self._jc = np.zeros((num_envs, 12, NCOLS))
@@ -255,18 +257,29 @@ class LegIK:
         err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
         return jac, err
 
+    def angular_momentum_rate(self, envs: np.ndarray) -> np.ndarray:
+        """``(len(envs), 3)`` rate of change of the centroidal angular momentum (world axes, Nm) of the IK
+        motion (:attr:`q`, :attr:`v`, :attr:`a` of :meth:`track_motion`)."""
+        out = np.empty((len(envs), 3))
+        for k, i in enumerate(envs):
+            pin.computeCentroidalMomentumTimeVariation(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
+            out[k] = self.datas[i].dhg.angular
+        return out
+
     def reset_motion(self, env: int) -> None:
         """Forget env ``env``'s motion history (velocity and acceleration estimates restart at zero)."""
         self._q_prev[env] = self.q[env]
         self.v[env] = 0.0
         self.a[env] = 0.0
 
-    def track_motion(self, dt: float, max_acc: float = 60.0) -> None:
+    def track_motion(self, dt: float, max_acc: float = 60.0, upper_body: bool = False) -> None:
         """Update :attr:`v` / :attr:`a`: the IK configuration's velocity and acceleration (Pinocchio tangent
-        space) by finite differences over one control period ``dt``; the upper body's are left at zero."""
+        space) by finite differences over one control period ``dt``; the upper body's are left at zero unless
+        ``upper_body`` (then they come from the upper-body joints the caller wrote into :attr:`q`)."""
         for i in range(self.num_envs):
             v = pin.difference(self.model, self._q_prev[i], self.q[i]) / dt
-            v[self._upper_v] = 0.0
+            if not upper_body:
+                v[self._upper_v] = 0.0
             self.a[i] = np.clip((v - self.v[i]) / dt, -max_acc, max_acc)
             self.v[i] = v
         self._q_prev[:] = self.q

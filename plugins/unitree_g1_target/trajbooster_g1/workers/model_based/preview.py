@@ -76,3 +76,17 @@ def preview_step(gains: PreviewGains, state: np.ndarray, zmp_ref: np.ndarray) ->
     """
     u = -state @ gains.k + zmp_ref @ gains.f
     return state @ gains.a.T + u[..., None] * gains.b
+
+
+def momentum_acceleration(rate: np.ndarray, mass: float, com_height: np.ndarray) -> np.ndarray:
+    """``(N, 2)`` horizontal CoM acceleration that cancels the ZMP shift of an angular-momentum rate.
+
+    With a centroidal angular-momentum rate ``L'`` the ZMP is ``p = c - (z / g) c'' + (-L'_y, L'_x) / (m g)``;
+    adding ``(-L'_y, L'_x) / (m z)`` to the CoM acceleration keeps ``p`` where ``c''`` alone would put it.
+
+    Args:
+        rate: ``(N, 3)`` ``L'`` about the CoM, world axes (Nm).
+        mass: Total mass (kg).
+        com_height: ``(N,)`` CoM height above the floor (m).
+    """
+    return np.column_stack([-rate[:, 1], rate[:, 0]]) / (mass * np.maximum(com_height, 0.1)[:, None])

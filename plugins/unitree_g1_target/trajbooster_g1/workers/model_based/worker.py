@@ -34,7 +34,7 @@ from trajbooster_g1.workers.model_based.ankle_cap import cap_ankle_targets
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
 from trajbooster_g1.workers.model_based.gait import GaitParams
 from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z, yaw_of
-from trajbooster_g1.workers.model_based.preview import GRAVITY
+from trajbooster_g1.workers.model_based.preview import GRAVITY, momentum_acceleration
 from trajbooster_g1.workers.model_based.walking import Locomotion, clip_zmp
 
 _ANKLE_PITCH = [names.LEG_JOINTS.index(f"{s}_ankle_pitch_joint") for s in names.SIDES]
@@ -213,11 +213,12 @@ class ModelBasedWorker(WorkerBase):
         q_leg = ik.q[:, ik.leg_q].copy()
         # Measured CoM relative to the measured supporting feet (robust to foot slip).
         slip = self._slip(obs)
+        if self.loco is not None:
+            ik.track_motion(dt, upper_body=c.upper_body_dynamics)
         acc = self._dcm_acceleration(obs, slip) if self.loco is not None and self.loco.walking.any() else None
         if self.loco is None:
             tau = ik.feedforward(self.support) if c.feedforward else None
         else:
-            ik.track_motion(dt)
             if acc is not None:   # the IK motion already carries the planned CoM acceleration
                 acc = acc - self.loco.lip[:, :, 2] * self.loco.walking[:, None]
             tau = self._tracking_feedforward(ik.feedforward(self.support, com_acc=acc, dynamic=self.loco.walking))
@@ -261,6 +262,10 @@ class ModelBasedWorker(WorkerBase):
         p_des = clip_zmp(loco.zmp() + self.config.dcm_gain * xi_err, self._feet_xyyaw(), self.support)
         acc = omega ** 2 * (self.com_ref - p_des)
         acc[~loco.walking] = 0.0
+        if self.config.momentum_gain > 0:   # the IK motion's angular momentum moves the ZMP too
+            w = np.flatnonzero(loco.walking)
+            acc[w] += self.config.momentum_gain * momentum_acceleration(
+                self.ik.angular_momentum_rate(w), self.ik.mass, loco.com_height[w])
         return acc
 
     def _attitude_correction(self, obs: Observation, on: np.ndarray) -> np.ndarray:
