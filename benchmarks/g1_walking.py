@@ -10,7 +10,9 @@
    restarted standing and counted once). Repeated with the arms still and with arm targets drawn from 30 % of
    each range around the standing pose (``random_command_falls_arms_still`` / ``_arms_30pct``), and at 30 %
    with pauses: every 0.3 s the velocity command is zero for 0.3 s with probability 0.3 (stop and restart,
-   ``random_command_falls_arms_30pct_pauses``).
+   ``random_command_falls_arms_30pct_pauses``); with the full-range targets every 2 s / 4 s instead of 1 s
+   (``_arm_period_2s`` / ``_4s``); and with the worker's ``upper_body_dynamics`` and ``momentum_gain`` 0.5
+   (``_upper_body_dynamics``, full ranges and 30 %).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 
@@ -91,7 +93,7 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
 
 def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
                config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True,
-               pause_share: float = 0.0) -> dict:
+               pause_share: float = 0.0, arm_period: float = 1.0) -> dict:
     """Random command changes every 2 s with random arm motion; returns falls and timing.
 
     ``pause_share``: every 0.3 s each environment's velocity command is zero for the next 0.3 s with this
@@ -107,7 +109,7 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
     drawn = np.zeros((episodes, 3))
     paused = np.zeros(episodes, bool)
     pause_every = int(round(0.3 / sim.dt))
-    arms = RandomArmTargets(seeds, period=1.0, fraction=arm_fraction)
+    arms = RandomArmTargets(seeds, period=arm_period, fraction=arm_fraction)
     cmd = np.zeros((episodes, 4))
     cmd[:, 3] = height
     fallen = np.zeros(episodes, bool)
@@ -168,9 +170,13 @@ def main() -> None:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
     res.update(run_random(episodes, seconds, args.height, config=cfg))
     # the same episodes with gentler arms, to show where the falls come from
+    dyn = cfg.model_copy(update={"upper_body_dynamics": True, "momentum_gain": 0.5})
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
-                     ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3})):
-        r = run_random(episodes, seconds, args.height, config=cfg, **kw)
+                     ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3}),
+                     ("arm_period_2s", {"arm_period": 2.0}), ("arm_period_4s", {"arm_period": 4.0}),
+                     ("upper_body_dynamics", {"config": dyn}),
+                     ("upper_body_dynamics_arms_30pct", {"config": dyn, "arm_fraction": 0.3})):
+        r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     for k, v in res.items():
         if k != "commands":
