@@ -15,6 +15,8 @@
    (``_upper_body_dynamics``, full ranges and 30 %).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
+4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
+   supporting sole's tilt over the 2 s before each of the first falls of the main random-command run.
 
 Usage::
 
@@ -34,6 +36,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _fall_traces import FallTraces  # noqa: E402
 from _results import write_json  # noqa: E402
 
 from trajbooster_g1.robot import names  # noqa: E402
@@ -93,11 +96,12 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
 
 def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
                config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True,
-               pause_share: float = 0.0, arm_period: float = 1.0) -> dict:
+               pause_share: float = 0.0, arm_period: float = 1.0, plot: Path | None = None) -> dict:
     """Random command changes every 2 s with random arm motion; returns falls and timing.
 
     ``pause_share``: every 0.3 s each environment's velocity command is zero for the next 0.3 s with this
-    probability (stop / restart); the pauses have their own RNG, so the drawn commands are the same."""
+    probability (stop / restart); the pauses have their own RNG, so the drawn commands are the same.
+    ``plot``: draw the balance state before the first falls there (:mod:`_fall_traces`; not timed)."""
     sim = VecSim(episodes)
     seeds = list(range(2000, 2000 + episodes))
     obs = sim.reset(seeds=seeds)
@@ -114,7 +118,8 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
     cmd[:, 3] = height
     fallen = np.zeros(episodes, bool)
     fall_time = np.full(episodes, np.nan)
-    t_sim = 0.0
+    traces = FallTraces(sim, worker) if plot is not None else None
+    t_sim = t_trace = 0.0
     start = time.process_time()
     steps = int(round(seconds / sim.dt))
     every = int(round(2.0 / sim.dt))
@@ -133,14 +138,23 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
         obs = sim.step()
         t_sim += time.process_time() - a
         new = sim.fallen(obs)[0] & ~fallen
+        if traces is not None:
+            a = time.process_time()
+            traces.record(obs)
+            for i in np.flatnonzero(new):
+                traces.keep(int(i), (k + 1) * sim.dt)
+            t_trace += time.process_time() - a
         if new.any():  # count the fall, then restart that environment standing
             fall_time[new] = (k + 1) * sim.dt
             fallen |= new
             ids = np.flatnonzero(new)
             obs = sim.reset(env_ids=ids)
             worker.reset(episodes, env_ids=ids, obs=obs)
-    total = time.process_time() - start
+    total = time.process_time() - start - t_trace
     n = episodes * steps
+    if traces is not None:
+        traces.plot(plot, title="model_based walking, random commands and full-range random arm targets: "
+                                "the last 2 s before each of the first falls")
     return {"random_command_falls": int(fallen.sum()), "random_command_episodes": episodes,
             "random_command_seconds": seconds, "random_command_fallen_envs": [int(i) for i in np.flatnonzero(fallen)],
             "random_command_fall_times_s": [round(float(t), 2) for t in fall_time[fallen]],
@@ -168,7 +182,8 @@ def main() -> None:
         print(f"{'command (vx, vy, vyaw)':28s} {'achieved':28s} falls")
         for r in res["commands"]:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
-    res.update(run_random(episodes, seconds, args.height, config=cfg))
+    res.update(run_random(episodes, seconds, args.height, config=cfg, plot=args.out.with_name(
+        args.out.stem + "_falls.png")))
     # the same episodes with gentler arms, to show where the falls come from
     dyn = cfg.model_copy(update={"upper_body_dynamics": True, "momentum_gain": 0.5})
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
