@@ -126,3 +126,16 @@ def test_foot_forces_with_an_airborne_env_whose_joint_limits_have_constraint_row
     assert np.all(obs.foot_force[0] == 0.0) and not obs.foot_contact[0].any()
     ref = _foot_forces(sim, 1)
     assert ref.sum() > 100.0 and np.allclose(obs.foot_force[1], ref, atol=1e-9)
+
+
+def test_observation_reports_the_targets_in_force(sim):
+    obs = sim.reset(seeds=[0, 1, 2])
+    assert np.allclose(obs.joint_target, obs.joint_pos)          # a reset holds the reset pose
+    arm = names.default_pose(names.ARM_JOINTS) + 0.3
+    sim.set_targets(np.tile(arm, (3, 1)), joint_names=names.ARM_JOINTS)
+    obs = sim.step()
+    cols = sim.joint_index(names.ARM_JOINTS)
+    assert np.allclose(obs.joint_target[:, cols], arm)
+    assert not np.allclose(obs.joint_pos[:, cols], arm)          # the arms are still on their way
+    obs.joint_target[:] = 0.0                                     # a copy: the sim's targets stay
+    assert np.allclose(sim.q_target[:, cols], arm)

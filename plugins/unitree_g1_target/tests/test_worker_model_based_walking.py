@@ -351,3 +351,28 @@ def test_walks_with_upper_body_dynamics_and_fast_arm_motion():
     assert not r.fell.any()
     assert r.obs.base_pos[0, 0] > 0.4
     assert max(moved) > 0.5                 # the feed-forward saw the arms move (rad/s)
+
+
+def test_walking_ik_takes_the_upper_body_from_the_targets():
+    import dataclasses
+
+    r = _Walker()
+    cmd = np.array([[0.2, 0.0, 0.0, 0.74]])
+    r.run(2.0, cmd)
+    w, obs = r.worker, r.obs
+    assert w.loco.walking[0]
+    cols = r.sim.joint_index(names.ARM_JOINTS)
+    target = obs.joint_target.copy()
+    target[:, cols] += 0.4
+    ik_cols = w.ik.q_index(names.ARM_JOINTS)
+    for _ in range(40):                                  # the low-pass (upper_body_filter) settles
+        w.act(dataclasses.replace(obs, joint_target=target), cmd, r.sim.dt)
+    assert np.allclose(w.ik.q[0, ik_cols], target[0, cols], atol=1e-3)
+    assert not np.allclose(w.ik.q[0, ik_cols], obs.joint_pos[0, cols], atol=0.1)
+    with pytest.raises(ValueError, match="joint_target"):
+        w.act(dataclasses.replace(obs, joint_target=None), cmd, r.sim.dt)
+    m = _Walker(upper_body_input="measured")
+    m.run(2.0, cmd)
+    for _ in range(40):
+        m.worker.act(dataclasses.replace(m.obs, joint_target=None), cmd, m.sim.dt)
+    assert np.allclose(m.worker.ik.q[0, ik_cols], m.obs.joint_pos[0, cols], atol=1e-3)

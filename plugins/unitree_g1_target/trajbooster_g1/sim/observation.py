@@ -32,6 +32,8 @@ class Observation:
         torso_contact: ``(N,)`` bool, torso or pelvis touching the floor.
         com_pos: ``(N, 3)`` whole-body centre of mass in the world (m).
         com_vel: ``(N, 3)`` centre-of-mass velocity in the world (m/s).
+        joint_target: ``(N, J)`` joint position targets in force during the last step (rad, the commands
+            last sent; a reset sets them to the reset pose), or None where the source does not know them.
     """
 
     time: np.ndarray
@@ -52,6 +54,7 @@ class Observation:
     torso_contact: np.ndarray
     com_pos: np.ndarray
     com_vel: np.ndarray
+    joint_target: np.ndarray | None = None
 
     @property
     def num_envs(self) -> int:

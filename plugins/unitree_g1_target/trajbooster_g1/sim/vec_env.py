@@ -241,7 +241,8 @@ class VecSim:
                "ee_pos": site_xpos[:, self._ee], "foot_pos": site_xpos[:, self._feet_sites],
                "ee_quat": sensors[:, self._ee_quat_adr[:, None] + np.arange(4)],
                "com_pos": np.stack([d.subtree_com[1] for d in self.datas]),
-               "com_vel": sensors[:, self._com_vel_adr:self._com_vel_adr + 3]}
+               "com_vel": sensors[:, self._com_vel_adr:self._com_vel_adr + 3],
+               "joint_target": self.q_target.copy()}
         if self.fixed_base:
             out["base_pos"] = np.stack([d.xpos[self._pelvis] for d in self.datas])
             out["base_quat"] = np.stack([d.xquat[self._pelvis] for d in self.datas])

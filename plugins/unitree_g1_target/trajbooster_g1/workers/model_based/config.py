@@ -29,13 +29,12 @@ class ModelBasedConfig(ComponentConfig):
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
-            tracked within 16 %, random commands every 2 s do not topple it with the arms still or with random
-            arm motion over 30 % of the arm ranges (0 of 20 each; 2 of 280 over 14 command seeds at 30 %, 0 of
-            140 over 7 with the arms still), but random arm motion over wider ranges while walking still makes
-            it fall (3 of 20 at 50 %, 12 at 70 %, 20 at the full ranges), so it stays off by default. The arms'
-            speed is what topples it: the same full-range targets every 2 s instead of 1 s fell in 7 of 20, every
-            4 s in 1; the IK reaches its CoM target as well as at 30 % (0.4 cm), but the measured CoM leaves it
-            (median 2.9 cm against 0.9) until the stance foot rolls over an edge (see ``upper_body_dynamics``).
+            tracked within 12 %; random commands every 2 s with random arm targets every 1 s: no fall with the
+            arms still, 1 of 20 at 30 % of the arm ranges (2 of 200 over 10 command seeds), 0 at 50 %, 4 at
+            70 %, but 12 of 20 over the full ranges, so it stays off by default. The arms' speed is what
+            topples it (full-range targets every 2 s: 3 of 20, every 4 s: 1): the pelvis leans away from the IK's,
+            swing feet land off the plan (median 3.2 cm, p90 9.6, against 1.1 / 1.9 at 30 %) and the stance sole
+            rolls over an edge (``results/g1_walking_falls.png``).
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
@@ -60,8 +59,8 @@ class ModelBasedConfig(ComponentConfig):
             0.06, 3 with ``dcm_gain`` 1.0, 2 with ``walk_com_kd`` 2.5; the former defaults together fell in
             10 of 140. Shorter swings leave the CoM less time to drift out over one sole.
         attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
-        upper_body_filter: Per-step low-pass factor of the measured upper-body joints the IK uses when
-            walking (1 = raw measurement).
+        upper_body_filter: Per-step low-pass factor of the upper-body joints the IK uses when walking (see
+            ``upper_body_input``; 1 = unfiltered).
         capture_gain: Capture-step gain: during a swing the landing moves by this times the DCM error
             (measured minus planned) predicted for the touchdown; 0 disables step adjustment (see
             :meth:`~trajbooster_g1.workers.model_based.walking.Locomotion.step`). Measured (random commands,
@@ -85,22 +84,22 @@ class ModelBasedConfig(ComponentConfig):
             can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`); with ``walking`` only; None
             disables the cap.
         upper_body_dynamics: While walking, the inverse-dynamics feed-forward includes the upper body's motion
-            (the low-passed measured joints the IK uses, differentiated like the legs); off, the upper body
-            counts as still and the legs' joint PD alone answers the arms' reaction. With the CoM
-            compensation the pelvis moves against the arms, so leaving the arms' motion out asks the feet for
-            a CoM acceleration that is not there.
+            (the low-passed upper-body joints the IK uses, differentiated like the legs); off, the upper body
+            counts as still while the CoM compensation moves the pelvis against it, and the feed-forward asks the
+            feet for a CoM acceleration that is not there.
         momentum_gain: While walking, the desired CoM acceleration also cancels this share of the ZMP shift
             of the IK motion's centroidal angular-momentum rate
             (:func:`~trajbooster_g1.workers.model_based.preview.momentum_acceleration`; 0 disables).
+        upper_body_input: What walking environments take as the upper body's pose (its CoM and motion):
+            ``"target"``, the joint targets in force (``Observation.joint_target``; they lead the joints by
+            the PD lag, which the low-pass would otherwise add to); ``"measured"``, the joint positions.
 
-            Both help against fast, wide arm motion and cost a little with gentle motion, so both are off.
-            Measured (random commands, random arm targets every 1 s, 20 episodes x 20 s per command seed;
-            falls, off -> both on with ``momentum_gain`` 0.5): full arm ranges 59 -> 51 of 60 (3 seeds;
-            ``upper_body_dynamics`` alone 50, ``momentum_gain`` alone 38 of 40 against 39), 70 % 25 -> 16 of
-            40, 50 % 9 -> 3 of 60, 30 % 1 of 140 -> 3 of 120, arms still 0 -> 1 of 20 (seed 7; the
-            momentum term alone 0). Faster arm reaction in the IK (no low-pass, or a velocity lead on the
-            measured joints) and measured arm velocities in the feed-forward made every setting fall within
-            2-3 s.
+            Measured (random commands and random arm targets every 1 s, 20 episodes x 20 s per command seed;
+            falls; all three off and ``"measured"`` -> ``upper_body_dynamics`` and ``momentum_gain`` 0.5 with
+            ``"measured"`` -> the defaults): full arm ranges 59 -> 51 -> 35 of 60 (3 seeds), 70 % 25 -> 16 -> 7
+            of 40, 50 % 9 of 60 -> 3 of 60 -> 2 of 40, 30 % 1 of 140 -> 3 of 120 -> 2 of 200 (10 seeds), arms
+            still 0 of 140 -> 1 of 20 -> 0 of 60. Letting the IK follow the measured arms faster (no low-pass,
+            or a velocity lead) or feeding the measured arm velocities to the feed-forward fell within 2-3 s.
     """
 
     type: Literal["model_based"] = "model_based"
@@ -139,5 +138,6 @@ class ModelBasedConfig(ComponentConfig):
     single_support_gain: float = Field(1.0, ge=0.0)
     walk_com_kd: float | None = Field(3.5, ge=0.0)
     ankle_margin: float | None = Field(0.6, gt=0.0, le=1.0)
-    upper_body_dynamics: bool = False
-    momentum_gain: float = Field(0.0, ge=0.0)
+    upper_body_dynamics: bool = True
+    momentum_gain: float = Field(0.5, ge=0.0)
+    upper_body_input: Literal["measured", "target"] = "target"

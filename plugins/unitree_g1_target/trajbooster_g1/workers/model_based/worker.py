@@ -185,9 +185,15 @@ class ModelBasedWorker(WorkerBase):
         c, ik = self.config, self.ik
         ids = np.arange(n)
         obs_idx, ik_idx = self._columns(obs)
-        # Walking envs low-pass the measured upper body: their feed-forward differentiates the IK motion.
+        # Walking envs low-pass the upper body (targets or measured): the feed-forward differentiates the IK motion.
         mix = np.where(self.loco.walking, c.upper_body_filter, 1.0)[:, None] if self.loco is not None else 1.0
-        ik.q[:, ik_idx] += mix * (obs.joint_pos[:, obs_idx] - ik.q[:, ik_idx])
+        upper = obs.joint_pos[:, obs_idx]
+        if self.loco is not None and c.upper_body_input == "target" and self.loco.walking.any():
+            if obs.joint_target is None:
+                raise ValueError("model_based worker: upper_body_input 'target' needs observations with "
+                                 "joint_target; this observation has none")
+            upper = np.where(self.loco.walking[:, None], obs.joint_target[:, obs_idx], upper)
+        ik.q[:, ik_idx] += mix * (upper - ik.q[:, ik_idx])
         step = c.height_rate * dt
         h_cmd = command[:, 3]
         if self.loco is not None:
