@@ -14,6 +14,11 @@ Per control step and environment (all state per environment):
    the measured load of each foot can carry (:mod:`~trajbooster_g1.workers.model_based.ankle_cap`,
    ``ankle_margin``; standing with both feet down never needed it, and the committed demos stay reproducible).
 
+While walking the IK's upper body is the low-passed upper-body joint *targets* (``upper_body_input``), the
+feed-forward is the inverse dynamics of the IK motion including that upper body (``upper_body_dynamics``),
+and the CoM acceleration it asks for cancels the ZMP shift of the motion's angular-momentum rate
+(``momentum_gain``); standing, the IK takes the measured upper body and the feed-forward is static.
+
 Without the ``"walk"`` / ``"turn"`` capabilities the command limits of vx, vy and vyaw are ``(0, 0)``, so a
 velocity command is refused by :meth:`WorkerBase.check_command` with a message naming the field.
 """
