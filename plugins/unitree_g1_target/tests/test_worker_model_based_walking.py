@@ -376,3 +376,25 @@ def test_walking_ik_takes_the_upper_body_from_the_targets():
     for _ in range(40):
         m.worker.act(dataclasses.replace(m.obs, joint_target=None), cmd, m.sim.dt)
     assert np.allclose(m.worker.ik.q[0, ik_cols], m.obs.joint_pos[0, cols], atol=1e-3)
+
+
+def test_attitude_feedback_turns_only_the_supporting_hip():
+    import dataclasses
+
+    from trajbooster.core.rotations import matrix_to_quat
+    from trajbooster_g1.workers.model_based.leg_ik import rot_z
+
+    r = _Walker()
+    r.run(2.0, np.array([[0.2, 0.0, 0.0, 0.74]]))
+    w = r.worker
+    assert w.config.attitude_feedback and w.loco.walking[0]
+    # the measured pelvis pitched 0.1 rad further than the IK's
+    import pinocchio as pin
+    r_ik = pin.XYZQUATToSE3(w.ik.q[0, :7]).rotation
+    heading = rot_z(w.heading[0])
+    pitch = heading @ pin.exp3(np.array([0.0, 0.1, 0.0])) @ heading.T
+    obs = dataclasses.replace(r.obs, base_quat=matrix_to_quat(pitch @ r_ik)[None])
+    out = w._attitude_correction(obs, np.array([[True, False]]))
+    hip_pitch = [names.LEG_JOINTS.index(f"{s}_hip_pitch_joint") for s in names.SIDES]
+    assert out[0, hip_pitch[0]] == pytest.approx(w.config.attitude_gain * 0.1, abs=1e-6)
+    assert np.allclose(out[0, 6:], 0.0)                     # the swing leg is left alone

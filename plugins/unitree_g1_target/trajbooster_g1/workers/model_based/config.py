@@ -58,7 +58,15 @@ class ModelBasedConfig(ComponentConfig):
             episodes: 1 fall, against 19 with a swing of 0.5 s (the former default), 5 with a clearance of
             0.06, 3 with ``dcm_gain`` 1.0, 2 with ``walk_com_kd`` 2.5; the former defaults together fell in
             10 of 140. Shorter swings leave the CoM less time to drift out over one sole.
-        attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking.
+        attitude_feedback: While walking, the hips answer the measured pelvis attitude error (the measured
+            pelvis against the IK's): see ``attitude_gain`` / ``attitude_swing_gain``.
+        attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking (turns
+            the pelvis back). Measured with the other walking defaults (random commands, random arm targets
+            every 1 s; falls, without -> at 0.5): full arm ranges 35 -> 18 of 60 (seeds 7-9; on seeds 7-8
+            0.3 gave 13 of 40 and 1.0 19, 0.5 11), 30 % 2 -> 0 of 80 (seeds 7-10), arms still 0 -> 0 of 40.
+        attitude_swing_gain: Swing-hip offset per rad of the same error. The earlier -1 (turn the swing leg
+            back so its foot lands where planned) fell more: 30 of 60 at the full ranges and 7 of 60 at 30 %;
+            correcting the swing foot's IK target by the measured pelvis pose fell in 20 of 20 even at 30 %.
         upper_body_filter: Per-step low-pass factor of the upper-body joints the IK uses when walking (see
             ``upper_body_input``; 1 = unfiltered).
         capture_gain: Capture-step gain: during a swing the landing moves by this times the DCM error
@@ -126,7 +134,8 @@ class ModelBasedConfig(ComponentConfig):
     swing_height: float = Field(0.04, ge=0.0)
     dcm_gain: float = Field(1.5, ge=0.0)
     attitude_gain: float = Field(0.5, ge=0.0)
-    attitude_feedback: bool = False
+    attitude_feedback: bool = True
+    attitude_swing_gain: float = 0.0
     upper_body_filter: float = Field(0.2, gt=0.0, le=1.0)
     capture_gain: float = Field(0.5, ge=0.0)
     swing_margin: float = Field(0.1, ge=0.0, lt=0.5)

@@ -282,12 +282,12 @@ class ModelBasedWorker(WorkerBase):
     def _attitude_correction(self, obs: Observation, on: np.ndarray) -> np.ndarray:
         """``(N, 12)`` hip offsets of walking envs for the measured pelvis attitude error (rad).
 
-        With the pelvis rotated by ``e`` (roll, pitch, yaw in the heading frame) from the IK pelvis, a swing
-        hip turns by ``-e`` so the swing foot still lands where planned, and a supporting hip by
-        ``attitude_gain * e`` to turn the pelvis back.
+        With the pelvis rotated by ``e`` (roll, pitch, yaw in the heading frame) from the IK pelvis, a
+        supporting hip turns by ``attitude_gain * e`` to turn the pelvis back and a swing hip by
+        ``attitude_swing_gain * e``.
         """
         out = np.zeros((obs.num_envs, 12))
-        gain = np.where(on, self.config.attitude_gain, -1.0)          # (N, 2)
+        gain = np.where(on, self.config.attitude_gain, self.config.attitude_swing_gain)          # (N, 2)
         for i in np.flatnonzero(self.loco.walking):
             r_meas = quat_to_matrix(obs.base_quat[i])
             r_ik = pin.XYZQUATToSE3(self.ik.q[i, :7]).rotation
