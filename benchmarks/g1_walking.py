@@ -12,8 +12,9 @@
    with pauses: every 0.3 s the velocity command is zero for 0.3 s with probability 0.3 (stop and restart,
    ``random_command_falls_arms_30pct_pauses``); with the full-range targets every 2 s / 4 s instead of 1 s
    (``_arm_period_2s`` / ``_4s``); at 50 % and 70 %; and with the worker as it was before it used the upper
-   body's targets and motion (``upper_body_input`` "measured", no ``upper_body_dynamics``, ``momentum_gain``
-   0; ``_measured_upper_body``, full ranges and 30 %).
+   body's targets and motion and the pelvis attitude (``upper_body_input`` "measured", no
+   ``upper_body_dynamics``, ``momentum_gain`` 0, no ``attitude_feedback``; ``_measured_upper_body``, full
+   ranges and 30 %).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
@@ -186,8 +187,9 @@ def main() -> None:
     res.update(run_random(episodes, seconds, args.height, config=cfg, plot=args.out.with_name(
         args.out.stem + "_falls.png")))
     # the same episodes with gentler arms, to show where the falls come from
-    # the worker as it was before it used the upper body's targets and dynamics
-    before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured"})
+    # the worker as it was before it used the upper body's targets and dynamics and the pelvis attitude
+    before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured",
+                                    "attitude_feedback": False})
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
                      ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3}),
                      ("arms_50pct", {"arm_fraction": 0.5}), ("arms_70pct", {"arm_fraction": 0.7}),

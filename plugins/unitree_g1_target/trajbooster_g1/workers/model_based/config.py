@@ -29,12 +29,12 @@ class ModelBasedConfig(ComponentConfig):
         feedforward: Add the gravity / contact feed-forward torque (without it the body sags ~4 cm).
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
-            tracked within 12 %; random commands every 2 s with random arm targets every 1 s: no fall with the
-            arms still, 1 of 20 at 30 % of the arm ranges (2 of 200 over 10 command seeds), 0 at 50 %, 4 at
-            70 %, but 12 of 20 over the full ranges, so it stays off by default. The arms' speed is what
-            topples it (full-range targets every 2 s: 3 of 20, every 4 s: 1): the pelvis leans away from the IK's,
-            swing feet land off the plan (median 3.2 cm, p90 9.6, against 1.1 / 1.9 at 30 %) and the stance sole
-            rolls over an edge (``results/g1_walking_falls.png``).
+            tracked within 13 %; random commands every 2 s with random arm targets every 1 s: no fall with the
+            arms still or at 30 % of the arm ranges (0 of 80 over 4 command seeds), 1 of 20 at 50 %, 3 at 70 %,
+            but 5 of 20 over the full ranges (18 of 60 over 3 seeds), so it stays off by default. The arms'
+            speed is what topples it (full-range targets every 2 s: 3 of 20, every 4 s: 0): the pelvis leans
+            away from the IK's, swing feet land off the plan and the stance sole rolls over an edge
+            (``results/g1_walking_falls.png``).
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
