@@ -14,17 +14,16 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from trajbooster_g1.managers.base import to_heading_frame
 from trajbooster_g1.robot import names
+from trajbooster_g1.workers.model_based.leg_ik import rot_z
 
 FIELDS = ("pitch", "pitch_ik", "roll", "com_err_x", "com_err_y", "sole_tilt", "left_share")
 
 
 def _heading_frame_angles(rot: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pitch and roll (deg) of ``(N, 3, 3)`` rotations expressed in the heading frames with yaw ``yaw``."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    undo = np.zeros((len(yaw), 3, 3))
-    undo[:, 0, 0], undo[:, 0, 1], undo[:, 1, 0], undo[:, 1, 1], undo[:, 2, 2] = c, s, -s, c, 1.0
-    m = undo @ rot
+    m = np.swapaxes(rot_z(yaw), -1, -2) @ rot
     return np.degrees(np.arcsin(np.clip(-m[:, 2, 0], -1, 1))), np.degrees(np.arctan2(m[:, 2, 1], m[:, 2, 2]))
 
 
@@ -51,13 +50,11 @@ class FallTraces:
         yaw = w.heading
         pitch, roll = _heading_frame_angles(Rotation.from_quat(obs.base_quat[:, [1, 2, 3, 0]]).as_matrix(), yaw)
         pitch_ik, _ = _heading_frame_angles(Rotation.from_quat(w.ik.q[:, 3:7]).as_matrix(), yaw)
-        err = obs.com_pos[:, :2] - w.com_ref
-        c, s = np.cos(yaw), np.sin(yaw)
+        err = 100 * to_heading_frame(obs.com_pos[:, :2] - w.com_ref, yaw)
         stance = np.argmax(w.support, axis=1)
         tilt = np.array([np.degrees(np.arccos(np.clip(d.xmat[self._feet[k]][8], -1, 1)))
                          for d, k in zip(self.sim.datas, stance, strict=True)])
-        row = np.column_stack([pitch, pitch_ik, roll, 100 * (c * err[:, 0] + s * err[:, 1]),
-                               100 * (-s * err[:, 0] + c * err[:, 1]), tilt, w.support[:, 0]])
+        row = np.column_stack([pitch, pitch_ik, roll, err[:, 0], err[:, 1], tilt, w.support[:, 0]])
         self.buffer[:, self.count % self.length] = row
         self.count += 1
 

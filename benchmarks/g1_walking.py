@@ -186,10 +186,10 @@ def main() -> None:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
     res.update(run_random(episodes, seconds, args.height, config=cfg, plot=args.out.with_name(
         args.out.stem + "_falls.png")))
-    # the same episodes with gentler arms, to show where the falls come from
     # the worker as it was before it used the upper body's targets and dynamics and the pelvis attitude
     before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured",
                                     "attitude_feedback": False})
+    # the same episodes with gentler or slower arms, and with that earlier worker, to show where the falls come from
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
                      ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3}),
                      ("arms_50pct", {"arm_fraction": 0.5}), ("arms_70pct", {"arm_fraction": 0.7}),

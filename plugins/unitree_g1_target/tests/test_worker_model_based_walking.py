@@ -381,6 +381,8 @@ def test_walking_ik_takes_the_upper_body_from_the_targets():
 def test_attitude_feedback_turns_only_the_supporting_hip():
     import dataclasses
 
+    import pinocchio as pin
+
     from trajbooster.core.rotations import matrix_to_quat
     from trajbooster_g1.workers.model_based.leg_ik import rot_z
 
@@ -389,7 +391,6 @@ def test_attitude_feedback_turns_only_the_supporting_hip():
     w = r.worker
     assert w.config.attitude_feedback and w.loco.walking[0]
     # the measured pelvis pitched 0.1 rad further than the IK's
-    import pinocchio as pin
     r_ik = pin.XYZQUATToSE3(w.ik.q[0, :7]).rotation
     heading = rot_z(w.heading[0])
     pitch = heading @ pin.exp3(np.array([0.0, 0.1, 0.0])) @ heading.T
