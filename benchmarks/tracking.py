@@ -99,7 +99,8 @@ def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float
     cfg = TrajectoryConfig(duration_s=duration, mobile=mobile, max_speed=MOBILE_SPEED)
     refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
     r = collect(env, manager, refs, seeds, None, policy, t.label_horizon_s, obs=obs,
-                label_deadband=t.label_deadband, label_yaw_deadband=t.label_yaw_deadband)
+                label_deadband=t.label_deadband, label_yaw_deadband=t.label_yaw_deadband,
+                label_moving_base=t.label_moving_base)
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
 
 

@@ -56,6 +56,29 @@ def test_mobile_reference_and_real_velocity_labels():
 
 
 
+def test_moving_path_labels_measure_the_pelvis_still_path_labels_the_feet():
+    obs = VecSim(1).observe()
+    lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+    moving = make_reference(np.random.default_rng(3), TrajectoryConfig(mobile=True, duration_s=8.0), obs.ee_pos[0],
+                            obs.ee_quat[0], 0.02, G1Pinocchio())
+    k = np.array([moving.traj_start + 200])
+    yaw = moving.base[k[0], 2]
+    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
+    on = obs.__class__(**{**obs.__dict__, "base_quat": np.array([[c, 0, 0, s]])})
+    feet = moving.base[k, :2]                                              # the feet midpoint is on the path
+    pelvis = feet - 0.04 * np.array([[np.cos(yaw), np.sin(yaw)]])          # the pelvis trails it by 4 cm
+    y_feet = heuristic_labels([moving], k, on, 50, lim, feet, 0.05)[0]
+    y_pelvis = heuristic_labels([moving], k, on, 50, lim, feet, 0.05, moving_xy=pelvis)[0]
+    assert y_pelvis[0] - y_feet[0] == pytest.approx(0.04, abs=1e-9)     # the pelvis' lag is walked off in 1 s
+    assert y_pelvis[1] == pytest.approx(y_feet[1], abs=1e-9)
+    # on a still path the feet (with their dead zone) stay the measure: a pelvis off by posture is no step
+    still = make_reference(np.random.default_rng(4), TrajectoryConfig(duration_s=4.0), obs.ee_pos[0],
+                           obs.ee_quat[0], 0.02, G1Pinocchio())
+    k = np.array([still.traj_start + 50])
+    y = heuristic_labels([still], k, obs, 50, lim, still.base[:1, :2], 0.05, moving_xy=still.base[:1, :2] - 0.2)[0]
+    np.testing.assert_allclose(y[:2], 0.0, atol=1e-12)
+
+
 def test_labels_on_the_stance_ignore_posture_and_small_drift():
     obs = VecSim(1).observe()
     ref = make_reference(np.random.default_rng(4), TrajectoryConfig(duration_s=4.0), obs.ee_pos[0], obs.ee_quat[0],

@@ -10,7 +10,14 @@
   its own squat. The dead zone applies only while the path is still (it moves less than ``still_path`` over
   the horizon): on a moving path every bit of drift is corrected, since there the dead zone only let the base
   trail its path (measured, the labels themselves commanding the walking worker on the 32 held-out mobile
-  references of ``benchmarks/tracking.py``: 6.94 -> 5.77 cm wrist error; static references unchanged, 1.69 cm);
+  references of ``benchmarks/tracking.py``: 6.94 -> 5.77 cm wrist error; static references unchanged, 1.69 cm).
+  While the path moves, the drift can be measured at another point (``moving_xy``): :func:`~.rollout.collect`
+  passes the pelvis (shifted by its offset from the path start at reset), because the reference's wrists were
+  made around its *pelvis* path and a walking robot's pelvis does not sit over its feet midpoint (it trails it
+  by several cm, e.g. where the balance shifts it back against arms reaching forward). Measured, labels
+  commanding the walking worker on the same 32 mobile references: feet midpoint 5.71 cm / 6.86 deg, pelvis
+  while moving 3.14 cm / 4.09 deg (the arm IK's own residual while stepping, p50: 4.7 -> 0.04 cm), 0 falls
+  either way; the feet midpoint was on its path within 3.0 cm on average, and the pelvis was not;
 * ``vyaw*``: the path's heading change over ``horizon`` plus the heading error now beyond ``yaw_deadband``,
   divided by ``horizon``. Without the dead zone the heading noise of a robot standing on a static path
   (waist and arm reactions) became turn labels, and a manager trained with the walking worker turned and
@@ -39,7 +46,8 @@ STILL_PATH = 0.01
 
 def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
                      limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0,
-                     yaw_deadband: float = 0.0, still_path: float = STILL_PATH) -> np.ndarray:
+                     yaw_deadband: float = 0.0, still_path: float = STILL_PATH,
+                     moving_xy: np.ndarray | None = None) -> np.ndarray:
     """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
 
     Args:
@@ -47,6 +55,8 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
         deadband: Drift (path now minus measured base, m) left uncorrected while the path is still.
         yaw_deadband: Heading error (path now minus measured, rad) left uncorrected.
         still_path: The path is still where it moves less than this over the horizon (m).
+        moving_xy: ``(N, 2)`` measured base positions used instead of ``base_xy`` where the path moves (world,
+            m); None: ``base_xy`` everywhere.
 
     Raises:
         ValueError: a reference has no base path.
@@ -63,7 +73,8 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
         ka = min(k + horizon_steps, r.num_steps - 1)
         path = r.base[ka, :2] - r.base[k, :2]
         still = np.hypot(path[0], path[1]) < still_path
-        drift = dead_zone(r.base[k, :2] - base_xy[i], deadband if still else 0.0)
+        measured = base_xy[i] if still or moving_xy is None else moving_xy[i]
+        drift = dead_zone(r.base[k, :2] - measured, deadband if still else 0.0)
         d = to_heading_frame(path + drift, yaw[i]) / horizon
         turn = r.base[ka, 2] - r.base[k, 2] + dead_zone(wrap_angle(r.base[k, 2] - yaw[i]), yaw_deadband)
         out[i] = (d[0], d[1], turn / horizon, r.base[k, 3])

@@ -47,7 +47,7 @@ def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryC
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,
             policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05,
-            label_yaw_deadband: float = 0.1, expert=None) -> Rollout:
+            label_yaw_deadband: float = 0.1, expert=None, label_moving_base: str = "pelvis") -> Rollout:
     """Run ``steps`` manager steps (None: until every reference ends) from freshly reset environments.
 
     Args:
@@ -62,6 +62,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         label_deadband: Base drift the velocity labels leave uncorrected (m); the measured base of the labels
             is the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
         label_yaw_deadband: Heading error the yaw labels leave uncorrected (rad).
+        label_moving_base: Where the velocity labels measure the base while the path moves: ``"pelvis"`` or
+            ``"stance"`` (the feet midpoint, as on a still path); see :mod:`~trajbooster_g1.training.labels`.
         expert: A manager whose commands are the labels (reset here with the same references), instead of
             the heuristic labels; None: heuristic labels.
     """
@@ -76,8 +78,12 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     dec = manager.decimation(env.dt)
     horizon = int(round(label_horizon_s / env.dt))
     record = policy in ("expert", "learner")
+    if label_moving_base not in ("pelvis", "stance"):
+        raise ValueError(f"label_moving_base must be 'pelvis' or 'stance', got {label_moving_base!r}")
     if record:
-        stance_offset = np.array([r.base[0, :2] for r in refs]) - stance_xy(obs)
+        start = np.array([r.base[0, :2] for r in refs])
+        stance_offset = start - stance_xy(obs)
+        pelvis_offset = start - obs.base_pos[:, :2]
     xs, ys = [], []
     pe_sum, re_sum, count = 0.0, 0.0, 0
     t, sim_steps = 0, 0
@@ -86,8 +92,9 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         if record:
             x = manager.features(env.k, obs)
             if expert is None:
+                moving = obs.base_pos[:, :2] + pelvis_offset if label_moving_base == "pelvis" else None
                 y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset,
-                                     label_deadband, label_yaw_deadband)
+                                     label_deadband, label_yaw_deadband, moving_xy=moving)
             else:
                 y = expert.act(env.k, obs)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))

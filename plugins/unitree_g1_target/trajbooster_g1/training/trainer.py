@@ -71,6 +71,9 @@ class TrainConfig(BaseModel):
     label_deadband: float = Field(0.05, ge=0, description="base drift the velocity labels leave uncorrected while "
                                                           "the reference's path is still (m)")
     label_yaw_deadband: float = Field(0.1, ge=0, description="heading error the yaw labels leave uncorrected (rad)")
+    label_moving_base: Literal["pelvis", "stance"] = Field(
+        "pelvis", description="where the velocity labels measure the base while the reference's path moves: the "
+                              "pelvis (the wrists were made around the pelvis path) or the feet midpoint")
     expert: Literal["heuristic", "planner"] = Field(
         "heuristic", description="labels: the paper's heuristic labels from the augmentation's base path, or "
                                  "the commands of the offline planner manager on the same references")
@@ -127,7 +130,8 @@ class ManagerTrainer:
         obs = self.env.reset(list(range(n)), seeds)
         refs = make_references(self.env, obs, seed, self.reference_configs(seed), self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
-                    label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband, expert=self.expert)
+                    label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband, expert=self.expert,
+                    label_moving_base=c.label_moving_base)
         self.env_steps += r.env_steps
         return r
 
