@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from trajbooster_g1.managers.base import to_heading_frame
+from trajbooster.core.rotations import to_heading_frame
 from trajbooster_g1.robot import names
 from trajbooster_g1.workers.model_based.leg_ik import rot_z
 

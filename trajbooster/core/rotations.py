@@ -1,4 +1,4 @@
-"""Quaternion helpers in the framework's ``(w, x, y, z)`` convention.
+"""Quaternion helpers in the framework's ``(w, x, y, z)`` convention, and the planar heading frame.
 
 Thin wrappers over :class:`scipy.spatial.transform.Rotation` (which uses ``(x, y, z, w)``): the
 conversion lives here so no other module has to remember it.
@@ -95,3 +95,10 @@ def normalize(q: np.ndarray) -> np.ndarray:
     """Unit-normalise ``(..., 4)`` quaternions."""
     q = np.asarray(q, float)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def to_heading_frame(vec_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Rotate world ``(..., 2)`` vectors into the heading frame of ``(...)`` yaw angles (rad)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    x, y = vec_xy[..., 0], vec_xy[..., 1]
+    return np.stack([c * x + s * y, -s * x + c * y], -1)

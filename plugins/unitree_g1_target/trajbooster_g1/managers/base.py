@@ -113,13 +113,6 @@ def heading(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def to_heading_frame(vec_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-    """Rotate world ``(..., 2)`` vectors into the heading frame of ``(...)`` yaw angles."""
-    c, s = np.cos(yaw), np.sin(yaw)
-    x, y = vec_xy[..., 0], vec_xy[..., 1]
-    return np.stack([c * x + s * y, -s * x + c * y], -1)
-
-
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Angles wrapped into ``[-pi, pi)``."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -18,8 +18,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from trajbooster.core.rotations import quat_to_matrix
-from trajbooster_g1.managers.base import heading, to_heading_frame
+from trajbooster.core.rotations import quat_to_matrix, to_heading_frame
+from trajbooster_g1.managers.base import heading
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.sim.observation import Observation
 

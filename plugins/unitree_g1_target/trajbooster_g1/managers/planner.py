@@ -47,13 +47,13 @@ import numpy as np
 from pydantic import Field
 from scipy.ndimage import gaussian_filter1d
 
+from trajbooster.core.rotations import to_heading_frame
 from trajbooster_g1.managers.base import (
     ManagerBase,
     ManagerConfigBase,
     dead_zone,
     heading,
     stance_xy,
-    to_heading_frame,
     wrap_angle,
 )
 from trajbooster_g1.retarget.reference import Reference

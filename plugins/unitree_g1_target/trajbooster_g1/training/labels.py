@@ -33,7 +33,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from trajbooster_g1.managers.base import dead_zone, heading, to_heading_frame, wrap_angle
+from trajbooster.core.rotations import to_heading_frame
+from trajbooster_g1.managers.base import dead_zone, heading, wrap_angle
 from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandLimits

@@ -31,7 +31,7 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
-from trajbooster.core.rotations import quat_to_matrix
+from trajbooster.core.rotations import quat_to_matrix, to_heading_frame
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerOutput
@@ -235,9 +235,8 @@ class ModelBasedWorker(WorkerBase):
             tau = self._tracking_feedforward(ik.feedforward(self.support, com_acc=acc, dynamic=self.loco.walking))
 
         # Ankle feedback on the measured CoM, in the heading frame of the stance.
-        cy, sy = np.cos(self.heading), np.sin(self.heading)
-        ex, ey = _to_heading(obs.com_pos[:, :2] - self.com_ref - slip, cy, sy)
-        vx, vy = _to_heading(obs.com_vel[:, :2] - self.com_vel_ref, cy, sy)
+        ex, ey = to_heading_frame(obs.com_pos[:, :2] - self.com_ref - slip, self.heading).T
+        vx, vy = to_heading_frame(obs.com_vel[:, :2] - self.com_vel_ref, self.heading).T
         gain = np.where(self.support.min(axis=1) < 1e-3, c.single_support_gain, 1.0)
         kd = c.com_kd
         if self.loco is not None and c.walk_com_kd is not None:
@@ -340,11 +339,6 @@ class ModelBasedWorker(WorkerBase):
         self.support[w] = support[w]
         self.com_ref[w] = loco.lip[w, :, 0]
         self.com_vel_ref[w] = loco.lip[w, :, 1]
-
-
-def _to_heading(xy: np.ndarray, c: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """World ``(N, 2)`` vectors expressed in the heading frames with yaw cos ``c`` / sin ``s``."""
-    return c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]
 
 
 def _mean_angle(a: float, b: float) -> float:
