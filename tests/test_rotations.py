@@ -3,7 +3,7 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from trajbooster.core.rotations import matrix_to_rotvec
+from trajbooster.core.rotations import matrix_to_rotvec, to_heading_frame
 
 
 def test_matrix_to_rotvec_matches_scipy_including_half_turns():
@@ -18,3 +18,12 @@ def test_matrix_to_rotvec_matches_scipy_including_half_turns():
             assert np.allclose(Rotation.from_rotvec(v).as_matrix(), r, atol=1e-9)
         else:
             assert np.allclose(v, ref, atol=1e-9)
+
+
+def test_heading_frame_puts_the_heading_on_x_for_batches_of_yaws():
+    yaw = np.array([[0.0, 0.5], [-2.0, 3.0]])
+    ahead = np.stack([np.cos(yaw), np.sin(yaw)], -1) * 0.3          # 0.3 m along each heading
+    left = np.stack([-np.sin(yaw), np.cos(yaw)], -1) * 0.1          # 0.1 m to its left
+    np.testing.assert_allclose(to_heading_frame(ahead + left, yaw), np.broadcast_to([0.3, 0.1], (2, 2, 2)),
+                               atol=1e-12)
+
