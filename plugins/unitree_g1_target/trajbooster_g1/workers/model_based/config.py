@@ -57,13 +57,18 @@ class ModelBasedConfig(ComponentConfig):
             20 episodes; 42 settings run to the end), checked on five more command seeds. Over 8 seeds x 20
             episodes: 1 fall, against 19 with a swing of 0.5 s (the former default), 5 with a clearance of
             0.06, 3 with ``dcm_gain`` 1.0, 2 with ``walk_com_kd`` 2.5; the former defaults together fell in
-            10 of 140. Shorter swings leave the CoM less time to drift out over one sole.
+            10 of 140. Shorter swings leave the CoM less time to drift out over one sole. Re-checked with the
+            later walking defaults over the full arm ranges (seeds 7-9, 60 episodes; the defaults fall in 18):
+            ``single_support`` 0.30 / 0.35 / 0.45 -> 28 / 22 / 26, ``double_support`` 0.06 / 0.14 / 0.2 / 0.3
+            -> 37 / 19 / 24 / 35, ``swing_height`` 0.03 -> 21.
         attitude_feedback: While walking, the hips answer the measured pelvis attitude error (the measured
             pelvis against the IK's): see ``attitude_gain`` / ``attitude_swing_gain``.
         attitude_gain: Supporting-hip offset per rad of measured pelvis attitude error while walking (turns
             the pelvis back). Measured with the other walking defaults (random commands, random arm targets
             every 1 s; falls, without -> at 0.5): full arm ranges 35 -> 18 of 60 (seeds 7-9; on seeds 7-8
             0.3 gave 13 of 40 and 1.0 19, 0.5 11), 30 % 2 -> 0 of 80 (seeds 7-10), arms still 0 -> 0 of 40.
+            Per axis (full ranges, seeds 7-9): without the roll term 23, with the roll term's sign flipped 43,
+            twice the roll term 16, without the pitch term 31, without the yaw term 19.
         attitude_swing_gain: Swing-hip offset per rad of the same error. The earlier -1 (turn the swing leg
             back so its foot lands where planned) fell more: 30 of 60 at the full ranges and 7 of 60 at 30 %;
             correcting the swing foot's IK target by the measured pelvis pose fell in 20 of 20 even at 30 %.
@@ -73,7 +78,10 @@ class ModelBasedConfig(ComponentConfig):
             (measured minus planned) predicted for the touchdown; 0 disables step adjustment (see
             :meth:`~trajbooster_g1.workers.model_based.walking.Locomotion.step`). Measured (random commands,
             arms at 30 %, 6 command seeds x 20 episodes of 20 s, ``walk_com_kd`` 1.5): 19 falls at 0, 8 at 0.5;
-            1.0 was worse on one seed (3 of 20 against 1).
+            1.0 was worse on one seed (3 of 20 against 1). With the later walking defaults over the full arm
+            ranges (seeds 7-9, 60 episodes): 0 / 0.25 / 0.35 / 0.5 / 0.75 / 1.0 -> 25 / 25 / 18 / 18 / 25 / 31
+            falls; 1.0 with ``max_adjust`` (0.08, 0.15) 33, and 1.0 with a 5 cm lateral dead zone 23: stepping
+            harder does not catch the arms' disturbance.
         swing_margin: Share of the swing at each end with the foot moving only vertically; the horizontal
             motion (minimum jerk) fills the rest, so a smaller margin means a gentler swing-leg acceleration
             (its reaction torque can spin the stance foot on the floor).
