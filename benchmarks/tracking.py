@@ -12,7 +12,9 @@ static and mobile references half and half); the static columns are always track
 and ``--walking`` adds ``static_walking_ep_cm`` / ``_er_deg`` / ``_fall_rate``: the static set on the walking
 worker.
 Mobile references keep the pelvis at >= 0.70 m (``TrajectoryConfig.mobile_min_height``: the worker does not
-walk crouched).
+walk crouched), and their base stands for 0.5 s after the blend before it moves (``mobile_still_s``): the
+walking worker takes no step in the first 0.8 s after a reset, and paths that moved from the end of the 0.5 s
+blend left every method 10-20 cm behind for the first 1-2 s.
 
 ``online_dagger_m10_planner`` (not in the paper) is M = 10 trained on the offline planner's commands
 instead of the heuristic labels (``TrainConfig.expert``); ``online_dagger_m10_gate`` is M = 10 with a walk /

@@ -56,6 +56,17 @@ def test_mobile_reference_and_real_velocity_labels():
 
 
 
+def test_mobile_base_paths_stand_still_first_then_start_smoothly():
+    obs = VecSim(1).observe()
+    cfg = TrajectoryConfig(mobile=True, duration_s=6.0, mobile_still_s=0.5)
+    ref = make_reference(np.random.default_rng(5), cfg, obs.ee_pos[0], obs.ee_quat[0], 0.02, G1Pinocchio())
+    still = ref.traj_start + int(round(0.5 / 0.02))
+    np.testing.assert_array_equal(ref.base[:still + 1, :3], np.zeros((still + 1, 3)))  # blend + lead-in: no motion
+    v = np.diff(ref.base[:, :2], axis=0) / 0.02
+    assert np.abs(v[still:still + 5]).max() < 0.01        # it starts from rest (no velocity step)
+    assert np.linalg.norm(ref.base[-1, :2]) > 0.2
+
+
 def test_moving_path_labels_measure_the_pelvis_still_path_labels_the_feet():
     obs = VecSim(1).observe()
     lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))

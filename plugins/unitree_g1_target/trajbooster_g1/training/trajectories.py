@@ -50,6 +50,10 @@ class TrajectoryConfig(BaseModel):
     stand_prob: float = Field(0.3, ge=0, le=1, description="probability that a height waypoint is standing")
     hand_z: tuple[float, float] = Field((0.15, 1.25), description="wrist heights are clipped to this range")
     mobile: bool = Field(False, description="also walk and turn the base")
+    mobile_still_s: float = Field(
+        0.5, ge=0, description="the base of a mobile path stands this long after the blend before it moves, so a "
+                               "worker that waits after a reset (model_based: settle_time 0.8 s) follows it from "
+                               "its start")
     max_speed: tuple[float, float, float] = Field(
         (0.25, 0.1, 0.3), description="largest |vx|, |vy|, |vyaw| of mobile paths (inside the walking model_based "
                                       "worker's 0.3 / 0.15 / 0.4, so the base path can be followed)")
@@ -113,11 +117,12 @@ def base_path(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig
     out = np.zeros((times.size, 4))
     out[:, 3] = PchipInterpolator(hk, hv)(times)
     if cfg.mobile:
-        vk = np.arange(0.0, t_end + 2.0, 2.0)
+        vk = np.arange(0.0, t_end - cfg.mobile_still_s + 2.0, 2.0)
         vel = rng.uniform(-1, 1, (vk.size, 3)) * cfg.max_speed
         vel[:, 0] = np.abs(vel[:, 0]) * np.where(rng.uniform(size=vk.size) < 0.8, 1, -0.5)
         vel[0] = 0.0
-        v = PchipInterpolator(vk, vel)(times)
+        # the velocity profile starts after the still lead-in (zero velocity at its first knot, so v is smooth)
+        v = np.where((times >= cfg.mobile_still_s)[:, None], PchipInterpolator(vk, vel)(times - cfg.mobile_still_s), 0.0)
         dt = np.diff(times, prepend=times[0])
         yaw = np.cumsum(v[:, 2] * dt)
         c, s = np.cos(yaw), np.sin(yaw)
