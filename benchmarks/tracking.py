@@ -22,6 +22,8 @@ stand output (``LearnedManagerConfig.walk_gate``); ``online_dagger_m10_planner_2
 and wrist targets up to 2 s ahead (``LearnedManagerConfig.future_s``). ``heuristic_labels`` is no manager: the
 heuristic labels themselves (privileged: they read the reference's base path) command the worker, the teacher
 every heuristic-label variant imitates, so its row bounds what imitation alone can reach.
+``online_dagger_m10_lookahead`` is M = 10 on labels that take the path's motion 0.3 s ahead
+(``TrainConfig.label_lookahead_s``), ``heuristic_labels_lookahead`` those labels commanding the worker.
 
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
@@ -67,6 +69,8 @@ PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (c
     "online_dagger_m10_gate": (None, None, None, None),
     "online_dagger_m10_planner_2s": (None, None, None, None),
     "heuristic_labels": (None, None, None, None),
+    "online_dagger_m10_lookahead": (None, None, None, None),
+    "heuristic_labels_lookahead": (None, None, None, None),
 }
 VARIANTS = {
     "online_dagger_m10": {"variant": "online_dagger", "aggregate_every": 10},
@@ -82,17 +86,21 @@ VARIANTS = {
     "online_dagger_m10_planner_2s": {"variant": "online_dagger", "aggregate_every": 10, "expert": "planner",
                                      "manager": {"type": "learned", "init": "random",
                                                  "future_s": (0.2, 0.4, 0.6, 1.0, 1.5, 2.0)}},
+    # not in the paper: labels that take the path's motion 0.3 s ahead (the walking worker answers late)
+    "online_dagger_m10_lookahead": {"variant": "online_dagger", "aggregate_every": 10, "label_lookahead_s": 0.3},
 }
+LABEL_ROWS = {"heuristic_labels": {}, "heuristic_labels_lookahead": {"label_lookahead_s": 0.3}}
+"""Rows without a manager: the heuristic labels (with these ``TrainConfig`` label settings) command the worker."""
 ARM_IK = {"type": "dls", "iterations_per_step": 1, "waist": "all"}
 MOBILE_SPEED = (0.25, 0.1, 0.3)
 """Largest |vx|, |vy|, |vyaw| of the mobile references (inside the walking worker's 0.3 / 0.15 / 0.4)."""
 
 
 def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float,
-             worker: dict | None = None, policy: str = "eval") -> dict[str, float]:
+             worker: dict | None = None, policy: str = "eval", labels: dict | None = None) -> dict[str, float]:
     """Track ``n`` held-out references with one manager (``policy="expert"``: with the heuristic labels, made
-    with the trainer's label settings); returns Ep (cm), Er (deg), fall rate."""
-    reg, t = get_registry(), TrainConfig()
+    with the trainer's label settings, updated by ``labels``); returns Ep (cm), Er (deg), fall rate."""
+    reg, t = get_registry(), TrainConfig(**(labels or {}))
     env = HierarchicalEnv(n, t.sim, reg.create("g1.arm_ik", ARM_IK),
                           reg.create("g1.worker", worker or {"type": "model_based"}))
     manager = reg.create("g1.manager", manager_cfg)
@@ -102,7 +110,7 @@ def evaluate(manager_cfg: dict, n: int, mobile: bool, seed: int, duration: float
     refs = make_references(env, obs, derive_seed(seed, "heldout", int(mobile)), [cfg] * n, G1Pinocchio())
     r = collect(env, manager, refs, seeds, None, policy, t.label_horizon_s, obs=obs,
                 label_deadband=t.label_deadband, label_yaw_deadband=t.label_yaw_deadband,
-                label_moving_base=t.label_moving_base)
+                label_moving_base=t.label_moving_base, label_lookahead_s=t.label_lookahead_s)
     return {"ep_cm": r.ep_cm, "er_deg": r.er_deg, "fall_rate": r.fall_rate}
 
 
@@ -127,7 +135,7 @@ def main() -> None:
     ap.add_argument("--long-envs", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--runs", type=Path, default=Path("runs/tracking"))
-    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner", "heuristic_labels"])
+    ap.add_argument("--methods", nargs="*", default=[*VARIANTS, "ppo", "planner", *LABEL_ROWS])
     ap.add_argument("--walking", action="store_true",
                     help="evaluate the mobile set with the model_based worker's walking mode (walking=True)")
     ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
@@ -144,11 +152,11 @@ def main() -> None:
     for name in args.methods:
         t0 = time.perf_counter()
         info: dict = {}
-        policy = "eval"
+        policy, labels = "eval", None
         if name == "planner":
             mcfg: dict = {"type": "planner"}
-        elif name == "heuristic_labels":
-            mcfg, policy = {"type": "learned"}, "expert"   # the manager only builds the (unused) features
+        elif name in LABEL_ROWS:   # the manager only builds the (unused) features
+            mcfg, policy, labels = {"type": "learned"}, "expert", LABEL_ROWS[name]
         elif name == "ppo":
             pcfg = PPOConfig(iterations=args.iterations, num_envs=args.num_envs, rollout_steps=args.rollout_steps,
                              seed=args.seed, arm_ik=ARM_IK, worker=train_worker)
@@ -171,14 +179,14 @@ def main() -> None:
             if name == "online_dagger_m10" and args.save_default:
                 shutil.copy(weights, default_checkpoint())
         else:
-            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner', 'heuristic_labels']}")
-        static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, policy=policy)
-        mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker, policy)
+            raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner', *LABEL_ROWS]}")
+        static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, policy=policy, labels=labels)
+        mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker, policy, labels)
                   if walks else None)
         # the static set once more on the walking worker: does a worker that can step cost static tasks?
-        static_w = (evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, mobile_worker, policy)
-                    if args.walking and walks else None)
-        long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration, policy=policy)
+        static_w = (evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, mobile_worker, policy,
+                             labels) if args.walking and walks else None)
+        long = (evaluate(mcfg, args.long_envs, False, eval_seed, args.long_duration, policy=policy, labels=labels)
                 if args.long_duration > 0 else None)
         results[name] = {"static_ep_cm": static["ep_cm"], "static_er_deg": static["er_deg"],
                          "static_fall_rate": static["fall_rate"],

@@ -90,6 +90,21 @@ def test_moving_path_labels_measure_the_pelvis_still_path_labels_the_feet():
     np.testing.assert_allclose(y[:2], 0.0, atol=1e-12)
 
 
+def test_label_lookahead_takes_the_paths_motion_from_further_ahead():
+    obs = VecSim(1).observe()
+    lim = CommandLimits(vx=(-0.8, 1.2), vy=(-0.5, 0.5), vyaw=(-1.0, 1.0), height=(0.3, 0.76))
+    ref = make_reference(np.random.default_rng(3), TrajectoryConfig(mobile=True, duration_s=8.0), obs.ee_pos[0],
+                         obs.ee_quat[0], 0.02, G1Pinocchio())
+    k = ref.traj_start + 100
+    on = ref.base[k:k + 1, :2]                                             # the robot is on the path (yaw 0)
+    y0 = heuristic_labels([ref], np.array([k]), obs, 50, lim, on, 0.05)[0]
+    y15 = heuristic_labels([ref], np.array([k]), obs, 50, lim, on, 0.05, lookahead_steps=15)[0]
+    np.testing.assert_allclose(y0[:2], ref.base[k + 50, :2] - ref.base[k, :2], atol=1e-12)
+    np.testing.assert_allclose(y15[:2], ref.base[k + 65, :2] - ref.base[k + 15, :2], atol=1e-12)
+    assert y15[2] == pytest.approx(ref.base[k + 65, 2] - ref.base[k + 15, 2] + ref.base[k, 2], abs=1e-9)  # + heading err
+    assert y15[3] == y0[3] == pytest.approx(ref.base[k, 3])                # the height label stays the current one
+
+
 def test_labels_on_the_stance_ignore_posture_and_small_drift():
     obs = VecSim(1).observe()
     ref = make_reference(np.random.default_rng(4), TrajectoryConfig(duration_s=4.0), obs.ee_pos[0], obs.ee_quat[0],

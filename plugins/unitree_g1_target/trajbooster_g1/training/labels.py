@@ -18,6 +18,11 @@
   commanding the walking worker on the same 32 mobile references (before ``mobile_still_s``): feet midpoint 5.71 cm / 6.86 deg, pelvis
   while moving 3.14 cm / 4.09 deg (the arm IK's own residual while stepping, p50: 4.7 -> 0.04 cm), 0 falls
   either way; the feet midpoint was on its path within 3.0 cm on average, and the pelvis was not;
+* a look-ahead (``lookahead_steps``; ``TrainConfig.label_lookahead_s``, default 0 = the paper's labels) takes
+  the path's displacement and turn over the horizon starting that far ahead, for a worker that answers a
+  command late (the walking worker after up to a step, and 0.8 s after a reset). Measured, the labels
+  commanding the walking worker on the held-out mobile set: 0.3 s ahead 2.81 -> 2.50 cm, 3.90 -> 3.47 deg;
+  on the set before ``mobile_still_s`` 0.3 / 0.6 s ahead 3.14 -> 3.00 / 3.18 cm;
 * ``vyaw*``: the path's heading change over ``horizon`` plus the heading error now beyond ``yaw_deadband``,
   divided by ``horizon``. Without the dead zone the heading noise of a robot standing on a static path
   (waist and arm reactions) became turn labels, and a manager trained with the walking worker turned and
@@ -48,7 +53,7 @@ STILL_PATH = 0.01
 def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observation, horizon_steps: int,
                      limits: CommandLimits, base_xy: np.ndarray | None = None, deadband: float = 0.0,
                      yaw_deadband: float = 0.0, still_path: float = STILL_PATH,
-                     moving_xy: np.ndarray | None = None) -> np.ndarray:
+                     moving_xy: np.ndarray | None = None, lookahead_steps: int = 0) -> np.ndarray:
     """``(N, 4)`` labels for environments at control steps ``step`` ``(N,)``.
 
     Args:
@@ -58,6 +63,8 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
         still_path: The path is still where it moves less than this over the horizon (m).
         moving_xy: ``(N, 2)`` measured base positions used instead of ``base_xy`` where the path moves (world,
             m); None: ``base_xy`` everywhere.
+        lookahead_steps: The path's displacement and turn are taken over the horizon starting this many steps
+            ahead (the drift still against the path now); 0 is the paper's label.
 
     Raises:
         ValueError: a reference has no base path.
@@ -76,7 +83,10 @@ def heuristic_labels(refs: Sequence[Reference], step: np.ndarray, obs: Observati
         still = np.hypot(path[0], path[1]) < still_path
         measured = base_xy[i] if still or moving_xy is None else moving_xy[i]
         drift = dead_zone(r.base[k, :2] - measured, deadband if still else 0.0)
-        d = to_heading_frame(path + drift, yaw[i]) / horizon
-        turn = r.base[ka, 2] - r.base[k, 2] + dead_zone(wrap_angle(r.base[k, 2] - yaw[i]), yaw_deadband)
+        kl = min(k + lookahead_steps, r.num_steps - 1)
+        kla = min(kl + horizon_steps, r.num_steps - 1)
+        ahead = path if still else r.base[kla, :2] - r.base[kl, :2]
+        d = to_heading_frame(ahead + drift, yaw[i]) / horizon
+        turn = r.base[kla, 2] - r.base[kl, 2] + dead_zone(wrap_angle(r.base[k, 2] - yaw[i]), yaw_deadband)
         out[i] = (d[0], d[1], turn / horizon, r.base[k, 3])
     return limits.clip(np.clip(out, LABEL_LOW, LABEL_HIGH))

@@ -47,7 +47,8 @@ def make_references(env: HierarchicalEnv, obs, seed: int, cfgs: list[TrajectoryC
 
 def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[int], steps: int | None,
             policy: str, label_horizon_s: float = 1.0, obs=None, label_deadband: float = 0.05,
-            label_yaw_deadband: float = 0.1, expert=None, label_moving_base: str = "pelvis") -> Rollout:
+            label_yaw_deadband: float = 0.1, expert=None, label_moving_base: str = "pelvis",
+            label_lookahead_s: float = 0.0) -> Rollout:
     """Run ``steps`` manager steps (None: until every reference ends) from freshly reset environments.
 
     Args:
@@ -64,6 +65,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         label_yaw_deadband: Heading error the yaw labels leave uncorrected (rad).
         label_moving_base: Where the velocity labels measure the base while the path moves: ``"pelvis"`` or
             ``"stance"`` (the feet midpoint, as on a still path); see :mod:`~trajbooster_g1.training.labels`.
+        label_lookahead_s: How far ahead the labels take the path's motion (s; 0: the paper's labels).
         expert: A manager whose commands are the labels (reset here with the same references), instead of
             the heuristic labels; None: heuristic labels.
     """
@@ -77,6 +79,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         expert.reset(n, list(range(n)), refs, obs, limits)
     dec = manager.decimation(env.dt)
     horizon = int(round(label_horizon_s / env.dt))
+    ahead = int(round(label_lookahead_s / env.dt))
     record = policy in ("expert", "learner")
     if label_moving_base not in ("pelvis", "stance"):
         raise ValueError(f"label_moving_base must be 'pelvis' or 'stance', got {label_moving_base!r}")
@@ -94,7 +97,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
             if expert is None:
                 moving = obs.base_pos[:, :2] + pelvis_offset if label_moving_base == "pelvis" else None
                 y = heuristic_labels(refs, env.k, obs, horizon, limits, stance_xy(obs) + stance_offset,
-                                     label_deadband, label_yaw_deadband, moving_xy=moving)
+                                     label_deadband, label_yaw_deadband, moving_xy=moving, lookahead_steps=ahead)
             else:
                 y = expert.act(env.k, obs)
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))

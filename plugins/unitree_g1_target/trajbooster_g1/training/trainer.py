@@ -74,6 +74,8 @@ class TrainConfig(BaseModel):
     label_moving_base: Literal["pelvis", "stance"] = Field(
         "pelvis", description="where the velocity labels measure the base while the reference's path moves: the "
                               "pelvis (the wrists were made around the pelvis path) or the feet midpoint")
+    label_lookahead_s: float = Field(0.0, ge=0, description="the velocity / turn labels take the path's motion this "
+                                                            "far ahead (s; 0: the paper's labels)")
     expert: Literal["heuristic", "planner"] = Field(
         "heuristic", description="labels: the paper's heuristic labels from the augmentation's base path, or "
                                  "the commands of the offline planner manager on the same references")
@@ -131,7 +133,7 @@ class ManagerTrainer:
         refs = make_references(self.env, obs, seed, self.reference_configs(seed), self.robot, self.motions)
         r = collect(self.env, self.manager, refs, seeds, c.rollout_steps, policy, c.label_horizon_s, obs=obs,
                     label_deadband=c.label_deadband, label_yaw_deadband=c.label_yaw_deadband, expert=self.expert,
-                    label_moving_base=c.label_moving_base)
+                    label_moving_base=c.label_moving_base, label_lookahead_s=c.label_lookahead_s)
         self.env_steps += r.env_steps
         return r
 
