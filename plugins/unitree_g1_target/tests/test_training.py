@@ -101,7 +101,8 @@ def test_label_lookahead_takes_the_paths_motion_from_further_ahead():
     y15 = heuristic_labels([ref], np.array([k]), obs, 50, lim, on, 0.05, lookahead_steps=15)[0]
     np.testing.assert_allclose(y0[:2], ref.base[k + 50, :2] - ref.base[k, :2], atol=1e-12)
     np.testing.assert_allclose(y15[:2], ref.base[k + 65, :2] - ref.base[k + 15, :2], atol=1e-12)
-    assert y15[2] == pytest.approx(ref.base[k + 65, 2] - ref.base[k + 15, 2] + ref.base[k, 2], abs=1e-9)  # + heading err
+    turn = ref.base[k + 65, 2] - ref.base[k + 15, 2] + ref.base[k, 2]     # the turn ahead + the heading error now
+    assert y15[2] == pytest.approx(turn, abs=1e-9)
     assert y15[3] == y0[3] == pytest.approx(ref.base[k, 3])                # the height label stays the current one
 
 

@@ -15,9 +15,10 @@
   passes the pelvis (shifted by its offset from the path start at reset), because the reference's wrists were
   made around its *pelvis* path and a walking robot's pelvis does not sit over its feet midpoint (it trails it
   by several cm, e.g. where the balance shifts it back against arms reaching forward). Measured, labels
-  commanding the walking worker on the same 32 mobile references (before ``mobile_still_s``): feet midpoint 5.71 cm / 6.86 deg, pelvis
-  while moving 3.14 cm / 4.09 deg (the arm IK's own residual while stepping, p50: 4.7 -> 0.04 cm), 0 falls
-  either way; the feet midpoint was on its path within 3.0 cm on average, and the pelvis was not;
+  commanding the walking worker on the same 32 mobile references (before ``mobile_still_s``): feet midpoint
+  5.71 cm / 6.86 deg, pelvis while moving 3.14 cm / 4.09 deg (the arm IK's own residual while stepping, p50:
+  4.7 -> 0.04 cm), 0 falls either way; the feet midpoint was on its path within 3.0 cm on average, and the
+  pelvis was not;
 * a look-ahead (``lookahead_steps``; ``TrainConfig.label_lookahead_s``, default 0 = the paper's labels) takes
   the path's displacement and turn over the horizon starting that far ahead, for a worker that answers a
   command late (the walking worker after up to a step, and 0.8 s after a reset). Measured, the labels

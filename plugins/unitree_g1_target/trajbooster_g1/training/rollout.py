@@ -60,8 +60,8 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
         policy: ``"expert"`` (the heuristic labels act), ``"learner"`` (the manager acts, features and labels
             recorded) or ``"eval"`` (the manager acts, nothing recorded; any manager type).
         label_horizon_s: Horizon of the velocity labels (s).
-        label_deadband: Base drift the velocity labels leave uncorrected (m); the measured base of the labels
-            is the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
+        label_deadband: Base drift the velocity labels leave uncorrected on a still path (m), where the labels
+            measure the base at the feet midpoint (see :mod:`~trajbooster_g1.training.labels`).
         label_yaw_deadband: Heading error the yaw labels leave uncorrected (rad).
         label_moving_base: Where the velocity labels measure the base while the path moves: ``"pelvis"`` or
             ``"stance"`` (the feet midpoint, as on a still path); see :mod:`~trajbooster_g1.training.labels`.

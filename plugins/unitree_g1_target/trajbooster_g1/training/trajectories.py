@@ -122,7 +122,8 @@ def base_path(rng: np.random.Generator, times: np.ndarray, cfg: TrajectoryConfig
         vel[:, 0] = np.abs(vel[:, 0]) * np.where(rng.uniform(size=vk.size) < 0.8, 1, -0.5)
         vel[0] = 0.0
         # the velocity profile starts after the still lead-in (zero velocity at its first knot, so v is smooth)
-        v = np.where((times >= cfg.mobile_still_s)[:, None], PchipInterpolator(vk, vel)(times - cfg.mobile_still_s), 0.0)
+        moving = (times >= cfg.mobile_still_s)[:, None]
+        v = np.where(moving, PchipInterpolator(vk, vel)(times - cfg.mobile_still_s), 0.0)
         dt = np.diff(times, prepend=times[0])
         yaw = np.cumsum(v[:, 2] * dt)
         c, s = np.cos(yaw), np.sin(yaw)
