@@ -33,6 +33,8 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
     python benchmarks/tracking.py --methods ppo --merge   # add one method to an existing results file
     python benchmarks/tracking.py --iterations 20 --eval-envs 32 --long-duration 60   # results/tracking.json
     python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --out <results>/tracking_walking.json
+    python benchmarks/tracking.py --walking --iterations 80 --eval-envs 32 --methods online_dagger_m10 \
+        online_dagger_m1 standard_dagger online_learning --out <results>/tracking_walking_80it.json   # ~35 min
 """
 
 from __future__ import annotations
