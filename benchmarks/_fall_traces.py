@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from trajbooster.core.rotations import to_heading_frame
+from trajbooster.core.rotations import quat_to_matrix, to_heading_frame
 from trajbooster_g1.robot import names
 from trajbooster_g1.workers.model_based.leg_ik import rot_z
 
@@ -48,8 +48,8 @@ class FallTraces:
         """Append the state after a step (``obs`` its observation)."""
         w = self.worker
         yaw = w.heading
-        pitch, roll = _heading_frame_angles(Rotation.from_quat(obs.base_quat[:, [1, 2, 3, 0]]).as_matrix(), yaw)
-        pitch_ik, _ = _heading_frame_angles(Rotation.from_quat(w.ik.q[:, 3:7]).as_matrix(), yaw)
+        pitch, roll = _heading_frame_angles(quat_to_matrix(obs.base_quat), yaw)
+        pitch_ik, _ = _heading_frame_angles(Rotation.from_quat(w.ik.q[:, 3:7]).as_matrix(), yaw)  # Pinocchio: xyzw
         err = 100 * to_heading_frame(obs.com_pos[:, :2] - w.com_ref, yaw)
         stance = np.argmax(w.support, axis=1)
         tilt = np.array([np.degrees(np.arccos(np.clip(d.xmat[self._feet[k]][8], -1, 1)))
