@@ -11,6 +11,10 @@ paper's 35 h / 1,960 episodes on all cores of this machine (episodes split acros
 
     python benchmarks/retarget_throughput.py                          # quick: 32 episodes x 10 s
     python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (2 batches)
+    python benchmarks/retarget_throughput.py --episodes 64 --duration 30 --walking   # retarget_throughput_walking.json
+
+``--walking`` retargets mobile references (the base path moves, as in ``benchmarks/tracking.py --walking``)
+with the worker's walking mode (``walking=True``) and the same planner manager.
 """
 
 from __future__ import annotations
@@ -41,14 +45,15 @@ from trajbooster_g1.training.trajectories import TrajectoryConfig, make_referenc
 PAPER_HOURS, PAPER_EPISODES, FPS = 35.0, 1960, 30.0
 
 
-def episodes(n: int, duration: float, seed: int) -> list[SourceEpisode]:
-    """``n`` mapped 30 fps episodes from generated references (static base, varying height)."""
+def episodes(n: int, duration: float, seed: int, mobile: bool = False) -> list[SourceEpisode]:
+    """``n`` mapped 30 fps episodes from generated references (static base with varying height, or with
+    ``mobile`` a moving base at ``TrajectoryConfig.max_speed``)."""
     p0, q0 = start_wrist_poses(SimConfig())
     robot = G1Pinocchio()
+    cfg = TrajectoryConfig(duration_s=duration, blend_s=0.0, mobile=mobile)
     out = []
     for i in range(n):
-        ref = make_reference(np.random.default_rng([seed, i]), TrajectoryConfig(duration_s=duration, blend_s=0.0),
-                             p0, q0, 0.02, robot)
+        ref = make_reference(np.random.default_rng([seed, i]), cfg, p0, q0, 0.02, robot)
         t = np.arange(int(duration * FPS)) / FPS
         pos = np.stack([np.stack([np.interp(t, ref.times, ref.pos[:, h, c]) for c in range(3)], -1)
                         for h in range(2)], 1)
@@ -65,14 +70,21 @@ def main() -> None:
     ap.add_argument("--num-envs", type=int, default=None,
                     help="parallel environments per process (default: the retarget model's default, 32)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "retarget_throughput.json")
+    ap.add_argument("--walking", action="store_true", help="mobile references, the worker's walking mode")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="results file (default: results/retarget_throughput.json, _walking.json with --walking)")
     args = ap.parse_args()
+    if args.out is None:
+        suffix = "_walking" if args.walking else ""
+        args.out = Path(__file__).parent / "results" / f"retarget_throughput{suffix}.json"
     torch.set_num_threads(1)
     reg = get_registry()
     cfg = {"type": "g1_hierarchical"} | ({} if args.num_envs is None else {"num_envs": args.num_envs})
+    if args.walking:
+        cfg["worker"] = {"type": "model_based", "walking": True}
     model = reg.create("retarget", cfg)
     args.num_envs = model.config.num_envs
-    eps = episodes(args.episodes, args.duration, args.seed)
+    eps = episodes(args.episodes, args.duration, args.seed, mobile=args.walking)
     hands = [JointTrajectory(names.HAND_JOINTS, np.zeros((e.num_frames, 14))) for e in eps]
     model.retarget(eps[:1], hands[:1], [0])  # warm-up: model compile, caches
     # physics only: the same envs and control steps, constant targets, nothing else
@@ -116,7 +128,8 @@ def main() -> None:
            "physics_only_frames_per_s_per_core": phys_fps, "physics_only_realtime_factor": phys_fps / FPS,
            "fraction_of_physics_limit": fps_core / phys_fps, "paper_scale_minutes": paper_minutes,
            "cores": cores, "episodes": args.episodes, "duration_s": args.duration, "num_envs": args.num_envs,
-           "valid_fraction": valid, "manager": model.config.manager.type, "worker": model.config.worker.type}
+           "valid_fraction": valid, "manager": model.config.manager.type, "worker": model.config.worker.type,
+           "walking": args.walking}
     emit(res, args.out)
 
 
