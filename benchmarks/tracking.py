@@ -30,11 +30,17 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
     python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
     python benchmarks/tracking.py --iterations 30 --num-envs 32 --eval-envs 32   # longer
     python benchmarks/tracking.py --save-default    # also copy the M = 10 manager to the package checkpoint
+                                                    # (with --walking: to the packaged "walking" checkpoint)
     python benchmarks/tracking.py --methods ppo --merge   # add one method to an existing results file
     python benchmarks/tracking.py --iterations 20 --eval-envs 32 --long-duration 60   # results/tracking.json
     python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --out <results>/tracking_walking.json
     python benchmarks/tracking.py --walking --iterations 80 --eval-envs 32 --methods online_dagger_m10 \
         online_dagger_m1 standard_dagger online_learning --out <results>/tracking_walking_80it.json   # ~35 min
+    python benchmarks/tracking.py --walking --iterations 160 --eval-envs 32 --methods online_dagger_m10 \
+        online_dagger_m1 standard_dagger online_learning ppo planner heuristic_labels \
+        --out <results>/tracking_walking_160it.json   # ~75 min; its M = 10 is the packaged "walking" checkpoint
+    python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --stand-deadband 0.1 0.08 0.2 \
+        --out <results>/tracking_walking_stand_deadband.json   # the managers played with a stand deadband
 """
 
 from __future__ import annotations
@@ -51,7 +57,7 @@ from _results import write_json
 
 from trajbooster.core.plugins import get_registry
 from trajbooster.core.seeding import derive_seed
-from trajbooster_g1.managers.learned import ARCHITECTURE_FIELDS, default_checkpoint
+from trajbooster_g1.managers.learned import ARCHITECTURE_FIELDS, packaged_checkpoint
 from trajbooster_g1.retarget.env import HierarchicalEnv
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.training import ManagerTrainer, TrainConfig
@@ -141,7 +147,10 @@ def main() -> None:
     ap.add_argument("--walking", action="store_true",
                     help="evaluate the mobile set with the model_based worker's walking mode (walking=True)")
     ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
-    ap.add_argument("--save-default", action="store_true", help="copy the M = 10 manager to the package")
+    ap.add_argument("--stand-deadband", type=float, nargs=3, default=None, metavar=("VX", "VY", "VYAW"),
+                    help="play every manager with this ManagerConfigBase.stand_deadband (training is unchanged)")
+    ap.add_argument("--save-default", action="store_true",
+                    help="copy the M = 10 manager to the package's checkpoint (with --walking: the walking one)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -179,9 +188,11 @@ def main() -> None:
             arch = tcfg.manager.model_dump(include=set(ARCHITECTURE_FIELDS))
             mcfg = {"type": "learned", "checkpoint": str(weights), **arch}
             if name == "online_dagger_m10" and args.save_default:
-                shutil.copy(weights, default_checkpoint())
+                shutil.copy(weights, packaged_checkpoint("walking" if args.walking else "default"))
         else:
             raise SystemExit(f"unknown method {name!r}; known: {[*VARIANTS, 'ppo', 'planner', *LABEL_ROWS]}")
+        if args.stand_deadband is not None:
+            mcfg["stand_deadband"] = tuple(args.stand_deadband)
         static = evaluate(mcfg, args.eval_envs, False, eval_seed, args.eval_duration, policy=policy, labels=labels)
         mobile = (evaluate(mcfg, args.eval_envs, True, eval_seed, args.eval_duration, mobile_worker, policy, labels)
                   if walks else None)
@@ -226,7 +237,7 @@ def main() -> None:
                "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
                "eval_duration_s": args.eval_duration, "long_duration_s": args.long_duration,
                "long_envs": args.long_envs, "iterations": args.iterations, "num_envs": args.num_envs,
-               "rollout_steps": args.rollout_steps,
+               "rollout_steps": args.rollout_steps, "stand_deadband": args.stand_deadband,
                # over every method in the file, so a --merge run keeps the earlier methods' time
                "seconds": round(sum(r.get("seconds", 0.0) for r in results.values()), 1),
                "note": "paper: 512 envs x 200 iterations on a GPU; here a 2-core CPU"}

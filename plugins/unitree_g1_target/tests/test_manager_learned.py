@@ -7,7 +7,12 @@ import pytest
 from test_retarget_support import wrist_reference
 
 from trajbooster_g1.managers.features import feature_dim, pose_features
-from trajbooster_g1.managers.learned import LearnedManager, LearnedManagerConfig
+from trajbooster_g1.managers.learned import (
+    PACKAGED_CHECKPOINTS,
+    LearnedManager,
+    LearnedManagerConfig,
+    packaged_checkpoint,
+)
 from trajbooster_g1.retarget.reference import yaw_quat
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.workers.base import CommandLimits
@@ -90,3 +95,56 @@ def test_walk_gate_zeroes_velocities_where_its_logit_says_stand(tmp_path):
     save_file({k: v.float().contiguous() for k, v in plain.net.state_dict().items()}, str(tmp_path / "old.safetensors"),
               metadata=meta)
     LearnedManager(LearnedManagerConfig(checkpoint=tmp_path / "old.safetensors", hidden=(8,)))
+
+
+def test_packaged_checkpoints_by_name():
+    """``checkpoint: walking`` loads the committed walking-trained manager, ``default`` (or None) the standing
+    one; a name survives a JSON round trip, a path stays a path."""
+    import json
+
+    from safetensors import safe_open
+
+    workers = {}
+    for name in PACKAGED_CHECKPOINTS:
+        cfg = LearnedManagerConfig.model_validate_json(LearnedManagerConfig(checkpoint=name).model_dump_json())
+        assert cfg.checkpoint == name
+        with safe_open(str(packaged_checkpoint(name)), "pt") as f:
+            train = json.loads(f.metadata()["train_config"])
+        workers[name] = train["worker"].get("walking", False)
+        assert train["variant"] == "online_dagger" and train["aggregate_every"] == 10
+    assert workers == {"default": False, "walking": True}
+    x = np.random.default_rng(0).normal(size=(4, LearnedManager(LearnedManagerConfig(init="random")).in_dim))
+    default = LearnedManager(LearnedManagerConfig()).predict(x)
+    np.testing.assert_array_equal(LearnedManager(LearnedManagerConfig(checkpoint="default")).predict(x), default)
+    assert not np.allclose(LearnedManager(LearnedManagerConfig(checkpoint="walking")).predict(x), default)
+    assert not isinstance(LearnedManagerConfig(checkpoint="walking.safetensors").checkpoint, str)
+    with pytest.raises(ValueError, match="packaged"):
+        packaged_checkpoint("running")
+
+
+@pytest.mark.parametrize(("cmd", "stands"), [((0.05, 0.01, -0.1), True), ((0.05, 0.01, 0.3), False),
+                                             ((-0.12, 0.0, 0.0), False), ((0.0, 0.0, 0.0), True)])
+def test_stand_deadband_zeroes_only_small_commands(cmd, stands):
+    """With ``stand_deadband`` every manager's ``act`` (``ManagerBase``) sends a command whose three velocities
+    are all inside it with zero velocities, keeping the height; one large component keeps the whole command.
+    Without it (the default) the command passes unchanged."""
+    import torch
+
+    from trajbooster_g1.managers.learned import ACTION_CENTER, ACTION_SCALE
+
+    want = np.array([*cmd, 0.6])
+    obs = VecSim(2).observe()
+    lim = CommandLimits(vx=(-0.3, 0.3), vy=(-0.15, 0.15), vyaw=(-0.4, 0.4), height=(0.3, 0.76))
+    out = {}
+    for deadband in (None, (0.1, 0.08, 0.2)):
+        m = LearnedManager(LearnedManagerConfig(init="random", stand_deadband=deadband))
+        last = m.net.net[-1]
+        with torch.no_grad():   # a constant output: the command `want`
+            last.weight.zero_()
+            last.bias.copy_(torch.from_numpy((want - ACTION_CENTER) / ACTION_SCALE))
+        m.reset(2, [0, 1], [_ref(), _ref()], obs, lim)
+        out[deadband] = m.act(np.array([0, 3]), obs)
+    np.testing.assert_allclose(out[None], np.tile(want, (2, 1)), atol=1e-12)
+    expect = np.array([0.0, 0.0, 0.0, 0.6]) if stands else want
+    np.testing.assert_allclose(out[(0.1, 0.08, 0.2)], np.tile(expect, (2, 1)), atol=1e-12)
+    np.testing.assert_allclose(m.hist[:, -1], out[(0.1, 0.08, 0.2)])   # the history holds what was sent

@@ -32,6 +32,11 @@ class ManagerConfigBase(ComponentConfig):
     """Fields every manager config has."""
 
     rate_hz: float = Field(10.0, gt=0, description="manager rate (Hz), used identically in training and retargeting")
+    stand_deadband: tuple[float, float, float] | None = Field(
+        None, description="|vx| (m/s), |vy| (m/s), |vyaw| (rad/s): a command whose three velocities are all "
+                          "below these is sent with zero velocities, so a walking worker stands instead of "
+                          "stepping on the spot (None: every command as computed; see the G1 README for what "
+                          "(0.1, 0.08, 0.2) gains on short references and costs on long ones)")
 
 
 class ManagerBase(Component):
@@ -91,7 +96,8 @@ class ManagerBase(Component):
         """``(N, 4)`` raw command for control steps ``step`` ``(N,)``."""
 
     def act(self, step: np.ndarray, obs: Observation) -> np.ndarray:
-        """``(N, 4)`` command ``[vx, vy, vyaw, h]`` clipped to the worker's limits.
+        """``(N, 4)`` command ``[vx, vy, vyaw, h]`` clipped to the worker's limits, with zero velocities where
+        all three are inside ``config.stand_deadband``.
 
         Args:
             step: ``(N,)`` control-step index of each environment into its reference.
@@ -104,7 +110,11 @@ class ManagerBase(Component):
         cmd = np.asarray(self._act(step, obs), dtype=float)
         if cmd.shape != (obs.num_envs, 4) or not np.all(np.isfinite(cmd)):
             raise RuntimeError(f"{type(self).__name__} returned a command of shape {cmd.shape} (or non-finite)")
-        return self.limits.clip(cmd)
+        cmd = self.limits.clip(cmd)
+        band = self.config.stand_deadband
+        if band is not None:
+            cmd[np.all(np.abs(cmd[:, :3]) < band, axis=1), :3] = 0.0
+        return cmd
 
 
 def heading(quat_wxyz: np.ndarray) -> np.ndarray:

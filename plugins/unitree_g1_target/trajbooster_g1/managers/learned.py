@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 from importlib import resources
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 import torch
@@ -39,16 +39,32 @@ ARCHITECTURE_FIELDS = ("hidden", "future_s", "history", "rate_hz", "walk_gate")
 """Config fields a checkpoint carries and must match: a manager is played with the settings it was trained with."""
 
 
+PackagedCheckpoint = Literal["default", "walking"]
+PACKAGED_CHECKPOINTS: tuple[str, ...] = get_args(PackagedCheckpoint)
+"""Names of the checkpoints committed inside the package (``checkpoints/manager_<name>.safetensors``, see its README):
+``default`` trained with the squat-only ``model_based`` worker on static references, ``walking`` with its
+walking mode on static and mobile references (half and half)."""
+
+
+def packaged_checkpoint(name: str = "default") -> Path:
+    """The committed manager checkpoint ``name`` (one of :data:`PACKAGED_CHECKPOINTS`) inside the package."""
+    if name not in PACKAGED_CHECKPOINTS:
+        raise ValueError(f"no packaged manager checkpoint {name!r}; packaged: {list(PACKAGED_CHECKPOINTS)}")
+    return Path(str(resources.files("trajbooster_g1") / "checkpoints" / f"manager_{name}.safetensors"))
+
+
 def default_checkpoint() -> Path:
     """The committed default manager checkpoint inside the package."""
-    return Path(str(resources.files("trajbooster_g1") / "checkpoints" / "manager_default.safetensors"))
+    return packaged_checkpoint("default")
 
 
 class LearnedManagerConfig(ManagerConfigBase):
     """Settings of the learned manager."""
 
     type: Literal["learned"] = "learned"
-    checkpoint: Path | None = Field(None, description="safetensors weights; None: the committed default")
+    checkpoint: PackagedCheckpoint | Path | None = Field(
+        None, description="safetensors weights, or the name of a checkpoint committed in the package ('default', "
+                          "trained with the standing worker; 'walking', with the walking worker); None: 'default'")
     hidden: tuple[int, ...] = Field((256, 256), min_length=1, description="hidden layer widths (ELU)")
     future_s: tuple[float, ...] = Field((0.2, 0.4, 0.6, 1.0), description="look-ahead times of the targets (s)")
     history: int = Field(3, ge=0, description="past commands in the input")
@@ -87,7 +103,8 @@ class LearnedManager(ManagerBase):
         torch.manual_seed(config.seed)
         self.net = ManagerNet(self.in_dim, tuple(config.hidden), 5 if config.walk_gate else 4).double()
         if config.init == "checkpoint":
-            self.load(config.checkpoint or default_checkpoint())
+            ck = config.checkpoint
+            self.load(packaged_checkpoint(ck or "default") if ck is None or isinstance(ck, str) else ck)
         self.hist = np.zeros((0, config.history, 4))
 
     # persistence --------------------------------------------------------------------------------

@@ -100,6 +100,9 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
                                      label_deadband, label_yaw_deadband, moving_xy=moving, lookahead_steps=ahead)
             else:
                 y = expert.act(env.k, obs)
+            # The learner acts on its raw (clipped) command: a manager's stand_deadband applies when it is
+            # played (ManagerBase.act), not in these rollouts. With it here too, M = 10 at 20 iterations tracked
+            # mobile references worse (3.26 cm against 2.90, both played with it): D keeps the plain policy's states.
             cmd = y if policy == "expert" else limits.clip(manager.predict(x))
             manager.push_history(cmd)
             xs.append(x[alive])
