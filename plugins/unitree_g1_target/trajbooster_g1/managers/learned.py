@@ -41,9 +41,9 @@ ARCHITECTURE_FIELDS = ("hidden", "future_s", "history", "rate_hz", "walk_gate")
 
 PackagedCheckpoint = Literal["default", "walking"]
 PACKAGED_CHECKPOINTS: tuple[str, ...] = get_args(PackagedCheckpoint)
-"""Names of the checkpoints committed inside the package (``checkpoints/manager_<name>.safetensors``, see its README):
-``default`` trained with the squat-only ``model_based`` worker on static references, ``walking`` with its
-walking mode on static and mobile references (half and half)."""
+"""Names of the checkpoints committed inside the package (``checkpoints/manager_<name>.safetensors``, see
+its README): ``default`` trained with the squat-only ``model_based`` worker on static references,
+``walking`` with its walking mode on static and mobile references (half and half)."""
 
 
 def packaged_checkpoint(name: str = "default") -> Path:
@@ -51,11 +51,6 @@ def packaged_checkpoint(name: str = "default") -> Path:
     if name not in PACKAGED_CHECKPOINTS:
         raise ValueError(f"no packaged manager checkpoint {name!r}; packaged: {list(PACKAGED_CHECKPOINTS)}")
     return Path(str(resources.files("trajbooster_g1") / "checkpoints" / f"manager_{name}.safetensors"))
-
-
-def default_checkpoint() -> Path:
-    """The committed default manager checkpoint inside the package."""
-    return packaged_checkpoint("default")
 
 
 class LearnedManagerConfig(ManagerConfigBase):
@@ -104,7 +99,7 @@ class LearnedManager(ManagerBase):
         self.net = ManagerNet(self.in_dim, tuple(config.hidden), 5 if config.walk_gate else 4).double()
         if config.init == "checkpoint":
             ck = config.checkpoint
-            self.load(packaged_checkpoint(ck or "default") if ck is None or isinstance(ck, str) else ck)
+            self.load(ck if isinstance(ck, Path) else packaged_checkpoint(ck or "default"))
         self.hist = np.zeros((0, config.history, 4))
 
     # persistence --------------------------------------------------------------------------------
