@@ -41,6 +41,7 @@ import numpy as np  # noqa: E402
 from _fall_traces import FallTraces  # noqa: E402
 from _results import write_json  # noqa: E402
 
+from trajbooster_g1.managers.base import heading  # noqa: E402
 from trajbooster_g1.robot import names  # noqa: E402
 from trajbooster_g1.sim import VecSim  # noqa: E402
 from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorker  # noqa: E402
@@ -49,11 +50,6 @@ from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets, sine
 RESULTS = Path(__file__).parent / "results" / "g1_walking.json"
 COMMANDS = [(0.1, 0, 0), (0.2, 0, 0), (0.3, 0, 0), (-0.2, 0, 0), (0, 0.15, 0), (0, -0.15, 0),
             (0, 0, 0.4), (0, 0, -0.4), (0.2, 0.1, 0.3)]
-
-
-def _yaw(quat_wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = quat_wxyz.T
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def run_commands(height: float, warmup: float, window: float = 10.0, config: ModelBasedConfig | None = None,
@@ -69,7 +65,7 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
     fallen = np.zeros(n, bool)
     start, steps = 1.0, int(round((1.0 + warmup + window) / sim.dt))
     disp = np.zeros((n, 2))
-    yaw0 = yaw_prev = _yaw(obs.base_quat)
+    yaw0 = yaw_prev = heading(obs.base_quat)
     turned = np.zeros(n)
     for k in range(steps):
         t = k * sim.dt
@@ -80,7 +76,7 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
         prev = obs
         obs = sim.step()
         fallen |= sim.fallen(obs)[0]
-        yaw = _yaw(obs.base_quat)
+        yaw = heading(obs.base_quat)
         if t >= start + warmup:
             d = obs.base_pos[:, :2] - prev.base_pos[:, :2]
             c, s = np.cos(yaw), np.sin(yaw)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from safetensors.torch import load_file
 from test_retarget_support import FIXED, registry
 
+from trajbooster_g1.retarget.reference import yaw_quat
 from trajbooster_g1.robot.pin_model import G1Pinocchio
 from trajbooster_g1.sim import VecSim
 from trajbooster_g1.training import ManagerTrainer, TrainConfig
@@ -74,8 +77,7 @@ def test_moving_path_labels_measure_the_pelvis_still_path_labels_the_feet():
                             obs.ee_quat[0], 0.02, G1Pinocchio())
     k = np.array([moving.traj_start + 200])
     yaw = moving.base[k[0], 2]
-    c, s = np.cos(yaw / 2), np.sin(yaw / 2)
-    on = obs.__class__(**{**obs.__dict__, "base_quat": np.array([[c, 0, 0, s]])})
+    on = dataclasses.replace(obs, base_quat=yaw_quat(np.array([yaw])))
     feet = moving.base[k, :2]                                              # the feet midpoint is on the path
     pelvis = feet - 0.04 * np.array([[np.cos(yaw), np.sin(yaw)]])          # the pelvis trails it by 4 cm
     y_feet = heuristic_labels([moving], k, on, 50, lim, feet, 0.05)[0]
