@@ -11,10 +11,12 @@
    each range around the standing pose (``random_command_falls_arms_still`` / ``_arms_30pct``), and at 30 %
    with pauses: every 0.3 s the velocity command is zero for 0.3 s with probability 0.3 (stop and restart,
    ``random_command_falls_arms_30pct_pauses``); with the full-range targets every 2 s / 4 s instead of 1 s
-   (``_arm_period_2s`` / ``_4s``); at 50 % and 70 %; and with the worker as it was before it used the upper
-   body's targets and motion and the pelvis attitude (``upper_body_input`` "measured", no
-   ``upper_body_dynamics``, ``momentum_gain`` 0, no ``attitude_feedback``; ``_measured_upper_body``, full
-   ranges and 30 %).
+   (``_arm_period_2s`` / ``_4s``); at 50 % and 70 %; with a zero velocity command throughout (the worker
+   stands on both feet, full-range arms: ``_standing``); without the pelvis counter-rotation
+   (``counter_rotation_gain`` 0: ``_no_counter_rotation``); and with the worker as it was before it used the
+   upper body's targets and motion and the pelvis attitude (``upper_body_input`` "measured", no
+   ``upper_body_dynamics``, ``momentum_gain`` 0, no ``attitude_feedback``, no counter-rotation;
+   ``_measured_upper_body``, full ranges and 30 %).
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
@@ -184,12 +186,14 @@ def main() -> None:
         args.out.stem + "_falls.png")))
     # the worker as it was before it used the upper body's targets and dynamics and the pelvis attitude
     before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured",
-                                    "attitude_feedback": False})
+                                    "attitude_feedback": False, "counter_rotation_gain": 0.0})
     # the same episodes with gentler or slower arms, and with that earlier worker, to show where the falls come from
     for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
                      ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3}),
                      ("arms_50pct", {"arm_fraction": 0.5}), ("arms_70pct", {"arm_fraction": 0.7}),
                      ("arm_period_2s", {"arm_period": 2.0}), ("arm_period_4s", {"arm_period": 4.0}),
+                     ("standing", {"pause_share": 1.0}),
+                     ("no_counter_rotation", {"config": cfg.model_copy(update={"counter_rotation_gain": 0.0})}),
                      ("measured_upper_body", {"config": before}),
                      ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3})):
         r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))

@@ -399,3 +399,55 @@ def test_attitude_feedback_turns_only_the_supporting_hip():
     hip_pitch = [names.LEG_JOINTS.index(f"{s}_hip_pitch_joint") for s in names.SIDES]
     assert out[0, hip_pitch[0]] == pytest.approx(w.config.attitude_gain * 0.1, abs=1e-6)
     assert np.allclose(out[0, 6:], 0.0)                     # the swing leg is left alone
+
+
+def test_counter_rotation_rate_and_tilt_in_the_heading_frame():
+    from trajbooster_g1.workers.model_based.counter_rotation import counter_rotation_rate, tilted
+    from trajbooster_g1.workers.model_based.leg_ik import rot_z
+
+    inertia = np.tile(2.0 * np.eye(3), (2, 1, 1))
+    momentum = np.array([[1.0, 0.0, 0.5], [1.0, 0.0, 0.5]])       # about world x (and z, ignored)
+    rate = counter_rotation_rate(momentum, inertia, np.array([0.0, np.pi / 2]), gain=2.0)
+    assert np.allclose(rate[0], [-1.0, 0.0, 0.0])                   # against the momentum, no yaw
+    assert np.allclose(rate[1], [0.0, 1.0, 0.0])                    # world -x is the heading frame's +y
+    heading = rot_z(np.array([0.3]))
+    assert np.array_equal(tilted(heading, np.zeros((1, 3))), heading)
+    rot = tilted(heading, np.array([[0.1, 0.0, 0.0]]))[0]
+    assert np.degrees(np.arccos(rot[2, 2])) == pytest.approx(np.degrees(0.1))
+    assert np.arctan2(rot[1, 0], rot[0, 0]) == pytest.approx(0.3)   # the heading is unchanged
+
+
+def test_pelvis_counter_rotates_against_a_swinging_arm():
+    """A shoulder swinging while walking turns the IK's pelvis the other way by ``dt * gain * I^-1 L``, the
+    IK follows it, and the tilt leaks back to level once the arm is still."""
+    import pinocchio as pin
+
+    from trajbooster_g1.workers.model_based.leg_ik import rot_z
+
+    r = _Walker(counter_rotation_gain=2.0)
+    r.run(2.0, np.array([[0.2, 0.0, 0.0, 0.74]]))
+    w, dt = r.worker, r.sim.dt
+    assert w.loco.walking[0] and np.abs(w.counter_rot[0]).max() < 0.02    # arms still: nearly level
+    m = w.ik.model
+    shoulder = m.joints[m.getJointId("left_shoulder_pitch_joint")].idx_v
+    w.ik.v[0, shoulder] = 4.0                                   # rad/s
+    momentum, inertia = w.ik.upper_body_momentum(np.array([0]))
+    omega = np.linalg.solve(inertia[0], momentum[0])
+    before = w.counter_rot[0].copy()
+    w.act(r.obs, np.array([[0.2, 0.0, 0.0, 0.74]]), dt)
+    step = w.counter_rot[0] - before * (1 - dt / w.config.counter_rotation_time)
+    heading = np.array([[np.cos(w.heading[0]), np.sin(w.heading[0])], [-np.sin(w.heading[0]), np.cos(w.heading[0])]])
+    assert np.allclose(step[:2], -dt * 2.0 * (heading @ omega[:2]), rtol=0.05, atol=1e-5)
+    assert abs(step[1]) > 1e-3 and step[2] == 0.0               # the arm's pitch swing turns the pelvis in pitch
+    w.counter_rot[0] = [0.05, 0.0, 0.0]
+    w._ik_step(np.arange(1))
+    w._ik_step(np.arange(1))
+    rel = rot_z(w.heading[0]).T @ pin.XYZQUATToSE3(w.ik.q[0, :7]).rotation
+    assert np.arctan2(rel[2, 1], rel[2, 2]) == pytest.approx(0.05, abs=0.01)   # the IK's pelvis rolls with it
+    r.run(2.0, np.array([[0.0, 0.0, 0.0, 0.74]]))
+    assert np.abs(w.counter_rot[0]).max() < 0.01
+    r.restart([1])
+    assert np.array_equal(w.counter_rot, np.zeros((1, 3)))
+    plain = _Walker(counter_rotation_gain=0.0)
+    plain.run(1.5, np.array([[0.2, 0.0, 0.0, 0.74]]))
+    assert np.array_equal(plain.worker.counter_rot, np.zeros((1, 3)))

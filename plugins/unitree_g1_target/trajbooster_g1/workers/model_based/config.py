@@ -30,11 +30,11 @@ class ModelBasedConfig(ComponentConfig):
         walking: Enable stepping (capabilities ``walk`` and ``turn``), experimental; off (default), velocity
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
             tracked within 13 %; random commands every 2 s with random arm targets every 1 s: no fall with the
-            arms still or at 30 % of the arm ranges (0 of 80 over 4 command seeds), 1 of 20 at 50 %, 3 at 70 %,
-            but 5 of 20 over the full ranges (18 of 60 over 3 seeds), so it stays off by default. The arms'
-            speed is what topples it (full-range targets every 2 s: 3 of 20, every 4 s: 0): the pelvis leans
-            away from the IK's, swing feet land off the plan and the stance sole rolls over an edge
-            (``results/g1_walking_falls.png``).
+            arms still, at 30 % or at 70 % of the arm ranges, 1 of 20 at 50 %, and 2 of 20 over the full ranges
+            (13 of 120 over command seeds 7-12; 5 of 20 and 35 of 120 without ``counter_rotation_gain``), so it
+            stays off by default. Standing on both feet (zero command) with full-range arm motion: 0 of 20. What
+            is left are slow lateral drifts over one sole: over about three steps the CoM moves 20 cm off the
+            plan while the pelvis rolls, then a swing foot lands on an edge (``results/g1_walking_falls.png``).
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
@@ -116,6 +116,26 @@ class ModelBasedConfig(ComponentConfig):
             of 40, 50 % 9 of 60 -> 3 of 60 -> 2 of 40, 30 % 1 of 140 -> 3 of 120 -> 2 of 200 (10 seeds), arms
             still 0 of 140 -> 1 of 20 -> 0 of 60. Letting the IK follow the measured arms faster (no low-pass,
             or a velocity lead) or feeding the measured arm velocities to the feed-forward fell within 2-3 s.
+        counter_rotation_gain: While walking, the IK's pelvis roll and pitch targets turn against the upper
+            body's own angular momentum and leak back to level
+            (:mod:`~trajbooster_g1.workers.model_based.counter_rotation`); this is ``k`` there, 0 disables.
+            Measured (random commands, full-range random arm targets every 1 s, command seeds 7-9, 60
+            episodes of 20 s; falls): 0 -> 18, 1 -> 14, 2 -> 6 (seeds 10-12: 17 -> 7), 2.5 -> 9, 3 -> 11,
+            4 (with ``max_counter_rotation`` 0.3) -> 35; at 2, only roll 11, only pitch 15, roll and pitch plus
+            half a yaw term 11, yaw alone (k 1) 18. Around it nothing else moved the count beyond the seeds'
+            spread (6-12 of 60): ``attitude_gain`` 0.3 / 0.8, ``capture_gain`` 0.35 / 0.75, ``dcm_gain`` 2.5,
+            ``momentum_gain`` 0 / 1, ``upper_body_filter`` 0.3, ``pitch_weight`` 0.1 / 1.
+        counter_rotation_time: Leak time constant of the counter-rotation (s); measured at gain 2 (seeds 7-9):
+            0.3 -> 11, 0.5 -> 6, 1.0 -> 9 falls.
+        max_counter_rotation: Largest counter-rotation about each axis (rad); 0.3 instead of 0.2 -> 7 falls.
+
+            Tried this stop and not kept (full ranges, seeds 7-9, the 18-fall defaults before the
+            counter-rotation): a pelvis-rate term in the attitude feedback (0.05 s -> 17; 0.1 s unstable, 60)
+            or an integral (1/s -> 34, 3/s -> 46); levelling the swing sole for the measured pelvis tilt with
+            the ankles (19-20); two or three IK iterations per period (19 / 22; the IK's CoM residual, p99
+            4.8 cm, goes to 0); holding the double support while the DCM error exceeds 3-5 cm (31-48);
+            ``ankle_margin`` 0.45 / 0.8 / None (36 / 22 / 27); ``walk_com_kd`` 2.5 / 5 (17 / 23); ``com_kp``
+            6 / 15 (17 / 21); ``single_support_gain`` 1.5 (24).
     """
 
     type: Literal["model_based"] = "model_based"
@@ -158,3 +178,6 @@ class ModelBasedConfig(ComponentConfig):
     upper_body_dynamics: bool = True
     momentum_gain: float = Field(0.5, ge=0.0)
     upper_body_input: Literal["measured", "target"] = "target"
+    counter_rotation_gain: float = Field(2.0, ge=0.0)
+    counter_rotation_time: float = Field(0.5, gt=0.0)
+    max_counter_rotation: float = Field(0.2, gt=0.0)

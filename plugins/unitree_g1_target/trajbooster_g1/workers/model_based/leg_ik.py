@@ -266,6 +266,26 @@ class LegIK:
             out[k] = self.datas[i].dhg.angular
         return out
 
+    def upper_body_momentum(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centroidal angular momentum of the upper body's own motion, and the robot's locked inertia.
+
+        Returns:
+            ``(len(envs), 3)`` angular momentum about the CoM (world axes, Nms) of the IK configuration when
+            only the upper-body joints move (at their :attr:`v`; base and legs still), and ``(len(envs), 3, 3)``
+            the composite rigid-body inertia of the whole robot about its CoM (world axes, kg m^2).
+        """
+        m = self.model
+        momentum = np.empty((len(envs), 3))
+        inertia = np.empty((len(envs), 3, 3))
+        v = np.zeros(m.nv)
+        for k, i in enumerate(envs):
+            d = self.datas[i]
+            v[self._upper_v] = self.v[i, self._upper_v]
+            pin.ccrba(m, d, self.q[i], v)
+            momentum[k] = d.hg.angular
+            inertia[k] = d.Ig.inertia
+        return momentum, inertia
+
     def reset_motion(self, env: int) -> None:
         """Forget env ``env``'s motion history (velocity and acceleration estimates restart at zero)."""
         self._q_prev[env] = self.q[env]

@@ -17,7 +17,9 @@ Per control step and environment (all state per environment):
 While walking the IK's upper body is the low-passed upper-body joint *targets* (``upper_body_input``), the
 feed-forward is the inverse dynamics of the IK motion including that upper body (``upper_body_dynamics``),
 and the CoM acceleration it asks for cancels the ZMP shift of the motion's angular-momentum rate
-(``momentum_gain``); standing, the IK takes the measured upper body and the feed-forward is static.
+(``momentum_gain``), and the IK's pelvis counter-rotates against the upper body's own angular momentum
+(:mod:`~trajbooster_g1.workers.model_based.counter_rotation`, ``counter_rotation_gain``); standing, the IK
+takes the measured upper body and the feed-forward is static.
 
 Without the ``"walk"`` / ``"turn"`` capabilities the command limits of vx, vy and vyaw are ``(0, 0)``, so a
 velocity command is refused by :meth:`WorkerBase.check_command` with a message naming the field.
@@ -37,6 +39,7 @@ from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerOutput
 from trajbooster_g1.workers.model_based.ankle_cap import cap_ankle_targets
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
+from trajbooster_g1.workers.model_based.counter_rotation import counter_rotation_rate, tilted
 from trajbooster_g1.workers.model_based.gait import GaitParams
 from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z, yaw_of
 from trajbooster_g1.workers.model_based.preview import GRAVITY, momentum_acceleration
@@ -144,6 +147,7 @@ class ModelBasedWorker(WorkerBase):
             # a restart mid-step must not keep the gait's foot loads (one foot carrying all: it fell at ~1 s)
             self.support[i] = 0.5
             self.com_vel_ref[i] = 0.0
+            self.counter_rot[i] = 0.0
             if self.config.walking:
                 feet = np.column_stack([pos[:, :2], [yaw_of(r) for r in self.stance_rot[i]]])
                 self.loco.reset_env(i, feet, self.com_ref[i])
@@ -166,6 +170,7 @@ class ModelBasedWorker(WorkerBase):
         self._since_reset = np.zeros(n)
         self.walk_cmd = np.zeros((n, 3))
         self.com_vel_ref = np.zeros((n, 2))
+        self.counter_rot = np.zeros((n, 3))
         self.loco = Locomotion(n, self.gait_params) if self.config.walking else None
 
     def _columns(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
@@ -180,6 +185,8 @@ class ModelBasedWorker(WorkerBase):
     def _ik_step(self, ids: np.ndarray) -> None:
         pelvis_z = self.floor + self.h_ref + self.h_int
         pelvis_rot = rot_z(self.heading)
+        if self.loco is not None and self.config.counter_rotation_gain > 0:
+            pelvis_rot = tilted(pelvis_rot, self.counter_rot)
         self.ik.step(self.stance_pos, self.stance_rot, self.com_ref, pelvis_z, pelvis_rot, envs=ids)
 
     def _act(self, obs: Observation, command: np.ndarray, dt: float) -> WorkerOutput:
@@ -220,6 +227,8 @@ class ModelBasedWorker(WorkerBase):
         if self.loco is not None:
             self._obs, self._dt = obs, dt
             self._walk(command)
+            if c.counter_rotation_gain > 0:
+                self._counter_rotate(dt)
         self._ik_step(ids)
         q_leg = ik.q[:, ik.leg_q].copy()
         # Measured CoM relative to the measured supporting feet (robust to foot slip).
@@ -277,6 +286,16 @@ class ModelBasedWorker(WorkerBase):
             acc[w] += self.config.momentum_gain * momentum_acceleration(
                 self.ik.angular_momentum_rate(w), self.ik.mass, loco.com_height[w])
         return acc
+
+    def _counter_rotate(self, dt: float) -> None:
+        """Advance the pelvis counter-rotation (:attr:`counter_rot`) of every environment by one period."""
+        c, w = self.config, np.flatnonzero(self.loco.walking)
+        rate = np.zeros_like(self.counter_rot)
+        if len(w):
+            momentum, inertia = self.ik.upper_body_momentum(w)
+            rate[w] = counter_rotation_rate(momentum, inertia, self.heading[w], c.counter_rotation_gain)
+        self.counter_rot += dt * (rate - self.counter_rot / c.counter_rotation_time)
+        np.clip(self.counter_rot, -c.max_counter_rotation, c.max_counter_rotation, out=self.counter_rot)
 
     def _attitude_correction(self, obs: Observation, on: np.ndarray) -> np.ndarray:
         """``(N, 12)`` hip offsets of walking envs for the measured pelvis attitude error (rad).
