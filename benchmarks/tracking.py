@@ -41,6 +41,9 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
         --out <results>/tracking_walking_160it.json   # ~75 min; its M = 10 is the packaged "walking" checkpoint
     python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --stand-deadband 0.1 0.08 0.2 \
         --out <results>/tracking_walking_stand_deadband.json   # the managers played with a stand deadband
+
+The 80- and 160-iteration and the stand-deadband tables were measured before the walking worker's pelvis
+counter-rotation; add ``--walking-worker '{"counter_rotation_gain": 0}'`` to their commands to reproduce them.
 """
 
 from __future__ import annotations
@@ -149,12 +152,16 @@ def main() -> None:
     ap.add_argument("--merge", action="store_true", help="update the methods of an existing results file")
     ap.add_argument("--stand-deadband", type=float, nargs=3, default=None, metavar=("VX", "VY", "VYAW"),
                     help="play every manager with this ManagerConfigBase.stand_deadband (training is unchanged)")
+    ap.add_argument("--walking-worker", type=json.loads, default={}, metavar="JSON",
+                    help="with --walking: fields added to the walking worker's config, e.g. "
+                         "'{\"counter_rotation_gain\": 0}' (the worker the tables before the counter-rotation used)")
     ap.add_argument("--save-default", action="store_true",
                     help="copy the M = 10 manager to the package's checkpoint (with --walking: the walking one)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
-    mobile_worker = {"type": "model_based", "walking": True} if args.walking else {"type": "model_based"}
+    mobile_worker = ({"type": "model_based", "walking": True, **args.walking_worker} if args.walking
+                     else {"type": "model_based"})
     walks = "walk" in get_registry().create("g1.worker", mobile_worker).capabilities
     train_worker = mobile_worker  # with --walking the managers learn from static and mobile references
     eval_seed = derive_seed(args.seed, "tracking-heldout")

@@ -170,7 +170,7 @@ class ModelBasedWorker(WorkerBase):
         self._since_reset = np.zeros(n)
         self.walk_cmd = np.zeros((n, 3))
         self.com_vel_ref = np.zeros((n, 2))
-        self.counter_rot = np.zeros((n, 3))
+        self.counter_rot = np.zeros((n, 3))   # pelvis tilt of the counter-rotation, heading frame (rad)
         self.loco = Locomotion(n, self.gait_params) if self.config.walking else None
 
     def _columns(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
