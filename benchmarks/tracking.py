@@ -38,7 +38,9 @@ Training runs live under ``--runs`` and resume: a finished run only re-evaluates
         online_dagger_m1 standard_dagger online_learning --out <results>/tracking_walking_80it.json   # ~35 min
     python benchmarks/tracking.py --walking --iterations 160 --eval-envs 32 --methods online_dagger_m10 \
         online_dagger_m1 standard_dagger online_learning ppo planner heuristic_labels \
-        --out <results>/tracking_walking_160it.json   # ~75 min; its M = 10 is the packaged "walking" checkpoint
+        --out <results>/tracking_walking_160it.json   # ~75 min (before the counter-rotation, see below)
+    python benchmarks/tracking.py --walking --iterations 160 --eval-envs 32 --methods online_dagger_m10 \
+        --save-default --out <results>/tracking_walking_160it_m10.json   # the packaged "walking" checkpoint
     python benchmarks/tracking.py --walking --iterations 20 --eval-envs 32 --stand-deadband 0.1 0.08 0.2 \
         --out <results>/tracking_walking_stand_deadband.json   # the managers played with a stand deadband
 
