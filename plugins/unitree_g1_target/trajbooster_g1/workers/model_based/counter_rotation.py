@@ -12,8 +12,10 @@ time constant, which spreads the moment the floor has to supply over a longer ti
 ``L`` is the centroidal angular momentum of the upper-body joints' motion alone (the IK's upper body, so the
 arm targets the worker reads), ``I`` the locked composite inertia of the robot about its CoM, ``k`` the gain
 (``counter_rotation_gain``) and ``tau`` the leak (``counter_rotation_time``). The yaw axis is left alone: the
-floor's friction takes yaw moments on one sole well (measured: a yaw term changed nothing). ``k`` > 1 because
-the IK turns the pelvis and the upper body on the legs, a smaller inertia than the whole locked robot's.
+floor's friction takes yaw moments on one sole well (measured: a yaw term alone changed nothing, added to roll
+and pitch it did worse). ``k`` = 2 measured best (falls of 60 episodes: 1 -> 14, 2 -> 6, 3 -> 11; see the
+config); a gain above 1 fits the IK turning only the pelvis and the upper body on the legs, a smaller inertia
+than the whole locked robot's.
 """
 
 from __future__ import annotations
