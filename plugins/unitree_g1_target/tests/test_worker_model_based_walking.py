@@ -422,6 +422,7 @@ def test_pelvis_counter_rotates_against_a_swinging_arm():
     IK follows it, and the tilt leaks back to level once the arm is still."""
     import pinocchio as pin
 
+    from trajbooster.core.rotations import to_heading_frame
     from trajbooster_g1.workers.model_based.leg_ik import rot_z
 
     r = _Walker(counter_rotation_gain=2.0)
@@ -436,8 +437,7 @@ def test_pelvis_counter_rotates_against_a_swinging_arm():
     before = w.counter_rot[0].copy()
     w.act(r.obs, np.array([[0.2, 0.0, 0.0, 0.74]]), dt)
     step = w.counter_rot[0] - before * (1 - dt / w.config.counter_rotation_time)
-    heading = np.array([[np.cos(w.heading[0]), np.sin(w.heading[0])], [-np.sin(w.heading[0]), np.cos(w.heading[0])]])
-    assert np.allclose(step[:2], -dt * 2.0 * (heading @ omega[:2]), rtol=0.05, atol=1e-5)
+    assert np.allclose(step[:2], -dt * 2.0 * to_heading_frame(omega[:2], w.heading[0]), rtol=0.05, atol=1e-5)
     assert abs(step[1]) > 1e-3 and step[2] == 0.0               # the arm's pitch swing turns the pelvis in pitch
     w.counter_rot[0] = [0.05, 0.0, 0.0]
     w._ik_step(np.arange(1))

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from trajbooster_g1.workers.model_based.leg_ik import rot_z
+from trajbooster.core.rotations import to_heading_frame
 
 
 def counter_rotation_rate(momentum: np.ndarray, inertia: np.ndarray, heading: np.ndarray,
@@ -37,8 +37,8 @@ def counter_rotation_rate(momentum: np.ndarray, inertia: np.ndarray, heading: np
         gain: ``k`` above.
     """
     omega = -gain * np.linalg.solve(inertia, momentum[..., None])[..., 0]                 # world axes
-    rate = (np.swapaxes(rot_z(heading), -1, -2) @ omega[..., None])[..., 0]
-    rate[:, 2] = 0.0
+    rate = np.zeros_like(omega)
+    rate[:, :2] = to_heading_frame(omega[:, :2], heading)   # roll and pitch; yaw stays 0
     return rate
 
 
