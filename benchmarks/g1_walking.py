@@ -16,7 +16,9 @@
    (``counter_rotation_gain`` 0: ``_no_counter_rotation``); and with the worker as it was before it used the
    upper body's targets and motion and the pelvis attitude (``upper_body_input`` "measured", no
    ``upper_body_dynamics``, ``momentum_gain`` 0, no ``attitude_feedback``, no counter-rotation;
-   ``_measured_upper_body``, full ranges and 30 %).
+   ``_measured_upper_body``, full ranges and 30 %). ``--seeds K`` repeats the main run for command seeds 7 to
+   ``6 + K`` (``random_command_falls_by_seed``, ``random_command_falls_all_seeds`` of
+   ``random_command_episodes_all_seeds``): one seed's 20 episodes give 1-4 falls, so changes are judged on many.
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
@@ -171,6 +173,8 @@ def main() -> None:
                              "limit is lowered to it for this run")
     parser.add_argument("--warmup", type=float, default=2.0, help="seconds of each command before measuring")
     parser.add_argument("--skip-commands", action="store_true")
+    parser.add_argument("--seeds", type=int, default=1,
+                        help="also count the main run's falls over command seeds 7 .. 6 + SEEDS (1: seed 7 only)")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
     episodes = args.episodes or (20 if args.full else 6)
@@ -198,6 +202,13 @@ def main() -> None:
                      ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3})):
         r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
+    if args.seeds > 1:
+        by_seed = {7: res["random_command_falls"]}
+        for seed in range(8, 7 + args.seeds):
+            by_seed[seed] = run_random(episodes, seconds, args.height, seed=seed, config=cfg)["random_command_falls"]
+        res["random_command_falls_by_seed"] = by_seed
+        res["random_command_falls_all_seeds"] = sum(by_seed.values())
+        res["random_command_episodes_all_seeds"] = episodes * len(by_seed)
     for k, v in res.items():
         if k != "commands":
             print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")

@@ -31,8 +31,8 @@ class ModelBasedConfig(ComponentConfig):
             commands are refused. Measured (``benchmarks/g1_walking.py --full``): every single command is
             tracked within 13 %; random commands every 2 s with random arm targets every 1 s: no fall with the
             arms still, at 30 % or at 70 % of the arm ranges, 1 of 20 at 50 %, and 2 of 20 over the full ranges
-            (13 of 120 over command seeds 7-12; 5 of 20 and 35 of 120 without ``counter_rotation_gain``), so it
-            stays off by default. Standing on both feet (zero command) with full-range arm motion: 0 of 20. What
+            (20 of 200 over command seeds 7-16, ``--seeds 10``; 5 of 20 and 35 of 120 over seeds 7-12 without
+            ``counter_rotation_gain``), so it stays off by default. Standing on both feet (zero command) with full-range arm motion: 0 of 20. What
             is left are slow lateral drifts over one sole: over about three steps the CoM moves 20 cm off the
             plan while the pelvis rolls, then a swing foot lands on an edge (``results/g1_walking_falls.png``).
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
@@ -136,6 +136,13 @@ class ModelBasedConfig(ComponentConfig):
             4.8 cm, goes to 0); holding the double support while the DCM error exceeds 3-5 cm (31-48);
             ``ankle_margin`` 0.45 / 0.8 / None (36 / 22 / 27); ``walk_com_kd`` 2.5 / 5 (17 / 23); ``com_kp``
             6 / 15 (17 / 21); ``single_support_gain`` 1.5 (24).
+
+            Tried later and not kept (full ranges, command seeds 7-16, 200 episodes; these defaults fall in
+            20): a nominal half width (``GaitParams.half_width``, 0.1185 m) of 0.105 / 0.11 / 0.13 / 0.14 ->
+            28 / 26 / 30 / 37; ending a swing early (its remaining time halved once the lateral capture offset
+            exceeds 3 / 5 cm after 40 % of the swing, or 3 cm after 20 % with 0.6 of the time) -> 54 / 28 /
+            50; ``attitude_swing_gain`` 0.25 / 0.5 -> 46 / 75; ``roll_scale`` 0.75 / 1.0 -> 25 / 26;
+            ``min_width`` 0.10 / 0.12 -> 20 / 20; ``GaitParams.adjust_until`` 0.7 / 0.95 -> 21 / 20.
     """
 
     type: Literal["model_based"] = "model_based"
