@@ -142,7 +142,15 @@ class ModelBasedConfig(ComponentConfig):
             28 / 26 / 30 / 37; ending a swing early (its remaining time halved once the lateral capture offset
             exceeds 3 / 5 cm after 40 % of the swing, or 3 cm after 20 % with 0.6 of the time) -> 54 / 28 /
             50; ``attitude_swing_gain`` 0.25 / 0.5 -> 46 / 75; ``roll_scale`` 0.75 / 1.0 -> 25 / 26;
-            ``min_width`` 0.10 / 0.12 -> 20 / 20; ``GaitParams.adjust_until`` 0.7 / 0.95 -> 21 / 20.
+            ``min_width`` 0.10 / 0.12 -> 20 / 20; ``GaitParams.adjust_until`` 0.7 / 0.95 -> 21 / 20; the
+            lateral capture offset scaled 2 / 3 / 0.5 when it points to the swing foot's side (outwards) ->
+            34 / 52 / 27, or 0.5 / 2 when it points inwards -> 22 / 32; the ZMP reference 1 / 2 cm inside the
+            sole centres -> 24 / 43, 1 cm outside -> 43; the double-support load shares (``Locomotion.feet``)
+            extrapolated 1 / 2 / 4 periods ahead along the planned ZMP -> 31 / 53 / 114, one period behind 31.
+            What they were aimed at (seed 7, 620 double supports): the measured load of the new stance foot
+            trails the planned share by 0.34 / 0.25 / 0.13 in the first / third / fifth period of the double
+            support, and on average the lateral DCM error moves 1.4 cm towards the new stance foot during the
+            double support and 1.1 cm further out over it during the single support that follows.
     """
 
     type: Literal["model_based"] = "model_based"
