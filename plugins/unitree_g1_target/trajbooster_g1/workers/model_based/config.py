@@ -32,9 +32,10 @@ class ModelBasedConfig(ComponentConfig):
             tracked within 13 %; random commands every 2 s with random arm targets every 1 s: no fall with the
             arms still, at 30 % or at 70 % of the arm ranges, 1 of 20 at 50 %, and 2 of 20 over the full ranges
             (20 of 200 over command seeds 7-16, ``--seeds 10``; 5 of 20 and 35 of 120 over seeds 7-12 without
-            ``counter_rotation_gain``), so it stays off by default. Standing on both feet (zero command) with full-range arm motion: 0 of 20. What
-            is left are slow lateral drifts over one sole: over about three steps the CoM moves 20 cm off the
-            plan while the pelvis rolls, then a swing foot lands on an edge (``results/g1_walking_falls.png``).
+            ``counter_rotation_gain``), so it stays off by default. Standing on both feet (zero command) with
+            full-range arm motion: 0 of 20. What is left are slow lateral drifts over one sole: over about
+            three steps the CoM moves 20 cm off the plan while the pelvis rolls, then a swing foot lands on an
+            edge (``results/g1_walking_falls.png``).
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
