@@ -52,6 +52,8 @@ from trajbooster_g1.workers.model_based import ModelBasedConfig, ModelBasedWorke
 from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets, sine_arm_targets  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results" / "g1_walking.json"
+COMMAND_SEED = 7
+"""Seed of the random commands of the main run (``--seeds K`` adds the K - 1 seeds after it)."""
 COMMANDS = [(0.1, 0, 0), (0.2, 0, 0), (0.3, 0, 0), (-0.2, 0, 0), (0, 0.15, 0), (0, -0.15, 0),
             (0, 0, 0.4), (0, 0, -0.4), (0.2, 0.1, 0.3)]
 
@@ -96,7 +98,7 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
     return rows
 
 
-def run_random(episodes: int, seconds: float, height: float, seed: int = 7,
+def run_random(episodes: int, seconds: float, height: float, seed: int = COMMAND_SEED,
                config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True,
                pause_share: float = 0.0, arm_period: float = 1.0, plot: Path | None = None) -> dict:
     """Random command changes every 2 s with random arm motion; returns falls and timing.
@@ -203,8 +205,8 @@ def main() -> None:
         r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     if args.seeds > 1:
-        by_seed = {7: res["random_command_falls"]}
-        for seed in range(8, 7 + args.seeds):
+        by_seed = {COMMAND_SEED: res["random_command_falls"]}
+        for seed in range(COMMAND_SEED + 1, COMMAND_SEED + args.seeds):
             by_seed[seed] = run_random(episodes, seconds, args.height, seed=seed, config=cfg)["random_command_falls"]
         res["random_command_falls_by_seed"] = by_seed
         res["random_command_falls_all_seeds"] = sum(by_seed.values())

@@ -36,6 +36,29 @@ class ModelBasedConfig(ComponentConfig):
             full-range arm motion: 0 of 20. What is left are slow lateral drifts over one sole: over about
             three steps the CoM moves 20 cm off the plan while the pelvis rolls, then a swing foot lands on an
             edge (``results/g1_walking_falls.png``).
+
+            Tried before the counter-rotation and not kept (full ranges, seeds 7-9, the 18-fall defaults
+            of then): a pelvis-rate term in the attitude feedback (0.05 s -> 17; 0.1 s unstable, 60)
+            or an integral (1/s -> 34, 3/s -> 46); levelling the swing sole for the measured pelvis tilt with
+            the ankles (19-20); two or three IK iterations per period (19 / 22; the IK's CoM residual, p99
+            4.8 cm, goes to 0); holding the double support while the DCM error exceeds 3-5 cm (31-48);
+            ``ankle_margin`` 0.45 / 0.8 / None (36 / 22 / 27); ``walk_com_kd`` 2.5 / 5 (17 / 23); ``com_kp``
+            6 / 15 (17 / 21); ``single_support_gain`` 1.5 (24).
+
+            Tried with the counter-rotation and not kept (full ranges, command seeds 7-16, 200 episodes;
+            these defaults fall in 20): a nominal half width (``GaitParams.half_width``, 0.1185 m) of
+            0.105 / 0.11 / 0.13 / 0.14 -> 28 / 26 / 30 / 37; ending a swing early (its remaining time halved once the lateral capture offset
+            exceeds 3 / 5 cm after 40 % of the swing, or 3 cm after 20 % with 0.6 of the time) -> 54 / 28 /
+            50; ``attitude_swing_gain`` 0.25 / 0.5 -> 46 / 75; ``roll_scale`` 0.75 / 1.0 -> 25 / 26;
+            ``min_width`` 0.10 / 0.12 -> 20 / 20; ``GaitParams.adjust_until`` 0.7 / 0.95 -> 21 / 20; the
+            lateral capture offset scaled 2 / 3 / 0.5 when it points to the swing foot's side (outwards) ->
+            34 / 52 / 27, or 0.5 / 2 when it points inwards -> 22 / 32; the ZMP reference 1 / 2 cm inside the
+            sole centres -> 24 / 43, 1 cm outside -> 43; the double-support load shares (``Locomotion.feet``)
+            extrapolated 1 / 2 / 4 periods ahead along the planned ZMP -> 31 / 53 / 114, one period behind 31.
+            What they were aimed at (seed 7, 620 double supports): the measured load of the new stance foot
+            trails the planned share by 0.34 / 0.25 / 0.13 in the first / third / fifth period of the double
+            support, and on average the lateral DCM error moves 1.4 cm towards the new stance foot during the
+            double support and 1.1 cm further out over it during the single support that follows.
         min_walk_height: Lowest pelvis height command with a non-zero velocity (m). Measured: vx 0.2 walks at
             h 0.72-0.76 and falls at h <= 0.65; retargeting the held-out mobile references with the planner
             (4 sets of 64) fell in 39-61 % of episodes at 0.70, 30 % (one set) at 0.72, 6-14 % at 0.74 and
@@ -129,29 +152,6 @@ class ModelBasedConfig(ComponentConfig):
         counter_rotation_time: Leak time constant of the counter-rotation (s); measured at gain 2 (seeds 7-9):
             0.3 -> 11, 0.5 -> 6, 1.0 -> 9 falls.
         max_counter_rotation: Largest counter-rotation about each axis (rad); 0.3 instead of 0.2 -> 7 falls.
-
-            Tried this stop and not kept (full ranges, seeds 7-9, the 18-fall defaults before the
-            counter-rotation): a pelvis-rate term in the attitude feedback (0.05 s -> 17; 0.1 s unstable, 60)
-            or an integral (1/s -> 34, 3/s -> 46); levelling the swing sole for the measured pelvis tilt with
-            the ankles (19-20); two or three IK iterations per period (19 / 22; the IK's CoM residual, p99
-            4.8 cm, goes to 0); holding the double support while the DCM error exceeds 3-5 cm (31-48);
-            ``ankle_margin`` 0.45 / 0.8 / None (36 / 22 / 27); ``walk_com_kd`` 2.5 / 5 (17 / 23); ``com_kp``
-            6 / 15 (17 / 21); ``single_support_gain`` 1.5 (24).
-
-            Tried later and not kept (full ranges, command seeds 7-16, 200 episodes; these defaults fall in
-            20): a nominal half width (``GaitParams.half_width``, 0.1185 m) of 0.105 / 0.11 / 0.13 / 0.14 ->
-            28 / 26 / 30 / 37; ending a swing early (its remaining time halved once the lateral capture offset
-            exceeds 3 / 5 cm after 40 % of the swing, or 3 cm after 20 % with 0.6 of the time) -> 54 / 28 /
-            50; ``attitude_swing_gain`` 0.25 / 0.5 -> 46 / 75; ``roll_scale`` 0.75 / 1.0 -> 25 / 26;
-            ``min_width`` 0.10 / 0.12 -> 20 / 20; ``GaitParams.adjust_until`` 0.7 / 0.95 -> 21 / 20; the
-            lateral capture offset scaled 2 / 3 / 0.5 when it points to the swing foot's side (outwards) ->
-            34 / 52 / 27, or 0.5 / 2 when it points inwards -> 22 / 32; the ZMP reference 1 / 2 cm inside the
-            sole centres -> 24 / 43, 1 cm outside -> 43; the double-support load shares (``Locomotion.feet``)
-            extrapolated 1 / 2 / 4 periods ahead along the planned ZMP -> 31 / 53 / 114, one period behind 31.
-            What they were aimed at (seed 7, 620 double supports): the measured load of the new stance foot
-            trails the planned share by 0.34 / 0.25 / 0.13 in the first / third / fifth period of the double
-            support, and on average the lateral DCM error moves 1.4 cm towards the new stance foot during the
-            double support and 1.1 cm further out over it during the single support that follows.
     """
 
     type: Literal["model_based"] = "model_based"
