@@ -13,7 +13,6 @@ seed: 0
 source:
   type: agibot            # root omitted: the bundled sample
   cameras: [head]
-  flange_to_ee_pos: [0.12, 0.0, 0.0]   # the sample robot's tool point along the flange x axis
 
 workspace_mapper:
   type: agibot_to_target

@@ -103,15 +103,21 @@ def test_wrong_frame_rate(sample_copy, make_source):
 
 def test_action_shorter_than_state(sample_copy, make_source):
     _rewrite(sample_copy, "/action/joint/position", lambda a: a[:-7])
-    err = _check(sample_copy, make_source, _h5(sample_copy), "/action/joint/position", "action array has")
+    err = _check(sample_copy, make_source, _h5(sample_copy), "/action/joint/position", "action array has",
+                 check_actions="error")
     assert "/action/joint/index has" in err.message
+    ep = make_source(sample_copy, task_ids=["102"]).load(BAD)  # default: read, noted, the array unused
+    assert [m.split(":")[0] for m in ep.meta["warnings"]] == ["/action/joint/position"]
 
 
 def test_action_shorter_without_index(sample_copy, make_source):
     _rewrite(sample_copy, "/action/effector/position", lambda a: a[:-7])
     _rewrite(sample_copy, "/action/effector/index", lambda a: None)
-    err = _check(sample_copy, make_source, _h5(sample_copy), "/action/effector/position", "action array has")
-    assert "there is no /action/effector/index" in err.message
+    err = _check(sample_copy, make_source, _h5(sample_copy), "/action/effector/position", "action array has",
+                 check_actions="error")
+    assert "there is no usable /action/effector/index" in err.message
+    ep = make_source(sample_copy, task_ids=["102"]).load(BAD)
+    assert ep.meta["closure"]["from"] == "state_fixed"  # the commanded closure is unusable: the state is read
 
 
 def test_sparse_action_with_index_is_accepted(make_source):
@@ -214,7 +220,7 @@ def test_missing_task_name(sample_copy, make_source):
         return es
 
     path = _edit_task_info(sample_copy, edit)
-    _check(sample_copy, make_source, path, "task_name", "missing or empty task_name")
+    _check(sample_copy, make_source, path, "task_name", "must be a non-empty string, got None")
 
 
 def test_unreadable_task_info_fails_its_task_only(sample_copy, make_source):

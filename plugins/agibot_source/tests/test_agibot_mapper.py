@@ -37,6 +37,16 @@ def _episodes(n: int = 4):
     return [synthetic_episode(seed=s, num_frames=40, with_video=False) for s in range(n)]
 
 
+TO_TARGET_AXES = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+"""Columns: the target wrist's x, y, z axes in the Agibot flange frame."""
+
+
+def _matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q_wxyz.reshape(-1, 4)[:, [1, 2, 3, 0]]).as_matrix().reshape(q_wxyz.shape[:-1] + (3, 3))
+
+
 def test_per_axis_rules_and_clip_flags(target_json):
     m = AgibotToTarget(AgibotMapperConfig(target_stats=target_json))
     assert not m.fitted
@@ -58,7 +68,8 @@ def test_per_axis_rules_and_clip_flags(target_json):
     assert out.clipped.dtype == bool and out.clipped.shape == (40,)
     assert set(np.flatnonzero(out.clipped)) == {5, 9}
     assert out.frame == "target_workspace" == AgibotToTarget.target_frame
-    np.testing.assert_allclose(out.ee_quat, ep.ee_quat * np.where(ep.ee_quat[..., :1] < 0, -1, 1))
+    # default axes: the target wrist's x is the Agibot flange's z (approach), y its x, z its y
+    np.testing.assert_allclose(_matrix(out.ee_quat), _matrix(ep.ee_quat) @ TO_TARGET_AXES, atol=1e-12)
     assert out.meta["workspace_mapping"]["clipped_frames"] == 2
 
 
@@ -73,7 +84,8 @@ def test_fit_episodes_end_with_target_x_statistics(target_json):
 
 def test_config_options(target_json):
     m = AgibotToTarget(AgibotMapperConfig(target_stats=target_json, beta=0.5, z_min=0.5, z_max=0.95,
-                                          frame_rotation=(np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4))))
+                                          frame_rotation=(np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)),
+                                          ee_axes_rotation=(1, 0, 0, 0)))
     eps = _episodes()
     m.fit(eps)
     out = m.map(eps[0])

@@ -11,9 +11,6 @@ from trajbooster.core.rotations import quat_to_matrix, xyzw_to_wxyz
 from trajbooster.core.video import Mp4Video
 from trajbooster.testing import validate_source_episode
 from trajbooster_agibot.layout import proprio_path
-from trajbooster_agibot.sample.arm import TCP_OFFSET
-
-TCP = (TCP_OFFSET, 0.0, 0.0)
 
 ALL_IDS = ["101-1010000", "101-1010001", "101-1010002", "102-1020000", "102-1020001", "102-1020002",
            "102-1020003", "103-1030000", "103-1030001", "103-1030002", "104-1040000", "104-1040001",
@@ -21,7 +18,7 @@ ALL_IDS = ["101-1010000", "101-1010001", "101-1010002", "102-1020000", "102-1020
 
 
 def test_sample_reads_end_to_end(make_source):
-    src = make_source(flange_to_ee_pos=TCP)
+    src = make_source()  # the defaults are the real robot's, and the sample is shaped like it
     assert src.episode_ids() == ALL_IDS
     errors = []
     eps = list(src.episodes(on_error=errors.append))
@@ -40,9 +37,11 @@ def test_sample_reads_end_to_end(make_source):
         assert ep.closure.min() >= 0.0 and ep.closure.max() <= 1.0
         assert ep.subtasks and ep.subtasks[-1].end_frame <= n - 1
         assert ep.instruction == ep.meta["task_name"] and ep.meta["scene_text"]
-        assert set(ep.cameras) == {"head"}
-        for key in ("waist_position", "head_position", "base_position", "base_orientation", "joint_position"):
+        assert set(ep.cameras) == {"head"} and ep.meta["warnings"] == []
+        for key in ("waist_position", "head_position", "joint_position"):
             assert ep.meta[key].shape[0] == n
+        assert "/state/robot/position" in ep.meta["empty_datasets"] and "base_position" not in ep.meta
+        assert ep.meta["closure"]["from"] == ("dexterous_state_joints" if ep.end_effector == "dexterous" else "action")
     heights = {ep.task_id: np.median(ep.ee_pos[:, :, 2].min(axis=0).min()) for ep in eps}
     assert heights["101"] < 0.45 < heights["102"] < 0.9  # low shelf below the table
     top = {ep.task_id: ep.ee_pos[:, :, 2].max() for ep in eps}
@@ -60,14 +59,14 @@ def test_grippers_close_on_the_grasp(make_source):
 
 
 def test_quaternions_converted_from_xyzw_and_tcp_offset(make_source):
-    src = make_source(episode_ids=["1040000"], flange_to_ee_pos=TCP)
+    src = make_source(episode_ids=["1040000"])
     ep = src.load("104-1040000")
     with h5py.File(proprio_path(src.root, "104", "1040000"), "r") as f:
         raw_q = f["/state/end/orientation"][()]
         raw_p = f["/state/end/position"][()]
     np.testing.assert_allclose(np.abs(np.sum(ep.ee_quat * xyzw_to_wxyz(raw_q), axis=-1)), 1.0, atol=1e-9)
     rot = quat_to_matrix(ep.ee_quat)
-    np.testing.assert_allclose(ep.ee_pos, raw_p + 0.12 * rot[..., :, 0], atol=1e-9)
+    np.testing.assert_allclose(ep.ee_pos, raw_p + 0.143 * rot[..., :, 2], atol=1e-9)  # grasp centre on flange z
     # During the hand-over both TCPs hold the bottle: about 0.1 m apart.
     st = next(s for s in ep.subtasks if s.skill == "Handover")
     gap = np.linalg.norm(ep.ee_pos[st.end_frame - 5, 0] - ep.ee_pos[st.end_frame - 5, 1])
@@ -76,11 +75,12 @@ def test_quaternions_converted_from_xyzw_and_tcp_offset(make_source):
 
 def test_simulated_variant_wxyz(sample_copy, make_source):
     path = proprio_path(sample_copy, "103", "1030001")
+    n = make_source(task_ids=["103"]).load("103-1030001").num_frames
     with h5py.File(path, "r+") as f:
         q = f["/state/end/orientation"][()]
         f["/state/end/orientation"][...] = xyzw_to_wxyz(q)
-        rq = f["/state/robot/orientation"][()]
-        f["/state/robot/orientation"][...] = xyzw_to_wxyz(rq)
+        del f["/state/robot/orientation"]  # (0,) in the real-shaped sample: write a recorded one
+        f["/state/robot/orientation"] = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))  # identity, wxyz
     ref = make_source(sample_copy, task_ids=["103"]).load("103-1030000")
     ep = make_source(sample_copy, task_ids=["103"], quaternion_order="wxyz").load("103-1030001")
     orig = make_source(task_ids=["103"]).load("103-1030001")

@@ -52,10 +52,13 @@ def _mapper_for(stats: Path | None, source, console):
               help="fitted statistics JSON, or target-only statistics (the source is then fitted on ROOT)")
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), default=Path("agibot_inspect"),
               show_default=True, help="folder for the heat maps and the statistics used")
-@click.option("--flange-to-ee", nargs=3, type=float, default=(0.0, 0.0, 0.0), show_default=True,
-              help="EE origin in the flange frame, m")
+@click.option("--flange-to-ee", nargs=3, type=float, default=None,
+              help="EE origin in the flange frame, m (default: the reader's, the grasp centre 0.143 m along z)")
+@click.option("--camera", "cameras", multiple=True, default=("head",), show_default=True,
+              help="camera to look for (repeatable): head, hand_left, hand_right, head_center_fisheye, ...")
 @click.option("--decode-videos", is_flag=True, help="decode every head video to find corrupt ones (slower)")
-def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_ee: tuple[float, float, float],
+def inspect_command(root: Path | None, stats: Path | None, out: Path,
+                    flange_to_ee: tuple[float, float, float] | None, cameras: tuple[str, ...],
                     decode_videos: bool) -> None:
     """Per-task counts and durations of an Agibot-World ROOT (default: the bundled sample), and the
     Fig. 2 heat maps of hand positions in the Z-X plane before and after workspace mapping."""
@@ -67,8 +70,13 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_
     from trajbooster_agibot.source import AgibotSource
 
     console = Console()
-    source = AgibotSource(AgibotSourceConfig(root=root, flange_to_ee_pos=flange_to_ee,
-                                             check_video="decode" if decode_videos else "probe"))
+    extra = {} if flange_to_ee is None else {"flange_to_ee_pos": flange_to_ee}
+    try:
+        config = AgibotSourceConfig(root=root, cameras=list(cameras),
+                                    check_video="decode" if decode_videos else "probe", **extra)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc)) from None
+    source = AgibotSource(config)
     errors = []
     episodes = list(source.episodes(on_error=errors.append))
     task_of = {eid: eid.partition("-")[0] for eid in source.episode_ids()}
@@ -80,6 +88,21 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path, flange_to_
         table.add_row(s.task_id, s.name, str(s.gripper), str(s.dexterous), str(s.errors), str(s.frames),
                       f"{d.sum():.1f}", f"{d.mean():.2f}", f"{d.min():.2f}-{d.max():.2f}")
     console.print(table)
+    reading = Table(title="How each task was read (episodes per entry)")
+    for col in ("task", "closure from / gripper calibration", "cameras (file used)", "warnings"):
+        reading.add_column(col, overflow="fold")
+    for s in summarize(episodes, errors, task_of):
+        reading.add_row(s.task_id, ", ".join(f"{k}: {v}" for k, v in s.closure.items()) or "-",
+                        ", ".join(f"{k}: {v}" for k, v in s.cameras.items()) or "-", str(s.warnings))
+    console.print(reading)
+    notes = [(ep.episode_id, w) for ep in episodes for w in ep.meta.get("warnings", ())]
+    if notes:
+        warn = Table(title="Reader warnings (accepted, with doubt)")
+        warn.add_column("episode")
+        warn.add_column("warning", overflow="fold")
+        for eid, w in notes:
+            warn.add_row(eid, w)
+        console.print(warn)
     if errors:
         bad = Table(title="Skipped episodes")
         for col in ("episode", "file", "field", "problem"):

@@ -5,12 +5,30 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from trajbooster.core.config import ComponentConfig, component
 
-CAMERA_FILES = {"head": "head_color", "hand_left": "hand_left_color", "hand_right": "hand_right_color"}
-"""Framework camera name -> Agibot video file stem under ``observations/<task>/<episode>/videos/``."""
+CAMERA_FILES: dict[str, tuple[str, ...]] = {
+    "head": ("head_color",),
+    "hand_left": ("hand_left_color", "hand_left_fisheye_color"),
+    "hand_right": ("hand_right_color", "hand_right_fisheye_color"),
+    "head_center_fisheye": ("head_center_fisheye_color",),
+    "head_left_fisheye": ("head_left_fisheye_color",),
+    "head_right_fisheye": ("head_right_fisheye_color",),
+    "back_left_fisheye": ("back_left_fisheye_color",),
+    "back_right_fisheye": ("back_right_fisheye_color",),
+}
+"""Framework camera name -> Agibot video file stems under ``observations/<task>/<episode>/videos/``, in order of
+preference. Gripper tasks record the wrist cameras as ``hand_*_color``, dexterous-hand tasks as
+``hand_*_fisheye_color`` (AgiBot-World Beta); the first stem present is used."""
+
+CameraName = Literal["head", "hand_left", "hand_right", "head_center_fisheye", "head_left_fisheye",
+                     "head_right_fisheye", "back_left_fisheye", "back_right_fisheye"]
+
+GRASP_CENTRE_M = 0.143
+"""Flange -> grasp centre of the AgiBot G1 gripper along the flange z axis, m (a third-party comparison of
+joint-space forward kinematics plus this tool offset with ``/state/end`` matched it to the millimetre)."""
 
 
 class DexterousConfig(BaseModel):
@@ -44,6 +62,36 @@ class DexterousConfig(BaseModel):
         return self
 
 
+class GripperConfig(BaseModel):
+    """How a gripper episode's closure (0 open .. 1 closed) is obtained.
+
+    ``closure_from: auto`` (default) takes ``/action/effector/position``, the commanded closure normalised
+    0 = open .. 1 = closed that other trainers on this data use, when it is present, non-empty and has one
+    row per frame; otherwise the measured ``/state/effector/position`` opening in mm, mapped linearly from
+    ``open_mm`` (closure 0) to ``closed_mm`` (closure 1). The defaults describe AgiBot-World Beta, where the
+    state is observed between about 35 and 120 mm and a *larger* value means *more closed* (the opposite of
+    the documentation; swap the two for data where larger means more open). ``calibration: per_episode``
+    instead maps each episode's own state range onto 0..1 in that direction (when it spans at least
+    ``min_span_mm``). Which one was used is recorded in the episode's ``meta["closure"]``.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    closure_from: Literal["auto", "action", "state"] = Field(
+        "auto", description="auto: the action's 0..1 closure when usable, else the state opening")
+    open_mm: float = Field(35.0, description="state opening of open jaws, mm (Beta: the smaller value)")
+    closed_mm: float = Field(120.0, description="state opening of closed jaws, mm (Beta: the larger value)")
+    calibration: Literal["fixed", "per_episode"] = Field(
+        "fixed", description="state mapping: fixed open_mm/closed_mm, or each episode's own min..max")
+    min_span_mm: float = Field(
+        20.0, gt=0, description="per_episode: a smaller state range falls back to the fixed mapping, mm")
+
+    @model_validator(mode="after")
+    def _check(self) -> GripperConfig:
+        if self.open_mm == self.closed_mm:
+            raise ValueError("open_mm must differ from closed_mm")
+        return self
+
+
 class AgibotSourceConfig(ComponentConfig):
     """Reader of the raw Agibot-World layout (``task_info/``, ``proprio_stats/``, ``observations/``)."""
 
@@ -63,20 +111,30 @@ class AgibotSourceConfig(ComponentConfig):
         "xyzw", description="order in the files: xyzw for the real robot, wxyz for the simulated variant")
     quat_norm_tolerance: float = Field(0.01, gt=0, description="allowed | |q| - 1 | before an error")
     flange_to_ee_pos: tuple[float, float, float] = Field(
-        (0.0, 0.0, 0.0), description="end-effector origin in the flange frame, m (the gripper's TCP)")
+        (0.0, 0.0, GRASP_CENTRE_M), description="end-effector origin in the flange frame, m (default: the "
+        "AgiBot G1 gripper's grasp centre, 0.143 m along the flange z axis)")
     flange_to_ee_quat: tuple[float, float, float, float] = Field(
         (1.0, 0.0, 0.0, 0.0), description="end-effector orientation in the flange frame, wxyz")
-    gripper_full_opening_mm: float = Field(120.0, gt=0, description="gripper opening of a fully open hand, mm")
+    gripper: GripperConfig = Field(default_factory=GripperConfig)
     dexterous: DexterousConfig = Field(default_factory=DexterousConfig)
     instruction_template: str = Field(
         "{task_name}", description="episode instruction; fields task_name and scene_text")
-    cameras: list[Literal["head", "hand_left", "hand_right"]] = Field(
+    cameras: list[CameraName] = Field(
         default_factory=lambda: ["head"], description="camera streams to attach (opened lazily)")
     check_video: Literal["none", "probe", "decode"] = Field(
         "probe", description="at load time: probe each attached video's header, or decode it all (audits)")
     video_frame_tolerance: int = Field(3, ge=0, description="allowed |video frames - state frames|")
-    check_actions: bool = Field(True, description="check /action/* lengths against the state (or their index)")
-    clip_subtasks: bool = Field(False, description="clip out-of-range subtask frames instead of failing")
+    check_actions: Literal["error", "warn", "off"] = Field(
+        "warn", description="an /action/* array whose length is neither the state's nor its index's: "
+        "reject the episode, or note it in meta['warnings'] and leave that array unused (real tasks 352, 354, ... "
+        "have actions longer than the state; only the effector action is ever used)")
+    clip_subtasks: bool = Field(False, description="clip subtask frames beyond the episode instead of failing")
+
+    @field_validator("check_actions", mode="before")
+    @classmethod
+    def _legacy_bool(cls, value: object) -> object:
+        # Configs written before the three modes said true / false.
+        return {True: "error", False: "off"}.get(value, value) if isinstance(value, bool) else value
 
 
 class TargetDatasetConfig(BaseModel):
@@ -99,7 +157,9 @@ class AgibotMapperConfig(ComponentConfig):
     frame_rotation: tuple[float, float, float, float] = Field(
         (1.0, 0.0, 0.0, 0.0), description="wxyz rotation of the source base axes in the target frame")
     ee_axes_rotation: tuple[float, float, float, float] = Field(
-        (1.0, 0.0, 0.0, 0.0), description="wxyz rotation from target wrist axes to source EE axes")
+        (0.5, -0.5, -0.5, -0.5), description="wxyz orientation of the target's wrist frame in the source EE frame. "
+        "Default: Agibot flange axes (z = approach, x = jaw axis) -> a target wrist whose x axis points out of "
+        "the hand (the G1's wrist_yaw_link): target x = source z, y = source x, z = source y")
     target_stats: Path | None = Field(None, description="JSON with target per-hand statistics")
     target_dataset: TargetDatasetConfig | None = None
     stats: Path | None = Field(None, description="a fitted statistics JSON (source and target) to load")

@@ -18,7 +18,8 @@ from trajbooster.core.types import HANDS, SourceEpisode
 
 @dataclass
 class TaskSummary:
-    """Counts and durations of one task's readable episodes."""
+    """Counts and durations of one task's readable episodes, how their closure was obtained (source and
+    calibration -> episodes), the video files used per camera, and the number of reader warnings."""
 
     task_id: str
     name: str = ""
@@ -27,6 +28,9 @@ class TaskSummary:
     frames: int = 0
     durations: list[float] = field(default_factory=list)
     errors: int = 0
+    closure: dict[str, int] = field(default_factory=dict)
+    cameras: dict[str, int] = field(default_factory=dict)
+    warnings: int = 0
 
     @property
     def episodes(self) -> int:
@@ -48,6 +52,15 @@ def summarize(episodes: Iterable[SourceEpisode], errors: Sequence[EpisodeError] 
             s.gripper += 1
         s.frames += ep.num_frames
         s.durations.append(ep.duration)
+        note = ep.meta.get("closure") or {}
+        how = str(note.get("from", "?"))
+        if "open_mm" in note:
+            how += f" {note['open_mm']:g}->{note['closed_mm']:g} mm"
+        s.closure[how] = s.closure.get(how, 0) + 1
+        for name, path in (ep.meta.get("files", {}).get("videos") or {}).items():
+            key = f"{name}={Path(path).stem}"
+            s.cameras[key] = s.cameras.get(key, 0) + 1
+        s.warnings += len(ep.meta.get("warnings", ()))
     for err in errors:
         tid = (task_of or {}).get(err.episode or "", "?")
         out.setdefault(tid, TaskSummary(tid)).errors += 1

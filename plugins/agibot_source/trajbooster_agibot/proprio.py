@@ -3,6 +3,12 @@
 Every problem becomes an :class:`~trajbooster.core.errors.EpisodeError` that names the file, the
 episode and the HDF5 key. Quaternions are converted here, at the IO boundary, from the file's order
 (``xyzw`` on the real robot, ``wxyz`` in the simulated variant) to the framework's ``wxyz``.
+
+Real AgiBot-World files store many datasets with shape ``(0,)`` (``state/robot/*``, ``action/*/force``,
+``effort``, ``velocity``, ...): a size-0 dataset means "not recorded" and is treated as absent, never as a
+shape error. ``/action/<group>/index`` lists the frames at which a command was sent and is usually shorter
+than the state (it may be empty); the action arrays themselves have one row per frame, or one per index
+entry.
 """
 
 from __future__ import annotations
@@ -40,7 +46,11 @@ class Proprio:
         flange_quat: ``(N, 2, 4)`` unit flange orientations, wxyz.
         effector: ``(N, 2)`` gripper opening in mm, or ``(N, 2 * J)`` dexterous joint angles in rad.
         meta: Optional state arrays (waist, head, base pose wxyz, arm joints) with ``N`` rows.
-        action_index: ``/action/<group>/index`` arrays found, by group.
+        action_index: ``/action/<group>/index`` arrays found, by group (possibly empty).
+        action_effector: ``(N, W)`` ``/action/effector/position`` when it has one row per frame (gripper:
+            commanded closure 0 open .. 1 closed), else None (absent, empty, or unusable: see ``warnings``).
+        empty: Keys stored with size 0 ("not recorded"), treated as absent.
+        warnings: What was accepted with doubt (inconsistent action arrays, with ``check_actions: warn``).
     """
 
     timestamps_ns: np.ndarray
@@ -49,11 +59,15 @@ class Proprio:
     effector: np.ndarray
     meta: dict[str, np.ndarray]
     action_index: dict[str, np.ndarray]
+    action_effector: np.ndarray | None = None
+    empty: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
 
 class _Reader:
     def __init__(self, f: h5py.File, path: Path, episode: str):
         self.f, self.path, self.episode = f, path, episode
+        self.empty: list[str] = []
 
     def error(self, message: str, key: str) -> EpisodeError:
         return EpisodeError(message, episode=self.episode, file=str(self.path), field=key)
@@ -74,6 +88,11 @@ class _Reader:
     def array(self, key: str, shape: tuple[int | None, ...], required: bool = True) -> np.ndarray | None:
         ds = self.dataset(key, required)
         if ds is None:
+            return None
+        if ds.size == 0:  # real files store "not recorded" as shape (0,)
+            self.empty.append(key)
+            if required:
+                raise self.error(f"empty dataset (shape {list(ds.shape)}): not recorded in this episode", key)
             return None
         if len(ds.shape) != len(shape) or any(s is not None and s != d for s, d in zip(shape, ds.shape, strict=True)):
             want = "[" + ", ".join("N" if s is None else str(s) for s in shape) + "]"
@@ -123,35 +142,64 @@ def _quats(r: _Reader, q: np.ndarray, key: str, order: str, tol: float) -> np.nd
     return xyzw_to_wxyz(q) if order == "xyzw" else q
 
 
-def _check_actions(r: _Reader, n: int) -> dict[str, np.ndarray]:
+def _read_actions(r: _Reader, n: int, mode: str) -> tuple[dict[str, np.ndarray], np.ndarray | None, list[str]]:
+    """Index arrays, the dense effector action and the warnings of ``/action``.
+
+    An array is consistent when it is empty (not recorded), has ``n`` rows, or one row per entry of its
+    group's index. Anything else is an error (``mode="error"``), a warning (``"warn"``) or ignored
+    (``"off"``); the array is not used in the last two cases.
+    """
     group = r.f.get("/action")
-    if group is None:
-        return {}
     indices: dict[str, np.ndarray] = {}
+    effector, warnings = None, []
+    if not isinstance(group, h5py.Group):
+        return indices, effector, warnings
+
+    def problem(message: str, key: str) -> None:
+        if mode == "error":
+            raise r.error(message, key)
+        if mode == "warn":
+            warnings.append(f"{key}: {message}; not used")
+
     for gname in sorted(group.keys()):
         g = group[gname]
         if not isinstance(g, h5py.Group):
             continue
         index = None
+        key = f"/action/{gname}/index"
         if "index" in g:
-            index = r.array(f"/action/{gname}/index", (None,))
+            try:
+                index = r.array(key, (None,), required=False)
+            except EpisodeError as exc:
+                problem(exc.message, key)
+            index = np.zeros(0, np.int64) if index is None else index
             if index.size and ((np.diff(index) <= 0).any() or index.min() < 0 or index.max() >= n):
-                raise r.error(f"must be increasing frame numbers in [0, {n})", f"/action/{gname}/index")
-            indices[gname] = index.astype(np.int64)
+                problem(f"must be increasing frame numbers in [0, {n})", key)
+                index = None
+            if index is not None:
+                indices[gname] = index.astype(np.int64)
         for name in sorted(k for k in g.keys() if k != "index"):
             key = f"/action/{gname}/{name}"
             ds = r.dataset(key)
+            if ds.size == 0:
+                r.empty.append(key)
+                continue
             m = ds.shape[0] if ds.shape else 0
-            if m == n or (index is not None and m == index.shape[0]):
+            if m == n or (index is not None and index.size and m == index.shape[0]):
+                if gname == "effector" and name == "position" and m == n:
+                    try:
+                        effector = r.array(key, (None, None))
+                    except EpisodeError as exc:
+                        problem(exc.message, key)
                 continue
             have = f"/action/{gname}/index has {index.shape[0]}" if index is not None else \
-                f"there is no /action/{gname}/index"
-            raise r.error(f"action array has {m} rows but the state has {n} and {have}", key)
-    return indices
+                f"there is no usable /action/{gname}/index"
+            problem(f"action array has {m} rows but the state has {n} and {have}", key)
+    return indices, effector, warnings
 
 
 def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, max_gap_s: float,
-                 quaternion_order: str, quat_norm_tolerance: float, check_actions: bool) -> Proprio:
+                 quaternion_order: str, quat_norm_tolerance: float, check_actions: str) -> Proprio:
     """Read and check one ``proprio_stats.h5``.
 
     Args:
@@ -161,7 +209,8 @@ def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, 
         max_gap_s: Largest allowed timestamp gap, s.
         quaternion_order: ``"xyzw"`` or ``"wxyz"``, the order stored in the file.
         quat_norm_tolerance: Allowed deviation of quaternion norms from 1.
-        check_actions: Check ``/action/*`` lengths (equal to the state, or to their ``index``).
+        check_actions: ``"error"``, ``"warn"`` or ``"off"``: what an ``/action/*`` array whose length is
+            neither the state's nor its index's does (see :class:`~trajbooster_agibot.config.AgibotSourceConfig`).
 
     Raises:
         EpisodeError: naming ``path``, ``episode`` and the offending key.
@@ -183,7 +232,7 @@ def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, 
 
 
 def _read(r: _Reader, fps: float, fps_tolerance: float, max_gap_s: float, quaternion_order: str,
-          quat_norm_tolerance: float, check_actions: bool) -> Proprio:
+          quat_norm_tolerance: float, check_actions: str) -> Proprio:
     ts = r.array(TIMESTAMP, (None,))
     if ts.dtype.kind == "f":
         raise r.error(f"timestamps must be integer nanoseconds, got {ts.dtype}", TIMESTAMP)
@@ -207,7 +256,12 @@ def _read(r: _Reader, fps: float, fps_tolerance: float, max_gap_s: float, quater
         meta["base_orientation"] = _quats(r, meta["base_orientation"][:, None], META_KEYS["base_orientation"][0],
                                           quaternion_order, quat_norm_tolerance)[:, 0]
     try:
-        action_index = _check_actions(r, n) if check_actions else {}
+        action_index, action_eff, warnings = _read_actions(r, n, check_actions)
     except (OSError, RuntimeError, KeyError) as exc:
         raise r.error(f"corrupt HDF5 structure under /action ({exc})", "/action") from None
-    return Proprio(ts.astype(np.int64), pos.astype(np.float64), quat, eff.astype(np.float64), meta, action_index)
+    if action_eff is not None and action_eff.shape[1] != eff.shape[1]:
+        warnings.append(f"/action/effector/position: width {action_eff.shape[1]} differs from the state's "
+                        f"{eff.shape[1]}; not used")
+        action_eff = None
+    return Proprio(ts.astype(np.int64), pos.astype(np.float64), quat, eff.astype(np.float64), meta, action_index,
+                   None if action_eff is None else action_eff.astype(np.float64), tuple(r.empty), tuple(warnings))

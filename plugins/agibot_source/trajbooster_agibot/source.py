@@ -2,10 +2,12 @@
 
 Per episode: timestamps from ``/timestamp`` (ns -> s from the first frame, rate checked against the
 configured fps); left/right flange poses from ``/state/end/*`` (file quaternion order -> wxyz) composed
-with the configured flange -> EE offset, in the frame ``"agibot_base"`` (Agibot robot base, z up, heights
-above the floor); closure from the gripper opening (mm) or the dexterous-hand thumb-index flexion; the
-instruction from ``task_info`` and its ``label_info.action_config`` as subtasks; camera streams opened
-lazily; waist, head, base pose and arm joints kept in ``meta``.
+with the configured flange -> EE offset (default: the gripper's grasp centre, 0.143 m along the flange z
+axis), in the frame ``"agibot_base"`` (Agibot robot base, z up); closure from the commanded gripper
+closure, the measured gripper opening (mm) or the dexterous-hand thumb-index flexion; the instruction from
+``task_info`` and its ``label_info.action_config`` (exclusive ends) as subtasks; camera streams opened
+lazily; waist, head, base pose, arm joints, camera parameters and what was accepted with doubt
+(``meta["warnings"]``) kept in ``meta``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from trajbooster.core.errors import EpisodeError
 from trajbooster.core.interfaces import SourceDataset
 from trajbooster.core.types import SourceEpisode, Subtask
 from trajbooster.core.video import Mp4Video, VideoError
+from trajbooster_agibot.camera_params import read_camera_parameters
 from trajbooster_agibot.closure import effector_closure, flange_to_ee
 from trajbooster_agibot.config import CAMERA_FILES, AgibotSourceConfig
 from trajbooster_agibot.layout import (
@@ -111,46 +114,72 @@ class AgibotSource(SourceDataset):
                                file=str(info), field="episode_id")
         return index.entries[ep]
 
-    def _subtasks(self, entry: Mapping[str, Any], n: int, eid: str, info: Path) -> tuple[Subtask, ...]:
+    def _subtasks(self, entry: Mapping[str, Any], n: int, eid: str, info: Path,
+                  warnings: list[str]) -> tuple[Subtask, ...]:
+        """``label_info.action_config`` -> subtasks. AgiBot-World's ``end_frame`` is exclusive (consecutive
+        segments share their boundary frame, e.g. 8-218 and 218-436; the last may end at N), so a segment
+        covers frames ``start_frame .. end_frame - 1`` (the core's :class:`Subtask` is inclusive)."""
         label = entry.get("label_info", {})
         steps = label.get("action_config", []) if isinstance(label, Mapping) else None
         if not isinstance(steps, list):
             raise EpisodeError("must be a list", episode=eid, file=str(info), field="label_info.action_config")
-        out = []
+        out: list[Subtask] = []
         for i, step in enumerate(steps):
             key = f"label_info.action_config[{i}]"
-            try:
-                start, end = int(step["start_frame"]), int(step["end_frame"])
-                text, skill = str(step.get("action_text", "")), str(step.get("skill", ""))
-            except (KeyError, TypeError, ValueError) as exc:
-                raise EpisodeError(f"malformed action segment ({exc!r})", episode=eid, file=str(info),
-                                   field=key) from None
+            if not isinstance(step, Mapping):
+                raise EpisodeError(f"must be an object, got {type(step).__name__}", episode=eid, file=str(info),
+                                   field=key)
+            frames = []
+            for name in ("start_frame", "end_frame"):
+                value = step.get(name)
+                # bool is an int subclass, and int("8") or int(8.7) would hide a malformed file
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise EpisodeError(f"must be an integer frame number, got {value!r}", episode=eid,
+                                       file=str(info), field=f"{key}.{name}")
+                frames.append(value)
+            start, end = frames
+            text, skill = step.get("action_text", ""), step.get("skill", "")
+            for name, value in (("action_text", text), ("skill", skill)):
+                if not isinstance(value, str):
+                    raise EpisodeError(f"must be a string, got {type(value).__name__}", episode=eid,
+                                       file=str(info), field=f"{key}.{name}")
             if self.config.clip_subtasks:
-                start, end = max(start, 0), min(end, n - 1)
-            if not 0 <= start <= end < n:
-                raise EpisodeError(f"frames [{start}, {end}] outside the episode's [0, {n - 1}]", episode=eid,
+                start, end = max(start, 0), min(end, n)
+            if not 0 <= start < end <= n:
+                raise EpisodeError(f"frames [{start}, {end}) outside the episode's [0, {n}) or empty", episode=eid,
                                    file=str(info), field=key)
-            out.append(Subtask(start, end, text, skill))
+            if out and start < out[-1].end_frame + 1:
+                warnings.append(f"{info.name} {key}: frames [{start}, {end}) overlap the previous segment, "
+                                f"which ends at {out[-1].end_frame + 1}")
+            out.append(Subtask(start, end - 1, text, skill))
         return tuple(out)
 
-    def _cameras(self, task: str, ep: str, eid: str, n: int) -> dict[str, Mp4Video]:
-        cams = {}
+    def _cameras(self, task: str, ep: str, eid: str, n: int) -> tuple[dict[str, Mp4Video], dict[str, str]]:
+        cams, files = {}, {}
         for name in self.config.cameras:
-            path = video_path(self.root, task, ep, CAMERA_FILES[name])
-            field = f"videos/{CAMERA_FILES[name]}.mp4"
+            stems = CAMERA_FILES[name]
+            path = next((p for p in (video_path(self.root, task, ep, s) for s in stems) if p.is_file()),
+                        video_path(self.root, task, ep, stems[0]))
+            field = f"videos/{path.name}"
             video = Mp4Video(path)
             if self.config.check_video != "none":
                 try:
-                    frames, _, _ = video.probe()
+                    frames, fps, _ = video.probe()
                     if self.config.check_video == "decode":
                         frames = sum(1 for _ in video.iter_frames())  # decodes every frame
                 except VideoError as exc:
-                    raise EpisodeError(f"camera {name!r}: {exc}", episode=eid, file=str(path), field=field) from None
+                    missing = "" if path.is_file() else f" (looked for {', '.join(s + '.mp4' for s in stems)})"
+                    raise EpisodeError(f"camera {name!r}: {exc}{missing}", episode=eid, file=str(path),
+                                       field=field) from None
+                if fps and abs(fps - self.config.fps) > self.config.fps_tolerance * self.config.fps:
+                    raise EpisodeError(f"camera {name!r} runs at {fps:g} fps but the state at {self.config.fps:g}",
+                                       episode=eid, file=str(path), field=field)
                 if frames and abs(frames - n) > self.config.video_frame_tolerance:
                     raise EpisodeError(f"camera {name!r} has {frames} frames but the state has {n}", episode=eid,
                                        file=str(path), field=field)
             cams[name] = video
-        return cams
+            files[name] = str(path)
+        return cams, files
 
     def load(self, episode_id: str) -> SourceEpisode:
         """Read one episode (cameras stay lazy; their headers are probed when ``check_video`` asks).
@@ -169,22 +198,35 @@ class AgibotSource(SourceDataset):
         pro = read_proprio(h5, episode_id, fps=c.fps, fps_tolerance=c.fps_tolerance, max_gap_s=c.max_gap_s,
                            quaternion_order=c.quaternion_order, quat_norm_tolerance=c.quat_norm_tolerance,
                            check_actions=c.check_actions)
+        warnings = list(pro.warnings)
         n = pro.timestamps_ns.shape[0]
-        closure, kind = effector_closure(pro.effector, c.gripper_full_opening_mm, c.dexterous, episode=episode_id,
-                                         file=str(h5), key=EFFECTOR)
+        closure, kind, closure_note = effector_closure(pro.effector, pro.action_effector, c.gripper, c.dexterous,
+                                                       episode=episode_id, file=str(h5), key=EFFECTOR)
+        if closure_note.get("clipped_values"):
+            warnings.append(f"closure from {closure_note['from']}: {closure_note['clipped_values']} values outside "
+                            f"[0, 1] clipped")
         ee_pos, ee_quat = flange_to_ee(pro.flange_pos, pro.flange_quat, np.asarray(c.flange_to_ee_pos, float),
                                        np.asarray(c.flange_to_ee_quat, float))
         info = task_info_path(self.root, task)
-        task_name = str(entry.get("task_name", ""))
-        scene = str(entry.get("init_scene_text", ""))
-        if not task_name:
-            raise EpisodeError("missing or empty task_name", episode=episode_id, file=str(info), field="task_name")
-        subtasks = self._subtasks(entry, n, episode_id, info)
-        cameras = self._cameras(task, ep, episode_id, n)
+        task_name, scene = entry.get("task_name"), entry.get("init_scene_text", "")
+        if not isinstance(task_name, str) or not task_name.strip():
+            raise EpisodeError(f"must be a non-empty string, got {task_name!r}", episode=episode_id, file=str(info),
+                               field="task_name")
+        if not isinstance(scene, str):
+            raise EpisodeError(f"must be a string, got {type(scene).__name__}", episode=episode_id, file=str(info),
+                               field="init_scene_text")
+        subtasks = self._subtasks(entry, n, episode_id, info, warnings)
+        cameras, video_files = self._cameras(task, ep, episode_id, n)
+        cam_params, param_warnings = read_camera_parameters(self.root, task, ep)
+        warnings.extend(param_warnings)
+        for w in warnings:
+            log.warning("episode %s: %s", episode_id, w)
         meta = dict(pro.meta)
         meta.update(task_name=task_name, scene_text=scene, agibot_episode_id=ep, timestamp_ns0=int(pro.timestamps_ns[0]),
                     flange_pos=pro.flange_pos, flange_quat=pro.flange_quat, effector_state=pro.effector,
-                    action_index=pro.action_index, files={"proprio": str(h5), "task_info": str(info)})
+                    action_index=pro.action_index, closure=closure_note, empty_datasets=list(pro.empty),
+                    camera_parameters=cam_params, warnings=warnings,
+                    files={"proprio": str(h5), "task_info": str(info), "videos": video_files})
         return SourceEpisode(
             episode_id=episode_id, task_id=task,
             timestamps=(pro.timestamps_ns - pro.timestamps_ns[0]).astype(np.float64) * 1e-9,

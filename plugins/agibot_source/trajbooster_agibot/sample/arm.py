@@ -2,7 +2,7 @@
 
 Each arm is a spherical shoulder (hinges z, y, x), an elbow hinge about y, and a spherical wrist
 (hinges z, y, x); links lie along the local x axis. The flange is the wrist origin, the gripper's TCP
-sits :data:`TCP_OFFSET` m along the flange x axis. Given a flange pose, the elbow angle follows from
+sits :data:`TCP_OFFSET` m along the wrist x axis. Given a flange pose, the elbow angle follows from
 the shoulder-flange distance, the elbow is placed down and outwards on its swivel circle, and the
 shoulder and wrist angles are the intrinsic z-y-x Euler angles of the resulting rotations, which is
 how MuJoCo composes several hinges in one body.
@@ -17,8 +17,13 @@ UPPER_ARM = 0.32
 """Shoulder -> elbow, m."""
 FOREARM = 0.30
 """Elbow -> flange, m."""
-TCP_OFFSET = 0.12
-"""Flange -> gripper TCP along the flange x axis, m."""
+TCP_OFFSET = 0.143
+"""Wrist -> gripper TCP along the wrist x axis (the approach axis), m: the real AgiBot G1 gripper's grasp
+centre (:data:`trajbooster_agibot.config.GRASP_CENTRE_M`). The files report the flange with the approach on
+its z axis, as the real robot does: see :data:`FLANGE_AXES`."""
+FLANGE_AXES = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+"""Reported flange axes in the wrist frame (columns): flange x = wrist y (the jaws open along it), flange
+y = wrist z, flange z = wrist x (the approach axis). The file's flange rotation is ``R_wrist @ FLANGE_AXES``."""
 SHOULDER_Y = 0.22
 """Lateral shoulder offset from the torso centre (left +, right -), m."""
 

@@ -1,10 +1,13 @@
 """Generator of the bundled sample dataset in the exact Agibot-World raw layout.
 
-``generate(out, seed)`` writes ``task_info/``, ``proprio_stats/`` and ``observations/`` for the tasks of
-:data:`~trajbooster_agibot.sample.tasks.TASKS`. The same seed gives the same arrays and task JSON, and
-(x264, one thread) the same video. Flange poses are those the MuJoCo model reaches (checked against the
-script to 1e-6 m); the gripper's TCP is :data:`~.arm.TCP_OFFSET` m along the flange x axis, so read it
-with ``flange_to_ee_pos: [0.12, 0, 0]`` to get TCP positions.
+``generate(out, seed)`` writes ``task_info/``, ``proprio_stats/``, ``observations/`` and ``parameters/`` for
+the tasks of :data:`~trajbooster_agibot.sample.tasks.TASKS`, shaped like a real AgiBot-World Beta download
+(see the sample's README): size-0 "not recorded" datasets, action index arrays shorter than the state,
+exclusive subtask ends, the Beta gripper state (35 mm open .. larger = more closed) beside the commanded
+0..1 closure, AV1 head video, fisheye wrist cameras in the dexterous-hand episode, camera parameter files.
+The same seed gives the same arrays and task JSON, and (one encoder thread) the same video. Flange poses
+are those the MuJoCo model reaches (checked against the script to 1e-6 m); the grasp centre is
+:data:`~.arm.TCP_OFFSET` m along the flange z axis, the reader's default offset.
 """
 
 from __future__ import annotations
@@ -20,10 +23,10 @@ import numpy as np
 from trajbooster.core import progress
 from trajbooster.core.rotations import matrix_to_quat, wxyz_to_xyzw
 from trajbooster.core.seeding import derive_seed
-from trajbooster_agibot.config import CAMERA_FILES
+from trajbooster_agibot.camera_params import EXTRINSIC_SUFFIX, INTRINSIC_SUFFIX, camera_dirs
 from trajbooster_agibot.layout import proprio_path, task_info_path, video_path
 from trajbooster_agibot.sample import arm
-from trajbooster_agibot.sample.scene import CAMERAS, SceneRenderer
+from trajbooster_agibot.sample.scene import CAMERAS, FISHEYE_HW, SceneRenderer
 from trajbooster_agibot.sample.tasks import OPEN_MM, TASKS, EpisodeScript, TaskSpec, min_jerk
 
 log = logging.getLogger(__name__)
@@ -33,6 +36,19 @@ DEX_CLOSED_RAD = 1.5
 """Finger flexion of a closed dexterous hand in the sample (matches the reader's default)."""
 T0_NS = 1_735_689_600_000_000_000
 """First timestamp of the first episode, ns."""
+STATE_OPEN_MM, STATE_CLOSED_MM = 35.0, 120.0
+"""Beta gripper state of open and fully closed jaws, mm (a larger value is more closed on Beta)."""
+VIDEO_STEMS = {False: {"head": "head_color", "hand_left": "hand_left_color", "hand_right": "hand_right_color"},
+               True: {"head": "head_color", "hand_left": "hand_left_fisheye_color",
+                      "hand_right": "hand_right_fisheye_color"}}
+"""Video file stem per camera, for gripper (False) and dexterous-hand (True) episodes, as in Beta."""
+NOT_RECORDED = ("/state/effector/force", "/state/end/angular", "/state/end/velocity", "/state/end/wrench",
+                "/state/head/effort", "/state/head/velocity", "/state/joint/effort", "/state/joint/velocity",
+                "/state/robot/orientation", "/state/robot/orientation_drift", "/state/robot/position",
+                "/state/robot/position_drift", "/state/waist/effort", "/state/waist/velocity",
+                "/action/effector/force", "/action/joint/effort", "/action/joint/velocity", "/action/robot/angular",
+                "/action/robot/orientation", "/action/robot/position")
+"""Datasets a real Beta file stores with shape (0,), float32."""
 
 
 def _tracks(script: EpisodeScript, t: np.ndarray) -> dict[str, np.ndarray]:
@@ -66,16 +82,24 @@ def _object_track(script: EpisodeScript, t: np.ndarray, tcp: np.ndarray) -> np.n
     return obj
 
 
-def _encode(path: Path, frames: list[np.ndarray], fps: float) -> None:
+ENCODERS = {
+    "h264": ("libx264", {"crf": "30", "preset": "medium", "threads": "1", "g": "60"}),
+    # Real AgiBot-World videos are AV1 yuv420p; libaom with one thread and no row-mt is deterministic.
+    "av1": ("libaom-av1", {"crf": "45", "cpu-used": "8", "threads": "1", "row-mt": "0", "g": "60"}),
+}
+
+
+def _encode(path: Path, frames: list[np.ndarray], fps: float, codec: str = "h264") -> None:
     import av
 
+    name, options = ENCODERS[codec]
     path.parent.mkdir(parents=True, exist_ok=True)
     with av.open(str(path), mode="w") as container:
-        stream = container.add_stream("libx264", rate=fractions.Fraction(fps).limit_denominator(1000))
+        stream = container.add_stream(name, rate=fractions.Fraction(fps).limit_denominator(1000))
         stream.width, stream.height = frames[0].shape[1], frames[0].shape[0]
         stream.pix_fmt = "yuv420p"
         stream.thread_count = 1
-        stream.options = {"crf": "30", "preset": "medium", "threads": "1", "g": "60"}
+        stream.options = dict(options)
         for f in frames:
             container.mux(stream.encode(av.VideoFrame.from_ndarray(f, format="rgb24")))
         container.mux(stream.encode())
@@ -86,6 +110,21 @@ def _write_h5(path: Path, arrays: dict[str, np.ndarray]) -> None:
     with h5py.File(path, "w", libver=("earliest", "v110"), track_order=True) as f:
         for key, value in arrays.items():
             f.create_dataset(key, data=value, track_times=False)
+
+
+def _write_camera_parameters(out: Path, task: str, eid: str, scene: SceneRenderer, head_poses: list,
+                             sizes: dict[str, tuple[int, int]]) -> None:
+    """Intrinsics of every camera and per-frame extrinsics of the head, in AgiBot-World's file format."""
+    folder = camera_dirs(out, task, eid)[0]
+    folder.mkdir(parents=True, exist_ok=True)
+    for cam, (h, w) in sizes.items():
+        f = (h / 2) / np.tan(np.deg2rad(scene.fovy_deg(cam)) / 2)
+        intr = {"fx": round(f, 4), "fy": round(f, 4), "ppx": w / 2, "ppy": h / 2, "width": w, "height": h,
+                "k1": 0.0, "k2": 0.0, "p1": 0.0, "p2": 0.0, "k3": 0.0}
+        (folder / f"{cam}{INTRINSIC_SUFFIX}").write_text(json.dumps({"intrinsic": intr}) + "\n")
+    ext = [{"extrinsic": {"rotation_matrix": np.round(r, 6).tolist(), "translation_vector": np.round(t, 6).tolist()}}
+           for r, t in head_poses]
+    (folder / f"head{EXTRINSIC_SUFFIX}").write_text(json.dumps(ext) + "\n")
 
 
 def _episode(spec: TaskSpec, k: int, dexterous: bool, seed: int, t0_ns: int, out: Path, eid: str,
@@ -100,11 +139,14 @@ def _episode(spec: TaskSpec, k: int, dexterous: bool, seed: int, t0_ns: int, out
     tr = _tracks(script, t)
     scene = SceneRenderer(script, *IMAGE_HW) if render else None
     frames: dict[str, list[np.ndarray]] = {c: [] for c in CAMERAS}
+    sizes = {c: FISHEYE_HW if dexterous and c != "head" else IMAGE_HW for c in CAMERAS}
+    head_poses = []
     tcp = tr["flange"] + tr["rot"][:, :, :, 0] * arm.TCP_OFFSET
     obj = _object_track(script, t, tcp)
     if scene is not None:
         for i in range(n):
             scene.set_state(tr["joints"][i], tr["opening"][i], obj[i])
+            head_poses.append(scene.camera_pose("head"))
             if i in (0, n // 2, n - 1):  # the model reaches what the file says
                 flange, _ = scene.site_positions()
                 err = float(np.abs(flange - tr["flange"][i]).max())
@@ -112,50 +154,60 @@ def _episode(spec: TaskSpec, k: int, dexterous: bool, seed: int, t0_ns: int, out
                 if err > 1e-6 or rerr > 1e-6:
                     raise RuntimeError(f"sample arm FK mismatch {err:.2e} m / {rerr:.2e} at frame {i} of {eid}")
             for cam in CAMERAS:
-                frames[cam].append(scene.render(cam))
+                frames[cam].append(scene.render(cam, sizes[cam]))
+        _write_camera_parameters(out, spec.task_id, eid, scene, head_poses, sizes)
         scene.close()
         for cam in CAMERAS:
-            _encode(video_path(out, spec.task_id, eid, CAMERA_FILES[cam]), frames[cam], FPS)
-    quat_xyzw = wxyz_to_xyzw(matrix_to_quat(tr["rot"]))
-    closure = np.clip(1.0 - tr["opening"] / OPEN_MM, 0.0, 1.0)
+            _encode(video_path(out, spec.task_id, eid, VIDEO_STEMS[dexterous][cam]), frames[cam], FPS,
+                    "av1" if cam == "head" else "h264")
+    flange_rot = tr["rot"] @ arm.FLANGE_AXES  # the files' flange: approach along z
+    quat_xyzw = wxyz_to_xyzw(matrix_to_quat(flange_rot))
+    # Commanded closure (0 open .. 1 closed): fully closed once the jaws reach the object; the measured
+    # state stops at the object's width, in Beta's direction (35 mm open, larger = more closed).
+    command = np.clip((OPEN_MM - tr["opening"]) / (OPEN_MM - 45.0), 0.0, 1.0)
+    measured = np.clip(1.0 - tr["opening"] / OPEN_MM, 0.0, 1.0)
     if dexterous:
-        flex = np.clip((OPEN_MM - tr["opening"]) / (OPEN_MM - 20.0), 0.0, 1.0)
         hand = np.zeros((n, 2, 6))
-        hand[:, :, :5] = flex[:, :, None] * DEX_CLOSED_RAD
+        hand[:, :, :5] = command[:, :, None] * DEX_CLOSED_RAD
         hand[:, :, 5] = 0.3  # thumb rotation held
         effector = hand.reshape(n, 12)
-        closure = flex
     else:
-        effector = tr["opening"]
+        effector = STATE_OPEN_MM + measured * (STATE_CLOSED_MM - STATE_OPEN_MM)
     lead = np.minimum(np.arange(n) + 3, n - 1)  # commands lead the measured state by 0.1 s
     lift = script.shoulder_z - 0.95
     every = np.arange(0, n, 10)
+    late = np.arange(min(4 + k, n - 1), n)  # the arm controller starts sending a few frames in
     arrays = {
         "/timestamp": ts_ns,
         "/state/end/position": tr["flange"],
         "/state/end/orientation": quat_xyzw,
         "/state/effector/position": effector,
         "/state/joint/position": tr["joints"].reshape(n, 14),
+        "/state/joint/current_value": np.round(tr["joints"].reshape(n, 14) * 0.8, 4),
         "/state/head/position": np.tile([0.0, script.head_pitch], (n, 1)),
         "/state/waist/position": np.tile([0.0, lift], (n, 1)),
-        "/state/robot/position": np.zeros((n, 3)),
-        "/state/robot/orientation": np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)),
-        "/action/effector/position": closure[lead],
+        "/action/effector/position": (hand.reshape(n, 12) if dexterous else command)[lead],
         "/action/effector/index": np.arange(n),
         "/action/end/position": tr["flange"][lead],
         "/action/end/orientation": quat_xyzw[lead],
-        "/action/end/index": np.arange(n),
+        # one episode of each task has an empty end index, as some real ones do
+        "/action/end/index": late if k else np.zeros(0, np.int64),
+        "/action/head/position": np.tile([0.0, script.head_pitch], (n, 1)),
+        "/action/head/index": np.arange(n),
         "/action/joint/position": tr["joints"].reshape(n, 14)[lead],
-        "/action/joint/index": np.arange(n),
+        "/action/joint/index": late,
         "/action/robot/velocity": np.zeros((len(every), 2)),
         "/action/robot/index": every,
+        "/action/waist/position": np.tile([0.0, lift], (n, 1)),
+        "/action/waist/index": np.arange(n),
     }
-    _write_h5(proprio_path(out, spec.task_id, eid), arrays)
-    steps = [{"start_frame": int(np.searchsorted(t, a)), "end_frame": int(min(np.searchsorted(t, b), n - 1)),
+    arrays.update({key: np.zeros(0, np.float32) for key in NOT_RECORDED})
+    _write_h5(proprio_path(out, spec.task_id, eid), dict(sorted(arrays.items())))
+    # end_frame is exclusive and consecutive segments share their boundary frame, as in AgiBot-World
+    steps = [{"start_frame": int(np.searchsorted(t, a)), "end_frame": int(np.searchsorted(t, b)),
               "action_text": text, "skill": skill} for a, b, text, skill in script.steps]
-    return {"episode_id": int(eid), "task_id": int(spec.task_id), "task_name": spec.name,
-            "init_scene_text": script.scene_text, "label_info": {"action_config": steps},
-            "end_effector": "dexterous_hand" if dexterous else "gripper"}
+    return {"episode_id": int(eid), "label_info": {"action_config": steps}, "task_name": spec.name,
+            "init_scene_text": script.scene_text}
 
 
 def generate(out: str | Path, seed: int = 0, task_ids: list[str] | None = None, render: bool = True) -> Path:

@@ -20,6 +20,8 @@ WRIST_FOVY = 80.0
 """Wrist cameras' vertical field of view, degrees (above the gripper, looking along it, tilted down)."""
 CAMERAS = ("head", "hand_left", "hand_right")
 """Rendered cameras, named as the reader's camera names."""
+FISHEYE_HW = (768, 960)
+"""Image size of the real robot's fisheye cameras (the dexterous-hand wrist cameras), px."""
 SIDES = ("l", "r")
 
 
@@ -61,7 +63,7 @@ def scene_xml(script: EpisodeScript) -> str:
         for c, h in script.boards)
     ox, oy, oz = script.obj_size
     return f"""<mujoco model="agibot_sample">
-  <visual><quality shadowsize="0" offsamples="0"/><headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5"/></visual>
+  <visual><global offwidth="{FISHEYE_HW[1]}" offheight="{FISHEYE_HW[0]}"/><quality shadowsize="0" offsamples="0"/><headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5"/></visual>
   <asset><texture name="grid" type="2d" builtin="checker" width="64" height="64" rgb1="0.75 0.75 0.72"
     rgb2="0.6 0.6 0.58"/><material name="floor" texture="grid" texrepeat="8 8"/></asset>
   <worldbody>
@@ -85,7 +87,7 @@ def scene_xml(script: EpisodeScript) -> str:
 
 
 class SceneRenderer:
-    """Renders the head camera of one episode's scene.
+    """Renders the cameras of one episode's scene.
 
     Args:
         script: The episode (scene layout, torso height, head pitch).
@@ -100,6 +102,7 @@ class SceneRenderer:
         self.model = mujoco.MjModel.from_xml_string(scene_xml(script))
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
+        self._renderers = {(height, width): self.renderer}
         jid = {self.model.joint(i).name: i for i in range(self.model.njnt)}
         names = ("sh_z", "sh_y", "sh_x", "elbow", "wr_z", "wr_y", "wr_x")
         self.arm_adr = [np.array([self.model.jnt_qposadr[jid[f"{s}_{n}"]] for n in names]) for s in SIDES]
@@ -124,11 +127,27 @@ class SceneRenderer:
         """``(2, 3, 3)`` flange rotations in the base frame after :meth:`set_state`."""
         return np.stack([self.data.site_xmat[i].reshape(3, 3).copy() for i in self.flange_site])
 
-    def render(self, camera: str = "head") -> np.ndarray:
-        """``(H, W, 3)`` uint8 image of ``camera`` (one of :data:`CAMERAS`)."""
-        self.renderer.update_scene(self.data, camera)
-        return self.renderer.render().copy()
+    def render(self, camera: str = "head", hw: tuple[int, int] | None = None) -> np.ndarray:
+        """``(H, W, 3)`` uint8 image of ``camera`` (one of :data:`CAMERAS`), at ``hw`` (default: the
+        renderer's size; at most :data:`FISHEYE_HW`)."""
+        r = self.renderer if hw is None else self._renderers.get(hw)
+        if r is None:
+            r = self._renderers[hw] = self.mj.Renderer(self.model, *hw)
+        r.update_scene(self.data, camera)
+        return r.render().copy()
+
+    def camera_pose(self, camera: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(3, 3)`` rotation and ``(3,)`` position of ``camera`` in the base frame, OpenCV axes (x right,
+        y down, z forward), after :meth:`set_state`."""
+        cid = self.model.camera(camera).id
+        rot = self.data.cam_xmat[cid].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0])  # MuJoCo looks along -z, y up
+        return rot, self.data.cam_xpos[cid].copy()
+
+    def fovy_deg(self, camera: str) -> float:
+        """Vertical field of view of ``camera``, degrees."""
+        return float(self.model.cam_fovy[self.model.camera(camera).id])
 
     def close(self) -> None:
-        """Free the GL context."""
-        self.renderer.close()
+        """Free the GL contexts."""
+        for r in self._renderers.values():
+            r.close()
