@@ -128,7 +128,12 @@ def aligned_frames(ep: TargetEpisode, camera: str, hw: tuple[int, int] | None) -
 def _source_hw(ep: TargetEpisode, camera: str | None) -> tuple[int, int]:
     if camera is None:
         return (0, 0)
-    first = ep.cameras[camera].read([0])
+    stream = ep.cameras[camera]
+    try:
+        first = stream.read([0])
+    except (VideoError, IndexError) as exc:  # a video that breaks on its first frame fails its episode only
+        raise EpisodeError(f"cannot decode the first frame: {exc}", episode=ep.episode_id, file=stream.uri,
+                           field=f"cameras.{camera}") from None
     return int(first.shape[1]), int(first.shape[2])
 
 
@@ -204,8 +209,14 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
             on_error(exc)
             continue
         if dataset is None:
+            try:
+                hw = config.image_size or _source_hw(ep, next(iter(cams), None))
+            except EpisodeError as exc:
+                if on_error is None:
+                    raise
+                on_error(exc)
+                continue
             layouts = (ep.state_layout, ep.action_layout)
-            hw = config.image_size or _source_hw(ep, next(iter(cams), None))
             features = lerobot_features(ep.state_layout, ep.action_layout, list(cams.values()), hw, config.use_videos)
             dataset = LeRobotDataset.create(
                 repo_id=config.repo_id, fps=int(round(ep.fps)), features=features, root=partial,

@@ -79,3 +79,26 @@ def test_make_sample_without_video(tmp_path, make_source):
     assert CliRunner().invoke(make_sample_command, [str(out1), "--seed", "1", "--task", "103", "--no-video"]).exit_code == 0
     c = make_source(out1, cameras=[]).load("103-1030001")
     assert c.num_frames != a.num_frames or not np.allclose(c.ee_pos, a.ee_pos)
+
+
+def test_inspect_reports_how_a_real_shaped_root_was_read(tmp_path):
+    from trajbooster_agibot.sample.beta_shaped import write_beta_episode
+
+    root = tmp_path / "beta"
+    w = write_beta_episode(root, episode="648642")
+    write_beta_episode(root, episode="648700", dexterous=True, seed=1)
+    write_beta_episode(root, task="352", episode="700001", seed=2)  # a task with an action longer than the state
+    import h5py
+
+    with h5py.File(root / "proprio_stats/352/700001/proprio_stats.h5", "r+") as f:
+        del f["action/joint/position"]
+        f["action/joint/position"] = np.zeros((w.n + 4, 14))
+    (root / "proprio_stats/327/648999").mkdir(parents=True)  # an episode folder without its file
+    res = CliRunner().invoke(inspect_command, [str(root), "--camera", "head", "--camera", "hand_left",
+                                               "--out", str(tmp_path / "o")], env={"COLUMNS": "300"})
+    assert res.exit_code == 0, res.output
+    assert "3 episodes read, 1 skipped" in res.output
+    assert "327-648999" in res.output and "episode absent from task_info" in res.output
+    assert "action: 1" in res.output and "dexterous_state_joints: 1" in res.output  # closure source per task
+    assert "hand_left=hand_left_fisheye_color: 1" in res.output and "hand_left=hand_left_color: 1" in res.output
+    assert "/action/joint/position: action array has 94 rows" in res.output

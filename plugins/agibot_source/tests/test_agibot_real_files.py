@@ -11,11 +11,11 @@ import json
 import h5py
 import numpy as np
 import pytest
-from beta_shaped import FPS, encode_av1, write_beta_episode
 from scipy.spatial.transform import Rotation
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.testing import validate_source_episode
+from trajbooster_agibot.sample.beta_shaped import FPS, encode_av1, write_beta_episode
 
 EID = "327-648642"
 
@@ -208,19 +208,20 @@ def test_av1_episode_exports_frames_identical_to_its_decoded_source(tmp_path, ma
         np.testing.assert_array_equal(np.round(img.transpose(1, 2, 0) * 255).astype(np.uint8), decoded[i])
 
 
-def test_corrupt_video_behind_a_good_header_fails_its_episode_at_export(tmp_path, make_source):
+@pytest.mark.parametrize("image_size", [(32, 32), None])  # None: the first frame is decoded for the size
+def test_corrupt_video_behind_a_good_header_fails_its_episode_at_export(tmp_path, make_source, image_size):
     write_beta_episode(tmp_path / "src", episode="648642")
     write_beta_episode(tmp_path / "src", episode="648649", seed=1)
     path = tmp_path / "src/observations/327/648642/videos/head_color.mp4"
     data = bytearray(path.read_bytes())
     rng = np.random.default_rng(0)
     mdat = data.find(b"mdat") + 8
-    data[mdat + 200: mdat + 1200] = rng.integers(0, 256, 1000, dtype=np.uint8).tobytes()  # header kept
+    data[mdat + 20: mdat + 1200] = rng.integers(0, 256, 1180, dtype=np.uint8).tobytes()  # header kept
     path.write_bytes(bytes(data))
     src = make_source(tmp_path / "src")
     eps = list(src.episodes())  # the header probe passes: both load
     assert [e.episode_id for e in eps] == [EID, "327-648649"]
-    root, errors = _export(eps, tmp_path / "ds", image_size=(32, 32))
+    root, errors = _export(eps, tmp_path / "ds", image_size=image_size)
     assert [e.episode for e in errors] == [EID]
     assert errors[0].file == str(path) and errors[0].field == "cameras.head"
     from trajbooster.core.exporter import read_manifest

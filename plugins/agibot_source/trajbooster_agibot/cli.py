@@ -106,7 +106,7 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path,
     if errors:
         bad = Table(title="Skipped episodes")
         for col in ("episode", "file", "field", "problem"):
-            bad.add_column(col)
+            bad.add_column(col, overflow="fold")  # paths and reasons are never cut
         for e in errors:
             bad.add_row(str(e.episode), str(e.file), str(e.field), e.message)
         console.print(bad)

@@ -1,4 +1,4 @@
-"""A writer of AgiBot-World Beta-shaped episodes, written from the published facts, not from the sample generator.
+"""A writer of AgiBot-World Beta-shaped episodes for tests, written from the published facts, not from the sample generator.
 
 Each quirk of the real files is in one episode (see ``write_beta_episode``): the dataset list and shapes of a
 published ``proprio_stats.h5`` dump (size-0 "not recorded" datasets stored as float32 ``(0,)``, action index
