@@ -7,9 +7,11 @@ their videos. Frames are ``(H, W, 3)`` uint8 RGB.
 
 from __future__ import annotations
 
+import contextlib
 from abc import ABC, abstractmethod
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -68,11 +70,23 @@ class Mp4Video(VideoStream):
     """A video file decoded with PyAV (works without system FFmpeg libraries).
 
     Args:
-        path: The video file.
+        path: The video file, or an object with ``is_file()`` and ``open("rb")`` returning a seekable binary
+            reader (e.g. a member of an archive, read in place); ``str(path)`` names it in errors.
     """
 
-    def __init__(self, path: str | Path):
-        self.path = Path(path)
+    def __init__(self, path: str | Path | Any):
+        self.path = Path(path) if isinstance(path, str) else path
+
+    @contextlib.contextmanager
+    def _container(self) -> Iterator[Any]:
+        import av
+
+        if isinstance(self.path, Path):
+            with av.open(str(self.path)) as container:
+                yield container
+            return
+        with self.path.open("rb") as f, av.open(f) as container:  # PyAV leaves a file object open
+            yield container
 
     @property
     def uri(self) -> str:
@@ -87,7 +101,7 @@ class Mp4Video(VideoStream):
         if not self.path.is_file():
             raise VideoError(f"{self.path}: video file missing")
         try:
-            with av.open(str(self.path)) as container:
+            with self._container() as container:
                 stream = container.streams.video[0]
                 for frame in container.decode(stream):
                     yield frame.to_ndarray(format="rgb24")
@@ -110,7 +124,7 @@ class Mp4Video(VideoStream):
         if not self.path.is_file():
             raise VideoError(f"{self.path}: video file missing")
         try:
-            with av.open(str(self.path)) as container:
+            with self._container() as container:
                 if not container.streams.video:
                     raise VideoError(f"{self.path}: no video stream")
                 s = container.streams.video[0]

@@ -236,3 +236,73 @@ def test_encoder_writes_av1_at_the_state_rate(tmp_path):
     encode_av1(path, np.zeros((5, 16, 16, 3), np.uint8))
     with av.open(str(path)) as c:
         assert float(c.streams.video[0].average_rate) == FPS and c.streams.video[0].codec_context.name != "h264"
+
+
+def _archive_like_the_hub(src, dst):
+    """The extracted Beta root ``src`` re-packed as archives of the kinds a download brings, in ``dst``."""
+    import tarfile
+
+    dst.mkdir()
+    with tarfile.open(dst / "task_info.tar", "w") as tf:  # members named from the root
+        tf.add(src / "task_info", arcname="task_info")
+    (dst / "proprio_stats").mkdir()
+    with tarfile.open(dst / "proprio_stats" / "327.tar", "w") as tf:  # members relative to proprio_stats/
+        tf.add(src / "proprio_stats" / "327", arcname="327")
+    (dst / "observations" / "327").mkdir(parents=True)
+    with tarfile.open(dst / "observations" / "327" / "648642-648649.tar", "w") as tf:  # relative to the task
+        for ep in ("648642", "648649"):
+            if (src / "observations" / "327" / ep).is_dir():
+                tf.add(src / "observations" / "327" / ep, arcname=ep)
+    (dst / "parameters").mkdir()
+    with tarfile.open(dst / "parameters" / "327.tar", "w") as tf:
+        tf.add(src / "parameters" / "327", arcname="parameters/327")
+        info = tarfile.TarInfo("../../escape.json")  # never served: it would leave the root
+        info.size = 2
+        tf.addfile(info, __import__("io").BytesIO(b"{}"))
+
+
+def test_episodes_are_read_inside_tar_archives_as_if_extracted(tmp_path, make_source):
+    import pickle
+
+    src, arc = tmp_path / "extracted", tmp_path / "archived"
+    write_beta_episode(src, episode="648642")
+    write_beta_episode(src, episode="648649", seed=1)
+    _archive_like_the_hub(src, arc)
+    assert not (arc / "proprio_stats" / "327" / "648642").exists()
+    a = make_source(src, cameras=["head", "hand_left"])
+    b = make_source(arc, cameras=["head", "hand_left"])
+    assert b.episode_ids() == a.episode_ids() == ["327-648642", "327-648649"]
+    for eid in a.episode_ids():
+        ea, eb = a.load(eid), b.load(eid)
+        for field in ("timestamps", "ee_pos", "ee_quat", "closure"):
+            np.testing.assert_array_equal(getattr(ea, field), getattr(eb, field))
+        assert ea.subtasks == eb.subtasks and ea.instruction == eb.instruction and eb.meta["warnings"] == []
+        np.testing.assert_array_equal(ea.meta["camera_parameters"]["head"]["K"], eb.meta["camera_parameters"]["head"]["K"])
+        np.testing.assert_array_equal(ea.cameras["head"].read(), eb.cameras["head"].read())
+        assert "648642-648649.tar::" in eb.cameras["hand_left"].uri and "proprio_stats/327.tar::" in eb.meta["files"]["proprio"]
+    again = pickle.loads(pickle.dumps(eb.cameras["head"]))  # travels to worker processes
+    np.testing.assert_array_equal(again.read([3]), ea.cameras["head"].read([3]))
+    assert not any("escape" in str(k) for k in b.files._index())
+    assert b.files.subdirs("parameters") == {"327"}
+
+
+def test_archive_problems_are_named_and_extracted_files_win(tmp_path, make_source):
+    import shutil
+    import tarfile
+
+    src, arc = tmp_path / "extracted", tmp_path / "archived"
+    w = write_beta_episode(src, episode="648642", video_hw=None)
+    _archive_like_the_hub(src, arc)
+    (arc / "observations" / "327" / "bad.tar").write_bytes(b"not a tar at all" * 100)
+    with tarfile.open(arc / "observations" / "other.tar.gz", "w:gz") as tf:
+        tf.add(src / "task_info", arcname="task_info")
+    shutil.copytree(src / "proprio_stats" / "327" / "648642", arc / "proprio_stats" / "327" / "648642")
+    with h5py.File(arc / "proprio_stats/327/648642/proprio_stats.h5", "r+") as f:  # the extracted copy differs
+        f["state/end/position"][0, 0, 0] = 0.123
+    src_b = make_source(arc, cameras=[])
+    ep = src_b.load(EID)
+    assert ep.meta["files"]["proprio"] == str(arc / "proprio_stats/327/648642/proprio_stats.h5")
+    assert ep.meta["flange_pos"][0, 0, 0] == 0.123 and w.flange_pos[0, 0, 0] != 0.123
+    problems = "\n".join(src_b.files.archive_problems)
+    assert "bad.tar: not a readable uncompressed tar" in problems
+    assert "other.tar.gz: compressed archives cannot be read in place" in problems

@@ -18,24 +18,25 @@ from typing import Any
 
 import numpy as np
 
+from trajbooster_agibot.storage import DatasetFiles, FileRef, read_bytes
+
 INTRINSIC_SUFFIX = "_intrinsic_params.json"
 EXTRINSIC_SUFFIX = "_extrinsic_params_aligned.json"
 MAX_JSON_BYTES = 64 * 2**20
 """Largest parameter file read, bytes (per-frame extrinsics of a long episode are a few MB)."""
 
 
+CAMERA_DIRS = (("parameters", "camera"), ("camera",))
+"""Where below ``parameters/<task>/<episode>/`` the camera files may be, in order of preference."""
+
+
 def camera_dirs(root: Path, task: str, episode: str) -> list[Path]:
-    """The folders that may hold an episode's camera parameter files, in order of preference."""
-    base = root / "parameters" / task / episode
-    return [base / "parameters" / "camera", base / "camera"]
+    """The folders on disk that may hold an episode's camera parameter files, in order of preference."""
+    return [root.joinpath("parameters", task, episode, *d) for d in CAMERA_DIRS]
 
 
-def _load(path: Path) -> Any:
-    if not path.is_file():
-        raise ValueError("not a regular file")
-    if path.stat().st_size > MAX_JSON_BYTES:
-        raise ValueError(f"larger than {MAX_JSON_BYTES} bytes")
-    return json.loads(path.read_text())
+def _load(path: FileRef) -> Any:
+    return json.loads(read_bytes(path, MAX_JSON_BYTES).decode("utf-8"))
 
 
 def _intrinsic(data: Any) -> dict[str, np.ndarray]:
@@ -63,26 +64,25 @@ def _extrinsic(data: Any) -> dict[str, np.ndarray]:
     return {"rotation": rot, "translation": trans.reshape(len(entries), 3)}
 
 
-def read_camera_parameters(root: Path, task: str, episode: str) -> tuple[dict[str, dict[str, Any]], list[str]]:
+def read_camera_parameters(files: DatasetFiles, task: str,
+                           episode: str) -> tuple[dict[str, dict[str, Any]], list[str]]:
     """Parameters by camera file stem (e.g. ``"head"``), and warnings about files that could not be used.
 
     Each camera's entry may hold ``K`` ``(3, 3)``, ``distortion`` ``(5,)`` (k1 k2 p1 p2 k3), ``size_hw``,
     ``extrinsic`` ``{"rotation": (F, 3, 3), "translation": (F, 3)}`` (m) and ``files``.
     """
-    folder = next((d for d in camera_dirs(root, task, episode) if d.is_dir()), None)
-    if folder is None:
-        return {}, []
+    found: dict[str, FileRef] = {}
+    for d in CAMERA_DIRS:
+        found = files.files("parameters", task, episode, *d, suffix=".json")
+        if found:
+            break
     out: dict[str, dict[str, Any]] = {}
     warnings = []
-    try:
-        files = sorted(folder.iterdir())
-    except OSError as exc:
-        return {}, [f"{folder}: cannot list camera parameters ({exc})"]
-    for path in files:
+    for name, path in found.items():
         for suffix, parse, key in ((INTRINSIC_SUFFIX, _intrinsic, None), (EXTRINSIC_SUFFIX, _extrinsic, "extrinsic")):
-            if not path.name.endswith(suffix):
+            if not name.endswith(suffix):
                 continue
-            cam = path.name[: -len(suffix)]
+            cam = name[: -len(suffix)]
             try:
                 values = parse(_load(path))
             except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:

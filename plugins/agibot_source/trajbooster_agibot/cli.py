@@ -95,6 +95,8 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path,
         reading.add_row(s.task_id, ", ".join(f"{k}: {v}" for k, v in s.closure.items()) or "-",
                         ", ".join(f"{k}: {v}" for k, v in s.cameras.items()) or "-", str(s.warnings))
     console.print(reading)
+    for problem in source.files.archive_problems:
+        console.print(f"[yellow]archive not read:[/yellow] {problem}", soft_wrap=True)
     notes = [(ep.episode_id, w) for ep in episodes for w in ep.meta.get("warnings", ())]
     if notes:
         warn = Table(title="Reader warnings (accepted, with doubt)")

@@ -7,7 +7,8 @@ Layout (one root)::
     observations/<task_id>/<episode_id>/videos/<camera>.mp4 head_color, hand_left_color, ...
 
 Episodes are discovered from both the task_info entries and the proprio_stats folders, so an episode
-present in one and absent from the other is reported at load time instead of vanishing.
+present in one and absent from the other is reported at load time instead of vanishing. Folders and files
+may also sit inside ``.tar`` archives (see :mod:`trajbooster_agibot.storage`).
 """
 
 from __future__ import annotations
@@ -19,8 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from trajbooster.core.errors import EpisodeError
+from trajbooster_agibot.storage import DatasetFiles, FileRef, read_bytes
 
 SAFE_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
+MAX_TASK_INFO_BYTES = 256 * 2**20
+"""Largest task_info JSON read, bytes (the largest real ones hold thousands of episodes, a few MB)."""
 
 
 def safe_id(text: str) -> bool:
@@ -33,14 +37,24 @@ def task_info_path(root: Path, task_id: str) -> Path:
     return root / "task_info" / f"task_{task_id}.json"
 
 
+def proprio_parts(task_id: str, episode_id: str) -> tuple[str, ...]:
+    """Logical path parts of ``proprio_stats/<task>/<episode>/proprio_stats.h5``."""
+    return ("proprio_stats", task_id, episode_id, "proprio_stats.h5")
+
+
+def video_parts(task_id: str, episode_id: str, stem: str) -> tuple[str, ...]:
+    """Logical path parts of ``observations/<task>/<episode>/videos/<stem>.mp4``."""
+    return ("observations", task_id, episode_id, "videos", f"{stem}.mp4")
+
+
 def proprio_path(root: Path, task_id: str, episode_id: str) -> Path:
-    """``proprio_stats/<task>/<episode>/proprio_stats.h5``."""
-    return root / "proprio_stats" / task_id / episode_id / "proprio_stats.h5"
+    """``proprio_stats/<task>/<episode>/proprio_stats.h5`` on disk."""
+    return root.joinpath(*proprio_parts(task_id, episode_id))
 
 
 def video_path(root: Path, task_id: str, episode_id: str, stem: str) -> Path:
-    """``observations/<task>/<episode>/videos/<stem>.mp4``."""
-    return root / "observations" / task_id / episode_id / "videos" / f"{stem}.mp4"
+    """``observations/<task>/<episode>/videos/<stem>.mp4`` on disk."""
+    return root.joinpath(*video_parts(task_id, episode_id, stem))
 
 
 def composite_id(task_id: str, episode_id: str) -> str:
@@ -72,10 +86,10 @@ class TaskIndex:
         return sorted(ids, key=lambda s: (0, int(s), s) if s.isdigit() else (1, 0, s))
 
 
-def _read_task_info(path: Path, task_id: str) -> TaskIndex:
+def _read_task_info(path: FileRef, task_id: str) -> TaskIndex:
     index = TaskIndex(task_id)
     try:
-        data = json.loads(path.read_text())
+        data = json.loads(read_bytes(path, MAX_TASK_INFO_BYTES).decode("utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         index.problem = EpisodeError(f"task_info unreadable ({exc})", file=str(path), field="(file)")
         return index
@@ -94,22 +108,21 @@ def _read_task_info(path: Path, task_id: str) -> TaskIndex:
     return index
 
 
-def scan(root: Path) -> dict[str, TaskIndex]:
-    """Index every task under ``root`` (task_info files and proprio_stats folders).
+def scan(root: Path | DatasetFiles) -> dict[str, TaskIndex]:
+    """Index every task under ``root`` (task_info files and proprio_stats folders, extracted or archived).
 
     Raises:
         FileNotFoundError: ``root`` holds neither ``task_info/`` nor ``proprio_stats/``.
     """
-    info_dir, proprio_dir = root / "task_info", root / "proprio_stats"
-    if not info_dir.is_dir() and not proprio_dir.is_dir():
-        raise FileNotFoundError(f"{root}: not an Agibot-World root (no task_info/ or proprio_stats/)")
+    files = root if isinstance(root, DatasetFiles) else DatasetFiles(root)
+    if not files.has_layout():
+        raise FileNotFoundError(f"{files.root}: not an Agibot-World root (no task_info/ or proprio_stats/)")
     tasks: dict[str, TaskIndex] = {}
-    if info_dir.is_dir():
-        for path in sorted(info_dir.glob("task_*.json")):
-            tid = path.stem[len("task_"):]
+    for name, path in files.files("task_info", suffix=".json").items():
+        if name.startswith("task_"):
+            tid = name[len("task_"):-len(".json")]
             tasks[tid] = _read_task_info(path, tid)
-    if proprio_dir.is_dir():
-        for tdir in sorted(p for p in proprio_dir.iterdir() if p.is_dir()):
-            index = tasks.setdefault(tdir.name, TaskIndex(tdir.name))
-            index.proprio_dirs.update(p.name for p in tdir.iterdir() if p.is_dir())
+    for tid in sorted(files.subdirs("proprio_stats")):
+        index = tasks.setdefault(tid, TaskIndex(tid))
+        index.proprio_dirs.update(files.subdirs("proprio_stats", tid))
     return tasks

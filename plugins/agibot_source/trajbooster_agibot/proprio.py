@@ -21,6 +21,7 @@ import numpy as np
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import xyzw_to_wxyz
+from trajbooster_agibot.storage import FileRef
 
 TIMESTAMP = "/timestamp"
 END_POS = "/state/end/position"
@@ -65,7 +66,7 @@ class Proprio:
 
 
 class _Reader:
-    def __init__(self, f: h5py.File, path: Path, episode: str):
+    def __init__(self, f: h5py.File, path: FileRef, episode: str):
         self.f, self.path, self.episode = f, path, episode
         self.empty: list[str] = []
 
@@ -198,12 +199,12 @@ def _read_actions(r: _Reader, n: int, mode: str) -> tuple[dict[str, np.ndarray],
     return indices, effector, warnings
 
 
-def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, max_gap_s: float,
+def read_proprio(path: FileRef, episode: str, *, fps: float, fps_tolerance: float, max_gap_s: float,
                  quaternion_order: str, quat_norm_tolerance: float, check_actions: str) -> Proprio:
     """Read and check one ``proprio_stats.h5``.
 
     Args:
-        path: The file.
+        path: The file (on disk or inside a ``.tar``).
         episode: Episode id used in error messages.
         fps: Expected frame rate in Hz; ``fps_tolerance`` is relative.
         max_gap_s: Largest allowed timestamp gap, s.
@@ -218,7 +219,8 @@ def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, 
     if not path.is_file():
         raise EpisodeError("proprio file missing", episode=episode, file=str(path), field="(file)")
     try:
-        f = h5py.File(path, "r")
+        # an archive member is read through a seekable window on the .tar (h5py takes file objects)
+        f = h5py.File(path if isinstance(path, Path) else path.open("rb"), "r")
     except OSError as exc:
         raise EpisodeError(f"not a readable HDF5 file, truncated or corrupt ({exc})", episode=episode,
                            file=str(path), field="(file)") from None

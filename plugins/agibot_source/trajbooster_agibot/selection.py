@@ -13,16 +13,17 @@ import h5py
 import numpy as np
 
 from trajbooster.core.seeding import derive_seed
-from trajbooster_agibot.layout import TaskIndex, composite_id, proprio_path, safe_id
+from trajbooster_agibot.layout import TaskIndex, composite_id, proprio_parts, safe_id
 from trajbooster_agibot.proprio import EFFECTOR
+from trajbooster_agibot.storage import DatasetFiles, FileRef
 
 log = logging.getLogger(__name__)
 
 
-def effector_kind(path: Path, joints_per_hand: int) -> str:
+def effector_kind(path: FileRef, joints_per_hand: int) -> str:
     """``"gripper"``, ``"dexterous"`` or ``"unknown"`` (unreadable files; reported when loaded)."""
     try:
-        with h5py.File(path, "r") as f:
+        with h5py.File(path if isinstance(path, Path) else path.open("rb"), "r") as f:
             ds = f.get(EFFECTOR)
             width = ds.shape[1] if isinstance(ds, h5py.Dataset) and len(ds.shape) == 2 else None
     except OSError:
@@ -34,13 +35,13 @@ def effector_kind(path: Path, joints_per_hand: int) -> str:
     return "unknown"
 
 
-def select(root: Path, tasks: dict[str, TaskIndex], *, task_ids: list[str] | None,
+def select(files: DatasetFiles, tasks: dict[str, TaskIndex], *, task_ids: list[str] | None,
            episode_ids: list[str] | None, episodes_per_task: int | None, seed: int,
            max_episodes: int | None, joints_per_hand: int) -> list[tuple[str, str]]:
     """``(task_id, agibot_episode_id)`` pairs selected, in a deterministic order.
 
     Args:
-        root: Dataset root.
+        files: The dataset's files.
         tasks: The scanned task index.
         task_ids: Keep only these tasks (unknown ids are logged).
         episode_ids: Keep only these episodes (``<task>-<episode>`` or bare episode ids).
@@ -54,7 +55,7 @@ def select(root: Path, tasks: dict[str, TaskIndex], *, task_ids: list[str] | Non
         wanted = [str(t) for t in task_ids]
         missing = sorted(set(wanted) - set(tasks))
         if missing:
-            log.warning("%s: requested tasks not present: %s", root, missing)
+            log.warning("%s: requested tasks not present: %s", files.root, missing)
         chosen_tasks = [t for t in chosen_tasks if t in set(wanted)]
     wanted_eps = None if episode_ids is None else {str(e) for e in episode_ids}
     out: list[tuple[str, str]] = []
@@ -65,7 +66,8 @@ def select(root: Path, tasks: dict[str, TaskIndex], *, task_ids: list[str] | Non
         if episodes_per_task is not None:
             groups: dict[str, list[str]] = {}
             for e in eids:
-                kind = effector_kind(proprio_path(root, tid, e), joints_per_hand) if safe_id(tid) and safe_id(e) \
+                kind = effector_kind(files.file(*proprio_parts(tid, e)), joints_per_hand) \
+                    if safe_id(tid) and safe_id(e) \
                     else "unknown"
                 groups.setdefault(kind, []).append(e)
             keep: set[str] = set()

@@ -29,14 +29,15 @@ from trajbooster_agibot.config import CAMERA_FILES, AgibotSourceConfig
 from trajbooster_agibot.layout import (
     TaskIndex,
     composite_id,
-    proprio_path,
+    proprio_parts,
     safe_id,
     scan,
     task_info_path,
-    video_path,
+    video_parts,
 )
 from trajbooster_agibot.proprio import EFFECTOR, read_proprio
 from trajbooster_agibot.selection import select
+from trajbooster_agibot.storage import DatasetFiles
 
 log = logging.getLogger(__name__)
 SOURCE_FRAME = "agibot_base"
@@ -58,14 +59,16 @@ class AgibotSource(SourceDataset):
         if not config.cameras:  # no streams attached: do not claim the "video" capability
             self.capabilities = frozenset()
         self.root = Path(config.root) if config.root is not None else sample_root()
+        self.files = DatasetFiles(self.root)
         self._tasks: dict[str, TaskIndex] | None = None
         self._selected: list[tuple[str, str]] | None = None
 
     @classmethod
     def check_config(cls, config: AgibotSourceConfig) -> list[tuple[str, str]]:
         root = Path(config.root) if config.root is not None else sample_root()
-        if not (root / "task_info").is_dir() and not (root / "proprio_stats").is_dir():
-            return [("root", f"{root} is not an Agibot-World root (no task_info/ or proprio_stats/)")]
+        if not DatasetFiles(root).has_layout():
+            return [("root", f"{root} is not an Agibot-World root (no task_info/ or proprio_stats/, as folders "
+                             f"or inside .tar archives)")]
         return []
 
     # selection --------------------------------------------------------------------------------
@@ -73,13 +76,13 @@ class AgibotSource(SourceDataset):
     def tasks(self) -> dict[str, TaskIndex]:
         """The scanned task index (task_info entries and proprio folders)."""
         if self._tasks is None:
-            self._tasks = scan(self.root)
+            self._tasks = scan(self.files)
         return self._tasks
 
     def _selection(self) -> list[tuple[str, str]]:
         if self._selected is None:
             c = self.config
-            self._selected = select(self.root, self.tasks, task_ids=c.task_ids, episode_ids=c.episode_ids,
+            self._selected = select(self.files, self.tasks, task_ids=c.task_ids, episode_ids=c.episode_ids,
                                     episodes_per_task=c.episodes_per_task, seed=c.seed,
                                     max_episodes=c.max_episodes, joints_per_hand=c.dexterous.joints_per_hand)
         return self._selected
@@ -158,9 +161,9 @@ class AgibotSource(SourceDataset):
         cams, files = {}, {}
         for name in self.config.cameras:
             stems = CAMERA_FILES[name]
-            path = next((p for p in (video_path(self.root, task, ep, s) for s in stems) if p.is_file()),
-                        video_path(self.root, task, ep, stems[0]))
-            field = f"videos/{path.name}"
+            refs = [self.files.file(*video_parts(task, ep, s)) for s in stems]
+            path = next((p for p in refs if p.is_file()), refs[0])
+            field = "videos/" + video_parts(task, ep, stems[refs.index(path)])[-1]
             video = Mp4Video(path)
             if self.config.check_video != "none":
                 try:
@@ -194,7 +197,7 @@ class AgibotSource(SourceDataset):
             raise EpisodeError("unsafe task or episode id (path components only)", episode=episode_id,
                                file=str(task_info_path(self.root, task)), field="episode_id")
         entry = self._entry(task, ep, episode_id)
-        h5 = proprio_path(self.root, task, ep)
+        h5 = self.files.file(*proprio_parts(task, ep))
         pro = read_proprio(h5, episode_id, fps=c.fps, fps_tolerance=c.fps_tolerance, max_gap_s=c.max_gap_s,
                            quaternion_order=c.quaternion_order, quat_norm_tolerance=c.quat_norm_tolerance,
                            check_actions=c.check_actions)
@@ -217,7 +220,7 @@ class AgibotSource(SourceDataset):
                                field="init_scene_text")
         subtasks = self._subtasks(entry, n, episode_id, info, warnings)
         cameras, video_files = self._cameras(task, ep, episode_id, n)
-        cam_params, param_warnings = read_camera_parameters(self.root, task, ep)
+        cam_params, param_warnings = read_camera_parameters(self.files, task, ep)
         warnings.extend(param_warnings)
         for w in warnings:
             log.warning("episode %s: %s", episode_id, w)
