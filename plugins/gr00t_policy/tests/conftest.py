@@ -43,3 +43,14 @@ def make_policy(**overrides):
     from trajbooster.core.plugins import get_registry
 
     return get_registry().create("policy", tiny_config(**overrides))
+
+
+def parquet_columns(root):
+    """State, action, episode and frame columns of a LeRobot v3 dataset, read straight from its parquet files
+    (independently of the code under test)."""
+    import numpy as np
+    import pyarrow.parquet as pq
+
+    tables = [pq.read_table(p).to_pydict() for p in sorted((root / "data").rglob("*.parquet"))]
+    keys = ("observation.state", "action", "episode_index", "frame_index")
+    return {k: np.asarray(sum((t[k] for t in tables), []), dtype=np.float64) for k in keys}

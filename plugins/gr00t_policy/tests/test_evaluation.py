@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import make_policy
+from conftest import make_policy, parquet_columns
 
 from trajbooster_gr00t.cli import evaluate_command, parse_episodes
 from trajbooster_gr00t.evaluation import dtw_distance, joint_columns
@@ -49,9 +49,15 @@ def test_evaluate_reports_groups_baseline_and_dtw(trained_checkpoint, triplet_da
     for key in ("mse", "mean_baseline_mse", "dtw", "mse/left_arm", "mse/right_hand", "mse/base"):
         assert key in m and np.isfinite(m[key]), key
     assert m["num_episodes"] == 2 and m["mean_baseline_mse"] > 0
-    # the overall MSE is the dimension-weighted mean of the group MSEs
-    dims = {"left_arm": 2, "right_arm": 2, "left_hand": 1, "right_hand": 1, "base": 4}
-    assert m["mse"] == pytest.approx(sum(m[f"mse/{g}"] * d for g, d in dims.items()) / 10, rel=1e-6)
+    # the overall MSE is the mean of the group MSEs weighted by their channels that vary in training
+    act = parquet_columns(triplet_dataset)
+    train = act["action"][np.isin(act["episode_index"], range(6))]
+    varying = train.max(axis=0) - train.min(axis=0) > 1e-8
+    spans = {"left_arm": (0, 2), "right_arm": (2, 4), "left_hand": (4, 5), "right_hand": (5, 6), "base": (6, 10)}
+    dims = {g: int(varying[s:e].sum()) for g, (s, e) in spans.items()}
+    assert m["scored_action_dims"] == sum(dims.values())
+    assert m["mse"] == pytest.approx(sum(m[f"mse/{g}"] * d for g, d in dims.items() if d) / sum(dims.values()),
+                                     rel=1e-6)
 
 
 def test_cli_prints_table_and_writes_json(trained_checkpoint, triplet_dataset, tmp_path):

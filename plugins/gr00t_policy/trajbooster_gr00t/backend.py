@@ -190,11 +190,13 @@ class Gr00tFlowPolicy(PolicyBackend):
 
         return run_stage(self, Path(dataset_root), stage, Path(output_dir), Path(init_from) if init_from else None)
 
-    def evaluate(self, dataset_root: Path, episodes: Sequence[int] | None = None) -> dict[str, float]:
-        """Offline metrics on held-out episodes; see :mod:`trajbooster_gr00t.evaluation`."""
+    def evaluate(self, dataset_root: Path, episodes: Sequence[int] | None = None,
+                 train_episodes: Sequence[int] | None = None) -> dict[str, float]:
+        """Offline metrics on held-out ``episodes``, beside bars from ``train_episodes`` (default: the
+        dataset's other episodes); see :mod:`trajbooster_gr00t.evaluation`."""
         from trajbooster_gr00t.evaluation import evaluate
 
-        return evaluate(self, Path(dataset_root), episodes)
+        return evaluate(self, Path(dataset_root), episodes, train_episodes)
 
 
 def _width_problems(state_dim: int, action_dim: int) -> list[str]:

@@ -71,3 +71,6 @@ class Gr00tFlowConfig(ComponentConfig):
     device: Literal["auto", "cpu", "cuda"] = "auto"
     mixed_precision: Literal["no", "bf16", "fp16"] = Field("no", description="accelerate mixed precision")
     eval_stride: int = Field(1, ge=1, description="evaluate every N-th frame of held-out episodes")
+    eval_samples: int = Field(
+        4, ge=1, description="chunks sampled per evaluated frame (different noise); the error of their mean is "
+        "reported beside the single sample's (flow matching samples; 1: the single sample only)")

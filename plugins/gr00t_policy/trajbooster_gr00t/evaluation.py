@@ -1,10 +1,17 @@
-"""Offline evaluation on held-out episodes: normalised action MSE and DTW of joint trajectories.
+"""Offline evaluation on held-out episodes, beside simple bars computed from the training episodes only.
 
 * ``mse``: mean squared error of predicted vs recorded 16-step chunks in the normalised ``[-1, 1]`` action
-  space, over real (non-padded) steps, for every ``eval_stride``-th frame; ``mse/<group>`` per action
-  group of ``meta/modality.json`` (arms, hands, base commands, ...).
-* ``mean_baseline_mse``: the same error for a constant prediction of the training data's mean action
-  (stored in the checkpoint), the bar a useful policy must clear.
+  space, over real (non-padded) steps, every ``eval_stride``-th frame, with the prediction clipped to the
+  data's range as at deployment, and over the action channels that vary in the training episodes
+  (constant ones, e.g. a held joint, would only flatter every predictor); ``mse/<group>`` per action
+  group of ``meta/modality.json``; ``mae_physical/<group>`` the mean absolute error in physical units
+  (rad, m/s, m), which a wrong normalisation cannot hide.
+* ``mse_mean_of_k``: the same for the mean of ``eval_samples`` chunks sampled from different noise.
+* Bars (:mod:`trajbooster_gr00t.baselines`), from the *training* episodes (every episode of the dataset not
+  evaluated, unless given): ``mean_baseline_mse`` (predict the mean action), ``copy_state_mse`` (hold the
+  current joints), ``repeat_previous_mse`` (hold the previous action) and ``nearest_neighbour_mse``
+  (the chunk after the training frame with the nearest state). A policy that does not beat them has
+  learned nothing a lookup would not give.
 * ``dtw``: the paper's Table III metric, offline: per episode, chunks predicted from the recorded
   observation at frames ``0, H, 2H, ...`` are concatenated into a joint trajectory (arm and hand groups,
   physical units, rad) and aligned with the recorded one by dynamic time warping (``dtaidistance``, exact
@@ -25,6 +32,7 @@ import torch
 
 from trajbooster.core import progress
 from trajbooster_gr00t.augment import ImageTransform
+from trajbooster_gr00t.baselines import BARS, Bars, read_frames
 from trajbooster_gr00t.data import ChunkDataset, check_dims, num_episodes, open_lerobot, read_spec
 
 if TYPE_CHECKING:
@@ -51,16 +59,40 @@ def dtw_distance(pred: np.ndarray, ref: np.ndarray) -> float:
     return float(np.linalg.norm(a[i] - b[j], axis=1).mean())
 
 
-def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None = None) -> dict[str, float]:
-    """Metrics of ``policy`` on episodes of the dataset at ``root`` (all episodes when None)."""
+class _Score:
+    """Squared error (normalised space) and absolute error (physical units) summed per action channel."""
+
+    def __init__(self, dim: int):
+        self.sq, self.abs = np.zeros(dim), np.zeros(dim)
+
+    def add(self, pred_n: np.ndarray, gt_n: np.ndarray, gt_phys: np.ndarray, valid: np.ndarray, spec) -> None:
+        pred_n = np.clip(pred_n, -1.0, 1.0)  # what the robot would get: unnormalize clips the same way
+        w = valid[..., None]
+        self.sq += (((pred_n - gt_n) ** 2) * w).sum(axis=(0, 1))
+        phys = spec.action.unnormalize(torch.as_tensor(pred_n)).numpy()
+        self.abs += (np.abs(phys - gt_phys) * w).sum(axis=(0, 1))
+
+    def mse(self, cols: np.ndarray, count: float) -> float:
+        return float(self.sq[cols].sum() / (count * max(len(cols), 1)))
+
+
+def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None = None,
+             train_episodes: Sequence[int] | None = None) -> dict[str, float]:
+    """Metrics of ``policy`` on ``episodes`` of the dataset at ``root`` (all when None), and the bars
+    computed from ``train_episodes`` (default: every other episode of the dataset)."""
     model, spec = policy._require()
     cfg = policy.config
     data_spec = read_spec(root, cfg.cameras)
     check_dims(spec, data_spec, str(root))
-    eps = list(episodes) if episodes is not None else list(range(num_episodes(root)))
-    ds = ChunkDataset(open_lerobot(root, cfg.action_horizon, data_spec.fps, eps), cfg.cameras,
-                      ImageTransform(cfg.image_size, train=False))
+    total = num_episodes(root)
+    eps = list(episodes) if episodes is not None else list(range(total))
+    train_eps = list(train_episodes) if train_episodes is not None else [e for e in range(total) if e not in eps]
     horizon = cfg.action_horizon
+    bars = Bars(spec, read_frames(root, train_eps, data_spec.fps), horizon) if train_eps else None
+    held = read_frames(root, eps, data_spec.fps)
+    previous = {(int(e), int(f)): a for e, f, a in zip(held.episode, held.frame, held.action, strict=True)}
+    ds = ChunkDataset(open_lerobot(root, horizon, data_spec.fps, eps), cfg.cameras,
+                      ImageTransform(cfg.image_size, train=False))
     items = defaultdict(list)
     with progress.task("gr00t evaluate: reading", total=len(ds)) as bar:
         for i in range(len(ds)):
@@ -69,42 +101,66 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
             if f % cfg.eval_stride == 0 or f % horizon == 0:
                 items[int(it["episode_index"])].append(it)
             bar.advance(1)
-    mean_n = spec.action.normalize(torch.as_tensor(spec.action.mean, dtype=torch.float32))
-    sq_sum = torch.zeros(spec.action.dim, dtype=torch.float64)
-    base_sum = torch.zeros(spec.action.dim, dtype=torch.float64)
-    count = 0.0
-    dtws = []
+    k = max(1, cfg.eval_samples)
+    scores = {name: _Score(spec.action.dim) for name in ("policy", "policy_mean_of_k", *BARS)}
+    count, dtws = 0.0, []
     jcols = joint_columns(spec.action_groups, spec.action.dim)
     with progress.task("gr00t evaluate: predicting", total=len(items)) as bar:
-        for _ep, rows in sorted(items.items()):
-            preds, raws, pads = [], [], []
-            for k in range(0, len(rows), 64):
-                chunk = rows[k:k + 64]
+        for ep, rows in sorted(items.items()):
+            preds, means = [], []
+            for b in range(0, len(rows), 64):
+                chunk = rows[b:b + 64]
                 images = torch.stack([r["images"] for r in chunk]).to(policy.device)
                 state = torch.stack([r["state"] for r in chunk]).to(policy.device)
-                p = policy.predict_normalized(images, [r["task"] for r in chunk], state, seed=cfg.seed)
-                preds.append(p.double().cpu())
-                raws.append(torch.stack([r["action"] for r in chunk]))
-                pads.append(torch.stack([r["action_is_pad"] for r in chunk]))
-            pred, raw, pad = torch.cat(preds), torch.cat(raws), torch.cat(pads)
-            gt = spec.action.normalize(raw).double()
+                texts = [r["task"] for r in chunk]
+                samples = [policy.predict_normalized(images, texts, state, seed=cfg.seed + s).double().cpu()
+                           for s in range(k)]
+                preds.append(samples[0])
+                means.append(torch.stack(samples).mean(dim=0))
+            pred, pred_k = torch.cat(preds).numpy(), torch.cat(means).numpy()
+            raw = torch.stack([r["action"] for r in rows]).double()
+            pad = torch.stack([r["action_is_pad"] for r in rows]).numpy()
+            gt_n = spec.action.normalize(raw).numpy()
             frames = torch.tensor([int(r["frame_index"]) for r in rows])
-            use = (frames % cfg.eval_stride == 0)
-            valid = (~pad[use]).unsqueeze(-1).double()
-            sq_sum += (((pred[use] - gt[use]) ** 2) * valid).sum(dim=(0, 1))
-            base_sum += (((mean_n.double() - gt[use]) ** 2) * valid).sum(dim=(0, 1))
+            use = (frames % cfg.eval_stride == 0).numpy()
+            valid = (~pad[use]).astype(np.float64)
+            args = (gt_n[use], raw.numpy()[use], valid, spec)
+            scores["policy"].add(pred[use], *args)
+            scores["policy_mean_of_k"].add(pred_k[use], *args)
+            if bars is not None:
+                state = torch.stack([r["state"] for r in rows]).double().numpy()[use]
+                prev = np.array([previous.get((ep, int(f) - 1), np.full(spec.action.dim, np.nan))
+                                 for f in frames[use].tolist()])
+                scores["mean"].add(bars.mean(state.shape[0]), *args)
+                scores["copy_state"].add(bars.copy_state(state), *args)
+                scores["repeat_previous"].add(bars.repeat_previous(state, prev), *args)
+                scores["nearest_neighbour"].add(bars.nearest_neighbour(state), *args)
             count += float(valid.sum())
-            dtws.append(_episode_dtw(spec, pred, raw, pad, frames, horizon, jcols))
+            dtws.append(_episode_dtw(spec, torch.as_tensor(pred), raw.float(), torch.as_tensor(pad), frames,
+                                     horizon, jcols))
             bar.advance(1)
     if count == 0:
         raise ValueError(f"no frames to evaluate in episodes {eps} of {root}")
-    out = {"mse": float(sq_sum.sum() / (count * spec.action.dim)),
-           "mean_baseline_mse": float(base_sum.sum() / (count * spec.action.dim))}
+    constant = bars.constant if bars is not None else np.zeros(spec.action.dim, bool)
+    scored = np.flatnonzero(~constant)
+    out = {"mse": scores["policy"].mse(scored, count), "eval_samples": float(k)}
+    if k > 1:
+        out["mse_mean_of_k"] = scores["policy_mean_of_k"].mse(scored, count)
+    if bars is not None:
+        for name, key in zip(BARS, ("mean_baseline_mse", "copy_state_mse", "repeat_previous_mse",
+                                    "nearest_neighbour_mse"), strict=True):
+            out[key] = scores[name].mse(scored, count)
     for name, (s, e) in spec.action_groups.items():
-        out[f"mse/{name}"] = float(sq_sum[s:e].sum() / (count * (e - s)))
+        cols = np.array([c for c in range(s, e) if not constant[c]], dtype=np.int64)
+        if cols.size:
+            out[f"mse/{name}"] = scores["policy"].mse(cols, count)
+        out[f"mae_physical/{name}"] = float(scores["policy"].abs[s:e].sum() / (count * (e - s)))
     out["dtw"] = float(np.mean(dtws))
     out["num_episodes"] = float(len(items))
     out["num_steps"] = float(count)
+    out["scored_action_dims"] = float(scored.size)
+    out["constant_action_dims"] = float(constant.sum())
+    out["bar_episodes"] = float(len(train_eps))
     return out
 
 

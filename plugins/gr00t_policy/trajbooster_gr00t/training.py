@@ -84,6 +84,10 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
     last = output_dir / "last"
     resume = (last / checkpoint.TRAIN_STATE).is_file()
     if resume:
+        state = checkpoint.read_train_state(last)
+        if state.get("stage", stage) != stage:  # resuming another stage's state would train 0 or wrong steps
+            raise ValueError(f"{output_dir} holds the training state of stage {state['stage']!r}, not {stage!r}: "
+                             f"give each stage its own output folder")
         policy.load(last)
         log.info("resuming %s from %s", stage, last)
     elif init_from is not None:
@@ -102,7 +106,6 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
         opt, lambda s: lr_factor(s, cfg.steps, cfg.warmup_ratio, cfg.min_lr_ratio))
     step = 0
     if resume:
-        state = checkpoint.read_train_state(last)
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
         step = int(state["step"])
@@ -155,7 +158,7 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
                 unwrapped = acc.unwrap_model(model)
                 _save(policy, unwrapped, last)
                 checkpoint.write_train_state(last, {"optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                                                    "step": step, "rng": torch.get_rng_state()})
+                                                    "step": step, "rng": torch.get_rng_state(), "stage": stage})
     elapsed = time.perf_counter() - t0
     acc.wait_for_everyone()
     policy.model = acc.unwrap_model(model)
