@@ -97,6 +97,17 @@ class TinyTravel(LinearHand):
         return super()._closed() * 1e-3
 
 
+class SwappedHands(LinearHand):
+    """The left closure drives the right hand's joints and the other way round (inverse swapped back)."""
+
+    def map(self, closure):
+        c = np.asarray(closure, dtype=np.float64)
+        return super().map(c[:, ::-1] if c.ndim == 2 else c)
+
+    def inverse(self, joints):
+        return super().inverse(joints)[:, ::-1]
+
+
 def _hcfg() -> LinearHandConfig:
     return LinearHandConfig()
 
@@ -112,6 +123,7 @@ BROKEN = [
     Broken("check_ee_inverse_by_name", "inverse reads columns by position", lambda: InverseByPosition(_hcfg())),
     Broken("check_ee_bad_closure", "bad closures clipped silently", lambda: ClipsBadClosure(_hcfg())),
     Broken("check_ee_open_closed_differ", "closed preset 1 mrad from open", lambda: TinyTravel(_hcfg())),
+    Broken("check_ee_hand_identity", "left and right hands swapped", lambda: SwappedHands(_hcfg())),
 ]
 
 
@@ -177,6 +189,35 @@ class KinematicsByPosition(ToyArms):
         return joints.positions[:, : len(self.joint_names)].reshape(-1, 2, len(ARM))
 
 
+class SwappedArms(ToyArms):
+    def ee_poses(self, joints):
+        pos, quat = super().ee_poses(joints)
+        return pos[:, ::-1].copy(), quat[:, ::-1].copy()
+
+
+class IgnoresJoints(ToyArms):
+    """Constant poses: the arms at zero whatever the joints say."""
+
+    def ee_poses(self, joints):
+        return super().ee_poses(JointTrajectory(joints.names, np.zeros_like(joints.positions)))
+
+
+class XyzwKinematics(ToyArms):
+    def ee_poses(self, joints):
+        pos, quat = super().ee_poses(joints)
+        return pos, np.concatenate([quat[..., 1:], quat[..., :1]], axis=-1)
+
+
+class ShoulderOrientation(ToyArms):
+    """Reports the shoulder's orientation for the wrist (the elbow turn is left out)."""
+
+    def ee_poses(self, joints):
+        pos, _ = super().ee_poses(joints)
+        a = self._angles(joints)
+        quat = np.stack([from_rotation(Rotation.from_euler("YZ", a[:, h, :2])) for h in range(2)], axis=1)
+        return pos, quat
+
+
 def _kcfg() -> ToyArmsConfig:
     return ToyArmsConfig()
 
@@ -190,4 +231,8 @@ KIN_BROKEN = [
     Broken("check_kinematics_zero_pose", "non-unit quaternions", lambda: UnnormalisedKinQuat(_kcfg())),
     Broken("check_kinematics_deterministic", "noise on every call", lambda: NoisyKinematics(_kcfg())),
     Broken("check_kinematics_by_name", "joints read by position", lambda: KinematicsByPosition(_kcfg())),
+    Broken("check_kinematics_hand_identity", "left and right arms swapped", lambda: SwappedArms(_kcfg())),
+    Broken("check_kinematics_hand_identity", "poses ignore the joints", lambda: IgnoresJoints(_kcfg())),
+    Broken("check_kinematics_rigid_motion", "xyzw quaternions", lambda: XyzwKinematics(_kcfg())),
+    Broken("check_kinematics_rigid_motion", "orientation of another link", lambda: ShoulderOrientation(_kcfg())),
 ]

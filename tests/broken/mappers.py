@@ -43,9 +43,11 @@ class ZScoreMapper(WorkspaceMapper):
         if self.stats is None:
             raise RuntimeError("ZScoreMapper.map called before fit()")
         pos = np.asarray(episode.ee_pos, dtype=np.float64)
-        if not np.all(np.isfinite(pos)):
-            frame = int(np.argwhere(~np.isfinite(pos))[0][0])
-            raise EpisodeError(f"non-finite position at frame {frame}", episode=episode.episode_id, field="ee_pos")
+        for name in ("ee_pos", "ee_quat", "closure"):
+            arr = np.asarray(getattr(episode, name))
+            if not np.all(np.isfinite(arr)):
+                frame = int(np.argwhere(~np.isfinite(arr))[0][0])
+                raise EpisodeError(f"non-finite value at frame {frame}", episode=episode.episode_id, field=name)
         c = self.config
         out = pos.copy()
         out[..., 0] = (pos[..., 0] - self.stats["mean_x"]) / self.stats["std_x"] * c.target_std_x + c.target_mean_x
@@ -120,6 +122,68 @@ class XyzwOutput(ZScoreMapper):
         return out.replace(ee_quat=np.concatenate([out.ee_quat[..., 1:], out.ee_quat[..., :1]], axis=-1))
 
 
+class NanQuatPassesThrough(ZScoreMapper):
+    """Checks positions only: a NaN quaternion reaches the retarget model."""
+
+    def map(self, episode):
+        return super().map(episode.replace(ee_quat=np.nan_to_num(episode.ee_quat, nan=0.5)))
+
+
+class NanClosurePassesThrough(ZScoreMapper):
+    def map(self, episode):
+        out = super().map(episode.replace(closure=np.nan_to_num(episode.closure, nan=0.0)))
+        return out.replace(closure=episode.closure)
+
+
+class SwappedPositions(ZScoreMapper):
+    """Left and right positions swapped (orientations and closures kept)."""
+
+    def map(self, episode):
+        out = super().map(episode)
+        return out.replace(ee_pos=out.ee_pos[:, ::-1].copy())
+
+
+class UnmappedPositions(ZScoreMapper):
+    """Positions passed through unmapped (never clipped, so never flagged)."""
+
+    def map(self, episode):
+        out = super().map(episode)
+        return out.replace(ee_pos=np.array(episode.ee_pos, dtype=np.float64),
+                           clipped=np.zeros(episode.num_frames, bool))
+
+
+class DeclaredIdentity(UnmappedPositions):
+    """Not broken: passes positions through and says so."""
+
+    capabilities = frozenset({"fittable", "identity"})
+
+
+class NeverFlagsClipped(ZScoreMapper):
+    def map(self, episode):
+        out = super().map(episode)
+        return out.replace(clipped=np.zeros(episode.num_frames, bool))
+
+
+class FlagsEveryFrame(ZScoreMapper):
+    """Flags every frame of an episode once one frame is clipped."""
+
+    def map(self, episode):
+        out = super().map(episode)
+        return out.replace(clipped=np.full(episode.num_frames, bool(out.clipped.any())))
+
+
+class FlagsWithoutClipping(ZScoreMapper):
+    """Flags the out-of-range frames but lets the positions through unclipped."""
+
+    def map(self, episode):
+        out = super().map(episode)
+        c = self.config
+        pos = np.array(out.ee_pos, copy=True)
+        pos[..., 2] = np.asarray(episode.ee_pos)[..., 2]
+        return out.replace(ee_pos=pos, clipped=np.any((pos[..., 2] < c.z_range[0]) | (pos[..., 2] > c.z_range[1]),
+                                                      axis=1))
+
+
 class ConstantFrameRotation(ZScoreMapper):
     """Not broken: a constant rotation of the frame keeps frame-to-frame angles (shows the check is fair)."""
 
@@ -137,7 +201,7 @@ def REFERENCE() -> ZScoreMapper:
     return ZScoreMapper(_cfg())
 
 
-ALSO_CORRECT = [lambda: ConstantFrameRotation(_cfg())]
+ALSO_CORRECT = [lambda: ConstantFrameRotation(_cfg()), lambda: DeclaredIdentity(_cfg())]
 
 BROKEN = [
     Broken("check_mapper_fit", "fitted stays False", lambda: NeverFitted(_cfg())),
@@ -149,5 +213,12 @@ BROKEN = [
     Broken("check_mapper_state_dict_round_trip", "load_state_dict ignores the state", lambda: ForgetsState(_cfg())),
     Broken("check_mapper_nan_input", "NaN silently replaced", lambda: NanPassesThrough(_cfg())),
     Broken("check_mapper_nan_input", "ValueError instead of EpisodeError", lambda: NanValueError(_cfg())),
+    Broken("check_mapper_nan_input", "NaN quaternion passes through", lambda: NanQuatPassesThrough(_cfg())),
+    Broken("check_mapper_nan_input", "NaN closure passes through", lambda: NanClosurePassesThrough(_cfg())),
     Broken("check_mapper_keeps_rotation_rates", "xyzw quaternions out", lambda: XyzwOutput(_cfg())),
+    Broken("check_mapper_hand_identity", "left and right positions swapped", lambda: SwappedPositions(_cfg())),
+    Broken("check_mapper_changes_positions", "positions unmapped", lambda: UnmappedPositions(_cfg())),
+    Broken("check_mapper_clipped_exact", "clipped never flagged", lambda: NeverFlagsClipped(_cfg())),
+    Broken("check_mapper_clipped_exact", "every frame flagged", lambda: FlagsEveryFrame(_cfg())),
+    Broken("check_mapper_clipped_exact", "flagged but not clipped", lambda: FlagsWithoutClipping(_cfg())),
 ]

@@ -147,6 +147,27 @@ class SharedBatchRng(Follower):
         return [rng for _ in seeds]
 
 
+class SwappedHandColumns(Follower):
+    """The left hand's target written to the right hand's action column and the other way round."""
+
+    def _one(self, ep, hands, rng):
+        out = super()._one(ep, hands, rng)
+        act = out.action.copy()
+        i, j = out.action_layout.indices(HANDS)
+        act[:, [i, j]] = act[:, [j, i]]
+        return _replace(out, action=act)
+
+
+class SwappedArmColumns(Follower):
+    """The action's left and right wrist columns swapped (hands right)."""
+
+    def _one(self, ep, hands, rng):
+        out = super()._one(ep, hands, rng)
+        act = out.action.copy()
+        act[:, 0:6] = np.concatenate([out.action[:, 3:6], out.action[:, 0:3]], axis=1)
+        return _replace(out, action=act)
+
+
 _PER_FRAME = ("timestamps", "state", "action", "ee_target_pos", "ee_target_quat", "ee_pos", "ee_quat",
               "pos_err", "rot_err", "valid")
 
@@ -176,4 +197,6 @@ BROKEN = [
     Broken("check_retarget_output", "episode layout differs from the model's", lambda: OwnLayoutPerEpisode(_cfg())),
     Broken("check_retarget_deterministic", "unseeded noise", lambda: Unseeded(_cfg())),
     Broken("check_retarget_batched", "one generator shared by the batch", lambda: SharedBatchRng(_cfg())),
+    Broken("check_retarget_hand_identity", "hand action columns swapped", lambda: SwappedHandColumns(_cfg())),
+    Broken("check_retarget_hand_identity", "arm action columns swapped", lambda: SwappedArmColumns(_cfg())),
 ]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -21,22 +22,49 @@ class SyntheticSourceConfig(ComponentConfig):
     num_episodes: int = 3
     num_frames: int = 30
     seed: int = 0
+    root: str | None = None
+    """A folder of ``<id>.npz`` episodes (written by ``from_episodes``) to read instead of generating."""
+
+
+FIELDS = ("timestamps", "ee_pos", "ee_quat", "closure")
 
 
 class SyntheticSource(SourceDataset):
-    """Episodes generated from seeds, with a head camera."""
+    """Episodes generated from seeds, with a head camera, or read from npz files (wxyz) that
+    :meth:`from_episodes` writes."""
 
-    capabilities = frozenset({"video"})
+    capabilities = frozenset({"video", "writable"})
+
+    @classmethod
+    def from_episodes(cls, episodes, root: Path):
+        for ep in episodes:
+            np.savez(Path(root) / f"{ep.episode_id}.npz", **{f: np.asarray(getattr(ep, f)) for f in FIELDS})
+        return cls(SyntheticSourceConfig(root=str(root)))
 
     def episode_ids(self) -> list[str]:
+        if self.config.root is not None:
+            return sorted(p.stem for p in Path(self.config.root).glob("*.npz"))
         return [f"ep_{i:03d}" for i in range(self.config.num_episodes)]
 
     def load(self, episode_id: str) -> SourceEpisode:
         if episode_id not in self.episode_ids():
             raise EpisodeError("no such episode in the synthetic dataset", episode=episode_id, field="episode_id")
-        i = int(episode_id.split("_")[1])
-        return synthetic_episode(self.config.seed + i, num_frames=self.config.num_frames, episode_id=episode_id,
-                                 image_hw=(16, 16))
+        if self.config.root is None:
+            i = int(episode_id.split("_")[1])
+            return synthetic_episode(self.config.seed + i, num_frames=self.config.num_frames, episode_id=episode_id,
+                                     image_hw=(16, 16))
+        path = Path(self.config.root) / f"{episode_id}.npz"
+        with np.load(path) as data:
+            arrays = {f: self.convert(f, np.asarray(data[f], dtype=np.float64)) for f in FIELDS}
+        for f, a in arrays.items():
+            if not np.all(np.isfinite(a)):
+                raise EpisodeError("non-finite values", episode=episode_id, file=str(path), field=f)
+        return synthetic_episode(0, num_frames=len(arrays["timestamps"]), with_video=False,
+                                 episode_id=episode_id).replace(**arrays)
+
+    def convert(self, field: str, a: np.ndarray) -> np.ndarray:
+        """How a file's array becomes the episode's (identity: the files hold wxyz)."""
+        return a
 
 
 class DuplicateIds(SyntheticSource):
@@ -46,6 +74,8 @@ class DuplicateIds(SyntheticSource):
 
 
 class UnsafeIds(SyntheticSource):
+    capabilities = frozenset({"video"})
+
     def episode_ids(self) -> list[str]:
         return [f"task/{i}" for i in super().episode_ids()]
 
@@ -153,6 +183,35 @@ class VideoWithoutCameras(_Edit):
         return ep.replace(cameras={})
 
 
+class SwappedHands(_Edit):
+    """Hand axis read as [right, left]."""
+
+    capabilities = frozenset({"video"})
+
+    def edit(self, ep):
+        return ep.replace(ee_pos=ep.ee_pos[:, ::-1].copy(), ee_quat=ep.ee_quat[:, ::-1].copy(),
+                          closure=ep.closure[:, ::-1].copy())
+
+
+class SwappedClosureColumns(SyntheticSource):
+    """The files' closure columns read as [right, left] (poses right): only a written one-hand motion shows it."""
+
+    def convert(self, field, a):
+        return a[:, ::-1].copy() if field == "closure" else a
+
+
+class ReadsXyzw(SyntheticSource):
+    """Reads the files' wxyz quaternions as if they were xyzw."""
+
+    def convert(self, field, a):
+        return np.concatenate([a[..., 3:], a[..., :3]], axis=-1) if field == "ee_quat" else a
+
+
+class NanBecomesZero(SyntheticSource):
+    def convert(self, field, a):
+        return np.nan_to_num(a, nan=0.0) if field != "timestamps" else a
+
+
 def _cfg() -> SyntheticSourceConfig:
     return SyntheticSourceConfig()
 
@@ -176,4 +235,8 @@ BROKEN = [
     Broken("check_source_unknown_id", "EpisodeError without the id", lambda: AnonymousEpisodeError(_cfg())),
     Broken("check_source_video", "float frames", lambda: FloatFrames(_cfg())),
     Broken("check_source_video", "video capability without cameras", lambda: VideoWithoutCameras(_cfg())),
+    Broken("check_source_hand_identity", "hands swapped", lambda: SwappedHands(_cfg())),
+    Broken("check_source_hand_identity", "closure columns swapped", lambda: SwappedClosureColumns(_cfg())),
+    Broken("check_source_quat_convention", "wxyz read as xyzw", lambda: ReadsXyzw(_cfg())),
+    Broken("check_source_nan_fields", "NaN read as zero", lambda: NanBecomesZero(_cfg())),
 ]

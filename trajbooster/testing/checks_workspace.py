@@ -106,22 +106,27 @@ def check_mapper_state_dict_round_trip(mapper) -> None:
     _same_map(first, fresh.map(ep), "map of the original vs a fresh instance given its state_dict")
 
 
+NAN_FIELDS = ("ee_pos", "ee_quat", "closure")
+"""The float fields a NaN is planted in, one at a time."""
+
+
 @check("workspace_mapper")
 def check_mapper_nan_input(mapper) -> None:
-    """An episode with a NaN position raises EpisodeError naming the episode."""
+    """An episode with one NaN in ``ee_pos``, ``ee_quat`` or ``closure`` raises EpisodeError naming the episode."""
     ep = contract_input(mapper)
-    pos = np.array(ep.ee_pos, dtype=np.float64, copy=True)
-    pos[ep.num_frames // 2, 0, 0] = np.nan
-    bad = ep.replace(ee_pos=pos, episode_id="contract_nan_episode")
     ready(mapper)
-    try:
-        mapper.map(bad)
-    except EpisodeError as exc:
-        ensure("contract_nan_episode" in str(exc), f"the EpisodeError does not name the episode: {exc}")
-        return
-    except Exception as exc:
-        fail(f"map(episode with NaN position) raised {type(exc).__name__} ({exc}), expected EpisodeError")
-    fail("map(episode with NaN position) returned instead of raising EpisodeError")
+    for name in NAN_FIELDS:
+        arr = np.array(getattr(ep, name), dtype=np.float64, copy=True)
+        arr.reshape(arr.shape[0], -1)[ep.num_frames // 2, 0] = np.nan
+        eid = f"contract_nan_{name}"
+        try:
+            mapper.map(ep.replace(episode_id=eid, **{name: arr}))
+        except EpisodeError as exc:
+            ensure(eid in str(exc), f"the EpisodeError for a NaN in {name} does not name the episode: {exc}")
+            continue
+        except Exception as exc:
+            fail(f"map(episode with a NaN in {name}) raised {type(exc).__name__} ({exc}), expected EpisodeError")
+        fail(f"map(episode with a NaN in {name}) returned instead of raising EpisodeError")
 
 
 def _increments(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

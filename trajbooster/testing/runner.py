@@ -18,6 +18,8 @@ from trajbooster.testing import (  # noqa: F401
     checks_kinematics,
     checks_policy,
     checks_retarget,
+    checks_semantic_hands,
+    checks_semantic_values,
     checks_source,
     checks_workspace,
 )
@@ -41,11 +43,12 @@ def _applies(spec: CheckSpec, component: Any) -> bool:
 
 
 def ordered_catalogue() -> list[CheckSpec]:
-    """The catalogue with common checks first, then by core interface (source, mapper, ... order)."""
+    """The catalogue with common checks first, then by core interface (source, mapper, ... order), the
+    structural checks of a kind before its semantic ones (``checks_semantic_*`` modules)."""
     from trajbooster.core.interfaces import INTERFACES
 
     order = {kind: i + 1 for i, kind in enumerate(INTERFACES)}
-    return sorted(CATALOGUE, key=lambda s: order.get(s.kind, 0))
+    return sorted(CATALOGUE, key=lambda s: (order.get(s.kind, 0), ".checks_semantic_" in s.func.__module__))
 
 
 def iter_checks(component: Any) -> Iterator[Check]:

@@ -76,8 +76,9 @@ class ToyMapper(WorkspaceMapper):
         self.mean = pos.mean(0)
 
     def map(self, episode):
-        if not np.all(np.isfinite(episode.ee_pos)):
-            raise EpisodeError("NaN positions", episode=episode.episode_id, field="ee_pos")
+        for name in ("ee_pos", "ee_quat", "closure"):
+            if not np.all(np.isfinite(getattr(episode, name))):
+                raise EpisodeError("non-finite values", episode=episode.episode_id, field=name)
         pos = episode.ee_pos - self.mean + np.array([0.3, 0.0, 0.9])
         return episode.replace(ee_pos=pos, frame=self.target_frame, clipped=np.zeros(episode.num_frames, bool))
 

@@ -32,7 +32,21 @@ class NpzSourceConfig(ComponentConfig):
 class NpzSource(SourceDataset):
     """Episodes from a folder of ``.npz`` files, one per episode."""
 
-    capabilities = frozenset({"video"})
+    capabilities = frozenset({"video", "writable"})
+
+    @classmethod
+    def from_episodes(cls, episodes, root: Path) -> NpzSource:
+        """Write ``episodes`` in this plugin's file format under ``root`` and return a source reading them.
+
+        The contract kit's ``"writable"`` checks use it to feed the reader episodes whose right reading is known
+        (one hand moving, known rotations, a NaN in one field).
+        """
+        for ep in episodes:
+            np.savez(Path(root) / f"{ep.episode_id}.npz", timestamps=ep.timestamps, ee_pos=ep.ee_pos,
+                     ee_quat=ep.ee_quat, closure=ep.closure, instruction=np.array(ep.instruction),
+                     task_id=np.array(ep.task_id))
+        return cls(NpzSourceConfig(root=Path(root), frame=episodes[0].frame if episodes else "agibot_base",
+                                   fps=episodes[0].fps if episodes else 30.0))
 
     @classmethod
     def check_config(cls, config: NpzSourceConfig) -> list[tuple[str, str]]:
