@@ -45,3 +45,29 @@ def test_color_jitter_keeps_gray_gray_under_hue_shift():
     gray = torch.full((3, 8, 8), 0.4)
     out = color_jitter(gray)
     assert torch.allclose(out[0], out[1], atol=1e-5) and torch.allclose(out[1], out[2], atol=1e-5)
+
+
+def test_dataset_normalisation_spans_the_data_minimum_to_maximum():
+    """On the kit's tiny LeRobot dataset (written by the core exporter), the action and state normalisers read
+    from ``meta/stats.json`` map each column's smallest frame value to -1 and largest to +1, as computed here
+    from the data parquet with pandas; the mean maps to its own place in between, and unnormalise inverts."""
+    import pandas as pd
+
+    from trajbooster.testing.datasets import kit_dataset
+    from trajbooster_gr00t.data import read_spec
+
+    root = kit_dataset()
+    spec = read_spec(root, cameras=())
+    frames = pd.concat([pd.read_parquet(p) for p in sorted((root / "data").rglob("*.parquet"))])
+    for key, mm in (("action", spec.action), ("observation.state", spec.state)):
+        values = np.stack(frames[key].to_numpy()).astype(np.float64)
+        lo, hi, mean = values.min(0), values.max(0), values.mean(0)
+        np.testing.assert_allclose(mm.min, lo, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(mm.max, hi, rtol=1e-6, atol=1e-6)
+        wide = hi - lo > 1e-6
+        x = torch.tensor(np.stack([lo, hi, mean]))
+        n = mm.normalize(x).numpy()
+        np.testing.assert_allclose(n[0, wide], -1.0, atol=1e-5)
+        np.testing.assert_allclose(n[1, wide], 1.0, atol=1e-5)
+        np.testing.assert_allclose(n[2, wide], (2 * (mean - lo) / (hi - lo) - 1)[wide], atol=1e-5)
+        np.testing.assert_allclose(mm.unnormalize(torch.tensor(n)).numpy()[:, wide], x.numpy()[:, wide], atol=1e-5)

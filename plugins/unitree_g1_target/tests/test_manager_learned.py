@@ -148,3 +148,23 @@ def test_stand_deadband_zeroes_only_small_commands(cmd, stands):
     expect = np.array([0.0, 0.0, 0.0, 0.6]) if stands else want
     np.testing.assert_allclose(out[(0.1, 0.08, 0.2)], np.tile(expect, (2, 1)), atol=1e-12)
     np.testing.assert_allclose(m.hist[:, -1], out[(0.1, 0.08, 0.2)])   # the history holds what was sent
+
+
+def test_walking_manager_commands_follow_where_the_wrists_must_go():
+    """The committed walking manager, through ``act`` (features from the observation and the reference), with
+    wide limits: wrists to reach 0.8 m further ahead than a normal reach give a larger forward command, wrists
+    0.6 m to the left a larger leftward one, and the same reference twice gives the same command."""
+    obs = VecSim(3).observe()
+    lim = CommandLimits(vx=(-1.0, 1.0), vy=(-1.0, 1.0), vyaw=(-2.0, 2.0), height=(0.3, 0.76))
+    near = np.tile([[0.3, 0.15, 0.9], [0.3, -0.15, 0.9]], (100, 1, 1))
+    q = np.repeat(yaw_quat(np.zeros(100))[:, None], 2, 1)
+    refs = [wrist_reference(near, q), wrist_reference(near + [0.8, 0.0, 0.0], q),
+            wrist_reference(near + [0.0, 0.6, 0.0], q)]
+    m = LearnedManager(LearnedManagerConfig(checkpoint="walking"))
+    m.reset(3, [0, 1, 2], refs, obs, lim)
+    cmd = m.act(np.zeros(3, dtype=np.int64), obs)
+    assert cmd[1, 0] > cmd[0, 0] + 0.08, cmd       # further ahead: faster forward (0.137 vs -0.002 m/s)
+    assert cmd[2, 1] > cmd[0, 1] + 0.15, cmd       # to the left: leftward (0.246 vs -0.002 m/s)
+    again = LearnedManager(LearnedManagerConfig(checkpoint="walking"))
+    again.reset(3, [0, 1, 2], refs, obs, lim)
+    np.testing.assert_array_equal(again.act(np.zeros(3, dtype=np.int64), obs), cmd)

@@ -88,11 +88,28 @@ def test_effort_limits_and_gains():
         MjModelOptions(gains=(("nope", 1.0, 0.1),))
 
 
-def test_all_collisions_excludes_knee_ankle_pair():
-    m = compiled_model(MjModelOptions(collisions="all"))
-    d = mujoco.MjData(m)
-    d.qpos[2] = 2.0  # in the air: no floor contact, so any contact is a self-collision at rest
-    mujoco.mj_forward(m, d)
-    pairs = {tuple(sorted((m.body(m.geom_bodyid[c.geom[0]]).name, m.body(m.geom_bodyid[c.geom[1]]).name)))
-             for c in d.contact[: d.ncon]} if d.ncon else set()
-    assert not any("knee" in a and "ankle_roll" in b or "knee" in b and "ankle_roll" in a for a, b in pairs)
+def _knee_ankle_contacts(model: mujoco.MjModel, side: str, joints: dict[str, float]) -> int:
+    """Contacts between the knee and ankle-roll links of ``side`` at a joint pose (base welded in the air)."""
+    d = mujoco.MjData(model)
+    for n, v in joints.items():
+        d.qpos[model.joint(n).qposadr[0]] = v
+    mujoco.mj_forward(model, d)
+    pair = {f"{side}_knee_link", f"{side}_ankle_roll_link"}
+    return sum({model.body(model.geom_bodyid[g]).name for g in d.contact.geom[i]} == pair for i in range(d.ncon))
+
+
+@pytest.mark.parametrize("side", names.SIDES)
+def test_all_collisions_excludes_knee_ankle_pair(side):
+    """With all link collisions, a foot pitched fully down and rolled makes its ankle-roll link's mesh touch the
+    knee link (contacts in the same model built without exclusions); the G1 model excludes that pair, so the
+    pose gives none."""
+    from trajbooster_g1.robot.mj_model import build_spec
+
+    options = MjModelOptions(collisions="all", fixed_base=True)
+    pose = {f"{side}_ankle_pitch_joint": -0.87, f"{side}_ankle_roll_joint": 0.26 if side == "left" else -0.26,
+            f"{side}_knee_joint": 0.3}
+    bare = build_spec(options)
+    for exclude in list(bare.excludes):
+        bare.delete(exclude)
+    assert _knee_ankle_contacts(bare.compile(), side, pose) > 0  # the pose does make the contacts
+    assert _knee_ankle_contacts(compiled_model(options), side, pose) == 0

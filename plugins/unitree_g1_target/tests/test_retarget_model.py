@@ -21,9 +21,22 @@ def _hands(ep, value=0.0):
     return JointTrajectory(names.HAND_JOINTS, np.full((ep.num_frames, 14), value))
 
 
+def _distinct_hands(ep):
+    """Hand targets with a different value per joint (and per hand), inside the Dex-3 limits: a swapped or
+    shuffled column shows."""
+    from trajbooster_g1.robot import assets
+
+    info = assets.joint_info()
+    lo = np.array([info[n].lower for n in names.HAND_JOINTS])
+    hi = np.array([info[n].upper for n in names.HAND_JOINTS])
+    frac = 0.2 + 0.04 * np.arange(14)  # 0.20 .. 0.72 of the way from the lower to the upper limit
+    return JointTrajectory(names.HAND_JOINTS, np.repeat((lo + frac * (hi - lo))[None], ep.num_frames, 0))
+
+
 def test_contract_episode_is_tracked_at_the_source_rate(model):
     ep = model.contract_episode()
-    out = model.retarget([ep], [_hands(ep, 0.1)], [3])[0]
+    hands = _distinct_hands(ep)
+    out = model.retarget([ep], [hands], [3])[0]
     assert out.ok and out.reason is None
     np.testing.assert_array_equal(out.timestamps, ep.timestamps)
     assert out.state.shape == (ep.num_frames, 47) and out.state.dtype == np.float32
@@ -36,9 +49,17 @@ def test_contract_episode_is_tracked_at_the_source_rate(model):
     assert np.rad2deg(out.rot_err.mean()) < 2.0
     # achieved wrist = FK of the recorded state: pos_err is the distance to the target
     np.testing.assert_allclose(out.pos_err, np.linalg.norm(out.ee_pos - out.ee_target_pos, axis=-1), atol=1e-12)
-    # hand targets reach the action and the (slow) Dex-3 servos start to follow
-    hand = out.action_layout.slice("left_hand")
-    np.testing.assert_allclose(out.action[-1, hand], 0.1, atol=1e-6)
+    # every hand target reaches the action column of its own name
+    for j, name in enumerate(names.HAND_JOINTS):
+        assert out.action[-1, out.action_layout.index(name)] == pytest.approx(hands.positions[-1, j], abs=1e-6), name
+    # arm targets sit in the columns of their names: the measured joints of those names (state, read from the
+    # simulator by name) follow them, while the two arms' targets differ by far more than that
+    arm = names.ARM_JOINTS
+    target = out.action[-10:, out.action_layout.indices(arm)]
+    measured = out.state[-10:, out.state_layout.indices(arm)]
+    assert np.abs(target - measured).max() < 0.04  # 0.021 rad measured
+    left, right = target[:, :7], target[:, 7:]
+    assert np.abs(left - right).max() > 0.1  # 0.199 rad: swapped columns would break the bound above
     pose = out.state[:, out.state_layout.slice("base_pose")]
     np.testing.assert_allclose(pose[:, :3], [[0, 0, names.NOMINAL_PELVIS_HEIGHT]] * ep.num_frames, atol=1e-6)
 
