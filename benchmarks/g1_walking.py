@@ -19,6 +19,11 @@
    ``_measured_upper_body``, full ranges and 30 %). ``--seeds K`` repeats the main run for command seeds 7 to
    ``6 + K`` (``random_command_falls_by_seed``, ``random_command_falls_all_seeds`` of
    ``random_command_episodes_all_seeds``): one seed's 20 episodes give 1-4 falls, so changes are judged on many.
+   Seed split: the worker's walking defaults were tuned on command seeds 7-16 with episode (reset and arm
+   target) seeds 2000-2019 (:data:`TUNING_COMMAND_SEEDS`); ``--eval-seeds K`` runs the main configuration on
+   the first K of :data:`EVALUATION_COMMAND_SEEDS` with their own episode seeds, never used to choose a
+   setting (``random_command_falls_eval_by_seed``, ``_eval_all_seeds`` of ``random_command_episodes_eval_all_seeds``),
+   and the table reports both splits.
 3. ``closed_loop_steps_per_s``: env control steps per CPU second of the random-command loop (worker + physics,
    BLAS threads pinned to 1, arm targets set directly), with ``physics_only_steps_per_s`` from the same run.
 4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
@@ -54,6 +59,19 @@ from trajbooster_g1.workers.model_based.arm_motion import RandomArmTargets, sine
 RESULTS = Path(__file__).parent / "results" / "g1_walking.json"
 COMMAND_SEED = 7
 """Seed of the random commands of the main run (``--seeds K`` adds the K - 1 seeds after it)."""
+EPISODE_SEED = 2000
+"""First reset / arm-target seed of the tuning runs (episode i gets ``EPISODE_SEED + i``)."""
+TUNING_COMMAND_SEEDS = tuple(range(7, 17))
+"""Command seeds the walking defaults (``ModelBasedConfig``) were chosen on (``--seeds 10``), with episode
+seeds 2000-2019."""
+EVALUATION_COMMAND_SEEDS = tuple(range(1007, 1027))
+"""Command seeds never used to choose a setting; each runs with its own episode seeds
+(:func:`evaluation_episode_seed`)."""
+
+
+def evaluation_episode_seed(command_seed: int) -> int:
+    """First episode seed of an evaluation run: 100,000 + 100 x the command seed (disjoint from 2000-2019)."""
+    return 100_000 + 100 * command_seed
 COMMANDS = [(0.1, 0, 0), (0.2, 0, 0), (0.3, 0, 0), (-0.2, 0, 0), (0, 0.15, 0), (0, -0.15, 0),
             (0, 0, 0.4), (0, 0, -0.4), (0.2, 0.1, 0.3)]
 
@@ -100,14 +118,16 @@ def run_commands(height: float, warmup: float, window: float = 10.0, config: Mod
 
 def run_random(episodes: int, seconds: float, height: float, seed: int = COMMAND_SEED,
                config: ModelBasedConfig | None = None, arm_fraction: float = 1.0, moving_arms: bool = True,
-               pause_share: float = 0.0, arm_period: float = 1.0, plot: Path | None = None) -> dict:
+               pause_share: float = 0.0, arm_period: float = 1.0, plot: Path | None = None,
+               episode_seed: int = EPISODE_SEED) -> dict:
     """Random command changes every 2 s with random arm motion; returns falls and timing.
 
     ``pause_share``: every 0.3 s each environment's velocity command is zero for the next 0.3 s with this
     probability (stop / restart); the pauses have their own RNG, so the drawn commands are the same.
-    ``plot``: draw the balance state before the first falls there (:mod:`_fall_traces`; not timed)."""
+    ``plot``: draw the balance state before the first falls there (:mod:`_fall_traces`; not timed).
+    ``episode_seed``: reset and arm-target seed of the first environment (the others follow it)."""
     sim = VecSim(episodes)
-    seeds = list(range(2000, 2000 + episodes))
+    seeds = list(range(episode_seed, episode_seed + episodes))
     obs = sim.reset(seeds=seeds)
     worker = ModelBasedWorker(config or ModelBasedConfig(walking=True))
     worker.reset(episodes, obs=obs)
@@ -177,8 +197,14 @@ def main() -> None:
     parser.add_argument("--skip-commands", action="store_true")
     parser.add_argument("--seeds", type=int, default=1,
                         help="also count the main run's falls over command seeds 7 .. 6 + SEEDS (1: seed 7 only)")
+    parser.add_argument("--eval-seeds", type=int, default=0,
+                        help="run the main configuration on the first EVAL_SEEDS evaluation command seeds "
+                             f"({EVALUATION_COMMAND_SEEDS[0]} ..), never used for tuning")
+    parser.add_argument("--no-variants", action="store_true", help="only the main random-command run")
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args()
+    if args.eval_seeds > len(EVALUATION_COMMAND_SEEDS):
+        parser.error(f"--eval-seeds is at most {len(EVALUATION_COMMAND_SEEDS)}")
     episodes = args.episodes or (20 if args.full else 6)
     seconds = args.seconds or (20.0 if args.full else 10.0)
     cfg = ModelBasedConfig(walking=True, min_walk_height=min(ModelBasedConfig().min_walk_height, args.height))
@@ -194,14 +220,16 @@ def main() -> None:
     before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured",
                                     "attitude_feedback": False, "counter_rotation_gain": 0.0})
     # the same episodes with gentler or slower arms, and with that earlier worker, to show where the falls come from
-    for name, kw in (("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
+    variants = () if args.no_variants else (
+                     ("arms_still", {"moving_arms": False}), ("arms_30pct", {"arm_fraction": 0.3}),
                      ("arms_30pct_pauses", {"arm_fraction": 0.3, "pause_share": 0.3}),
                      ("arms_50pct", {"arm_fraction": 0.5}), ("arms_70pct", {"arm_fraction": 0.7}),
                      ("arm_period_2s", {"arm_period": 2.0}), ("arm_period_4s", {"arm_period": 4.0}),
                      ("standing", {"pause_share": 1.0}),
                      ("no_counter_rotation", {"config": cfg.model_copy(update={"counter_rotation_gain": 0.0})}),
                      ("measured_upper_body", {"config": before}),
-                     ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3})):
+                     ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3}))
+    for name, kw in variants:
         r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     if args.seeds > 1:
@@ -211,9 +239,28 @@ def main() -> None:
         res["random_command_falls_by_seed"] = by_seed
         res["random_command_falls_all_seeds"] = sum(by_seed.values())
         res["random_command_episodes_all_seeds"] = episodes * len(by_seed)
+    res["seed_split"] = {"tuning_command_seeds": list(TUNING_COMMAND_SEEDS),
+                         "tuning_episode_seeds": [EPISODE_SEED, EPISODE_SEED + 19],
+                         "this_run_tuning_command_seeds": list(range(COMMAND_SEED, COMMAND_SEED + args.seeds)),
+                         "this_run_evaluation_command_seeds": list(EVALUATION_COMMAND_SEEDS[:args.eval_seeds]),
+                         "evaluation_episode_seeds": "100000 + 100 x command seed + episode index"}
+    if args.eval_seeds:
+        ev = {s_: run_random(episodes, seconds, args.height, seed=s_, config=cfg,
+                             episode_seed=evaluation_episode_seed(s_))["random_command_falls"]
+              for s_ in EVALUATION_COMMAND_SEEDS[:args.eval_seeds]}
+        res["random_command_falls_eval_by_seed"] = ev
+        res["random_command_falls_eval_all_seeds"] = sum(ev.values())
+        res["random_command_episodes_eval_all_seeds"] = episodes * len(ev)
     for k, v in res.items():
-        if k != "commands":
+        if k not in ("commands", "seed_split"):
             print(f"{k:32s} {v:.4g}" if isinstance(v, float) else f"{k:32s} {v}")
+    tuned = res.get("random_command_falls_all_seeds", res["random_command_falls"])
+    print(f"\n{'split':12s} {'command seeds':16s} {'falls':>6s} {'episodes':>9s}")
+    print(f"{'tuning':12s} {f'{COMMAND_SEED}-{COMMAND_SEED + args.seeds - 1}':16s} {tuned:6d} {episodes * args.seeds:9d}")
+    if args.eval_seeds:
+        ev_seeds = EVALUATION_COMMAND_SEEDS[:args.eval_seeds]
+        print(f"{'evaluation':12s} {f'{ev_seeds[0]}-{ev_seeds[-1]}':16s} {res['random_command_falls_eval_all_seeds']:6d} "
+              f"{res['random_command_episodes_eval_all_seeds']:9d}")
     write_json(res, args.out)
 
 

@@ -25,6 +25,12 @@ every heuristic-label variant imitates, so its row bounds what imitation alone c
 ``online_dagger_m10_lookahead`` is M = 10 on labels that take the path's motion 0.3 s ahead
 (``TrainConfig.label_lookahead_s``), ``heuristic_labels_lookahead`` those labels commanding the worker.
 
+Seed split: the references of ``derive_seed(seed, "tracking-heldout")`` are held out from training but were
+used to choose defaults (the default manager, planner gains, training budgets, the walking worker's settings
+tracked here): they are the *tuning* references, reported in the main columns as before. The references of
+``derive_seed(seed, "tracking-untouched")`` (:data:`UNTOUCHED_KEY`) were never looked at to choose anything;
+every method is tracked on them too (``untouched_*`` keys, second table) unless ``--no-untouched``.
+
 Training runs live under ``--runs`` and resume: a finished run only re-evaluates.
 
     python benchmarks/tracking.py                   # quick: 10 iterations, 16 envs
@@ -70,6 +76,11 @@ from trajbooster_g1.training.ppo import PPOConfig, PPOTrainer
 from trajbooster_g1.training.rollout import collect, make_references
 from trajbooster_g1.training.trainer import plot_curves
 from trajbooster_g1.training.trajectories import TrajectoryConfig
+
+TUNING_KEY = "tracking-heldout"
+"""Seed key of the references defaults were chosen on (held out from training only)."""
+UNTOUCHED_KEY = "tracking-untouched"
+"""Seed key of the references no setting was chosen on."""
 
 PAPER = {  # Table I of the paper: mobile Ep (cm), mobile Er (deg), static Ep (cm), static Er (deg)
     "ppo": (14.326, 11.853, 7.964, 9.160),
@@ -159,6 +170,8 @@ def main() -> None:
                          "'{\"counter_rotation_gain\": 0}' (the worker the tables before the counter-rotation used)")
     ap.add_argument("--save-default", action="store_true",
                     help="copy the M = 10 manager to the package's checkpoint (with --walking: the walking one)")
+    ap.add_argument("--no-untouched", action="store_true",
+                    help="skip the untouched references (only the tuning set, as before the split)")
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "tracking.json")
     args = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -166,7 +179,8 @@ def main() -> None:
                      else {"type": "model_based"})
     walks = "walk" in get_registry().create("g1.worker", mobile_worker).capabilities
     train_worker = mobile_worker  # with --walking the managers learn from static and mobile references
-    eval_seed = derive_seed(args.seed, "tracking-heldout")
+    eval_seed = derive_seed(args.seed, TUNING_KEY)
+    untouched_seed = derive_seed(args.seed, UNTOUCHED_KEY)
     results: dict[str, dict] = {}
     curves = {}
     for name in args.methods:
@@ -218,8 +232,16 @@ def main() -> None:
                          "mobile_ep_cm": mobile["ep_cm"] if mobile else None,
                          "mobile_er_deg": mobile["er_deg"] if mobile else None,
                          "mobile_fall_rate": mobile["fall_rate"] if mobile else None,
-                         **({f"static_walking_{k}": v for k, v in static_w.items()} if static_w else {}),
-                         "seconds": round(time.perf_counter() - t0, 1), **info}
+                         **({f"static_walking_{k}": v for k, v in static_w.items()} if static_w else {})}
+        if not args.no_untouched:
+            u_static = evaluate(mcfg, args.eval_envs, False, untouched_seed, args.eval_duration, policy=policy,
+                                labels=labels)
+            u_mobile = (evaluate(mcfg, args.eval_envs, True, untouched_seed, args.eval_duration, mobile_worker,
+                                 policy, labels) if walks else None)
+            for split, r in (("static", u_static), ("mobile", u_mobile)):
+                for k in ("ep_cm", "er_deg", "fall_rate"):
+                    results[name][f"untouched_{split}_{k}"] = r[k] if r else None
+        results[name].update({"seconds": round(time.perf_counter() - t0, 1), **info})
     if args.merge and args.out.exists():  # keep other methods' results from an earlier run with the same budget
         old = json.loads(args.out.read_text())
         results = {**old["methods"], **results}
@@ -241,7 +263,20 @@ def main() -> None:
               f"{fmt(r['static_er_deg'])} | {fmt(p[2]):>15s} {fmt(p[3])} | {fmt(p[0]):>15s} {fmt(p[1])} | "
               f"      {fmt(r.get('static_fall_rate'))} {fmt(r.get('mobile_fall_rate'))} | "
               f"{fmt(r.get('static_long_ep_cm'))} {fmt(r.get('static_long_er_deg'))}")
-    payload = {"methods": results, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
+    if any("untouched_static_ep_cm" in r for r in results.values()):
+        print(f"\nuntouched references (seed key {UNTOUCHED_KEY!r}, never used to choose a setting)")
+        print(f"{'method':20s} | {'mobile Ep':>9s} {'Er':>6s} | {'static Ep':>9s} {'Er':>6s} | falls static mobile")
+        for name, r in results.items():
+            if "untouched_static_ep_cm" not in r:
+                continue
+            print(f"{name:20s} | {fmt(r['untouched_mobile_ep_cm']):>9s} {fmt(r['untouched_mobile_er_deg'])} | "
+                  f"{fmt(r['untouched_static_ep_cm']):>9s} {fmt(r['untouched_static_er_deg'])} | "
+                  f"      {fmt(r['untouched_static_fall_rate'])} {fmt(r['untouched_mobile_fall_rate'])}")
+    payload = {"methods": results,
+               "seed_split": {"tuning_references": f"derive_seed({args.seed}, {TUNING_KEY!r})",
+                              "untouched_references": None if args.no_untouched
+                              else f"derive_seed({args.seed}, {UNTOUCHED_KEY!r})",
+                              "note": "main columns: references defaults were chosen on; untouched_*: never used"}, "paper": {k: dict(zip(("mobile_ep_cm", "mobile_er_deg", "static_ep_cm",
                                                           "static_er_deg"), v, strict=True)) for k, v in PAPER.items()},
                "worker": "model_based", "mobile_worker": mobile_worker if walks else None, "eval_envs": args.eval_envs,
                "eval_duration_s": args.eval_duration, "long_duration_s": args.long_duration,
