@@ -127,7 +127,7 @@ MUTANTS: tuple[Mutant, ...] = (
            ("tests/test_rotations.py", KIT), "rotation error reported as half the angle"),
     Mutant("seed_ignores_episode", "trajbooster/core/seeding.py",
            'h.update(b"\\x00" + str(k).encode())', "pass",
-           ("tests/test_pipeline.py", "tests/test_config.py"), "per-episode seeds ignore the episode id"),
+           ("tests/test_seeding.py", "tests/test_pipeline.py"), "per-episode seeds ignore the episode id"),
     Mutant("select_by_position", "trajbooster/core/types.py",
            "        return self.positions[:, idx]", "        return self.positions[:, : len(idx)]",
            ("tests/test_pipeline.py", f"{G1}/tests/test_dex3_kinematics.py", G1_CONTRACT),
