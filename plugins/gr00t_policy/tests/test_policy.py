@@ -56,6 +56,8 @@ def test_predict_shape_units_and_seed(ppt_run):
     # batched prediction equals row-by-row prediction for the same noise
     one = pol.predict({k: v[:1] for k, v in obs.items()}, seed=7)
     assert one.shape == (1, 16, 10)
+    np.testing.assert_allclose(one[0], a[0], atol=1e-5)  # 2e-7 measured; the rows themselves differ by ~2
+    assert np.abs(a[0] - a[1]).max() > 0.1
 
 
 def test_save_load_identical_predictions(ppt_run, tmp_path):
