@@ -27,3 +27,30 @@ def test_heading_frame_puts_the_heading_on_x_for_batches_of_yaws():
     np.testing.assert_allclose(to_heading_frame(ahead + left, yaw), np.broadcast_to([0.3, 0.1], (2, 2, 2)),
                                atol=1e-12)
 
+
+
+def test_quaternion_order_conversions_on_known_rotations():
+    """90 deg about z is wxyz (cos 45, 0, 0, sin 45), written out by hand; scipy's own quaternion is xyzw."""
+    from trajbooster.core.rotations import from_rotation, quat_to_matrix, to_rotation, wxyz_to_xyzw, xyzw_to_wxyz
+
+    h = np.sqrt(0.5)
+    rz = Rotation.from_euler("z", 90, degrees=True)
+    np.testing.assert_allclose(xyzw_to_wxyz(rz.as_quat()), [h, 0, 0, h], atol=1e-12)
+    np.testing.assert_allclose(wxyz_to_xyzw(np.array([h, 0, 0, h])), rz.as_quat(), atol=1e-12)
+    np.testing.assert_allclose(from_rotation(rz)[0], [h, 0, 0, h], atol=1e-12)
+    np.testing.assert_allclose(to_rotation(np.array([h, h, 0, 0])).as_matrix()[0],
+                               [[1, 0, 0], [0, 0, -1], [0, 1, 0]], atol=1e-12)  # 90 deg about x
+    np.testing.assert_allclose(quat_to_matrix(np.array([h, 0, h, 0])), [[0, 0, 1], [0, 1, 0], [-1, 0, 0]], atol=1e-12)
+
+
+def test_quat_angle_error_is_the_rotation_angle_between():
+    """Against scipy's magnitude of the relative rotation, for random pairs and a few known angles."""
+    from trajbooster.core.rotations import from_rotation, quat_angle_error
+
+    a, b = Rotation.random(50, random_state=1), Rotation.random(50, random_state=2)
+    got = quat_angle_error(from_rotation(a), from_rotation(b))
+    np.testing.assert_allclose(got, (a.inv() * b).magnitude(), atol=1e-7)
+    ident = from_rotation(Rotation.identity(3))
+    turns = from_rotation(Rotation.from_euler("x", [[30], [90], [180]], degrees=True))
+    np.testing.assert_allclose(quat_angle_error(turns, ident), np.radians([30, 90, 180]), atol=1e-7)
+    np.testing.assert_allclose(quat_angle_error(-turns, ident), np.radians([30, 90, 180]), atol=1e-7)  # q ~ -q

@@ -119,6 +119,12 @@ class SignedError(Follower):
         return _replace(out, pos_err=(out.ee_pos - out.ee_target_pos)[..., 0])
 
 
+class ErrorsInMmAndDegrees(Follower):
+    def _one(self, ep, hands, rng):
+        out = super()._one(ep, hands, rng)
+        return _replace(out, pos_err=out.pos_err * 1000.0, rot_err=np.degrees(out.rot_err))
+
+
 class InvalidWithoutReason(Follower):
     def _one(self, ep, hands, rng):
         out = super()._one(ep, hands, rng)
@@ -193,6 +199,7 @@ BROKEN = [
     Broken("check_retarget_output", "timestamps not the source's", lambda: ResampledTime(_cfg())),
     Broken("check_retarget_output", "xyzw achieved quaternions", lambda: XyzwAchieved(_cfg())),
     Broken("check_retarget_output", "signed position error", lambda: SignedError(_cfg())),
+    Broken("check_retarget_output", "errors in mm and degrees", lambda: ErrorsInMmAndDegrees(_cfg())),
     Broken("check_retarget_output", "invalid frame without a reason", lambda: InvalidWithoutReason(_cfg())),
     Broken("check_retarget_output", "episode layout differs from the model's", lambda: OwnLayoutPerEpisode(_cfg())),
     Broken("check_retarget_deterministic", "unseeded noise", lambda: Unseeded(_cfg())),

@@ -153,11 +153,19 @@ def validate_source_episode(ep: Any) -> list[str]:
 
 
 def _errors_consistent(problems: list[str], ep: TargetEpisode, rows: np.ndarray) -> None:
-    """Reported pos/rot errors must be the documented functions of achieved and target poses."""
-    from trajbooster.core.rotations import quat_angle_error
+    """Reported pos/rot errors must be the documented functions of achieved and target poses.
+
+    The rotation angle comes from scipy (the magnitude of the relative rotation, read as wxyz), not from the
+    core's helper, so a wrong core formula cannot agree with itself here.
+    """
+    from scipy.spatial.transform import Rotation
 
     pos = np.linalg.norm(ep.ee_pos[rows] - ep.ee_target_pos[rows], axis=-1)
-    rot = quat_angle_error(ep.ee_quat[rows], ep.ee_target_quat[rows])
+    q, q_ref = (np.asarray(a, dtype=np.float64)[rows].reshape(-1, 4) for a in (ep.ee_quat, ep.ee_target_quat))
+    if q.shape[0] == 0:
+        return
+    rot = (Rotation.from_quat(q, scalar_first=True).inv() * Rotation.from_quat(q_ref, scalar_first=True)
+           ).magnitude().reshape(pos.shape)
     for name, reported, recomputed in (("pos_err", ep.pos_err[rows], pos), ("rot_err", ep.rot_err[rows], rot)):
         diff = np.abs(reported - recomputed)
         if diff.size and diff.max() > ERR_TOL:
