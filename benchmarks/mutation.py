@@ -24,7 +24,10 @@ Usage::
 
     python benchmarks/mutation.py                 # every mutant, writes benchmarks/results/mutation.json
     python benchmarks/mutation.py --check         # only report which snippets still apply
-    python benchmarks/mutation.py --only out_swap,kin_xyzw --timeout 300
+    python benchmarks/mutation.py --only out_swap,kin_xyzw --timeout 300     # prints, writes nothing
+    python benchmarks/mutation.py --only rot_angle_half --merge   # re-run some, update their JSON records
+
+Each record names the commit its run used (``commit``).
 """
 
 from __future__ import annotations
@@ -276,8 +279,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--only", default="", help="comma-separated mutant ids")
     parser.add_argument("--timeout", type=float, default=600.0, help="seconds per mutant (default 600)")
     parser.add_argument("--check", action="store_true", help="only report which snippets apply")
+    parser.add_argument("--merge", action="store_true",
+                        help="re-run the --only mutants and update their records in an existing --out file")
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
+                            text=True).stdout.strip()
+    dirty = bool(subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True).stdout)
     chosen = [m for m in MUTANTS if not args.only or m.id in args.only.split(",")]
     records = []
     with tempfile.TemporaryDirectory(prefix="trajbooster-mutation-") as tmp:
@@ -289,10 +297,17 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{m.id:30s} {'applies' if n == 1 else f'NOT APPLICABLE ({n} matches)'}")
                 continue
             rec = run_mutant(m, root, args.timeout)
+            rec["commit"] = commit + ("+uncommitted" if dirty else "")
             records.append(rec)
             print(f"{m.id:30s} {rec['status']:15s} {rec['seconds']:7.1f} s  {rec.get('caught_by') or ''}", flush=True)
     if args.check:
         return 0
+    if args.merge and args.out.exists():
+        import json
+
+        fresh = {r["id"]: r for r in records}
+        old = json.loads(args.out.read_text())["mutants"]
+        records = [fresh.pop(r["id"], r) for r in old if r["id"] in {m.id for m in MUTANTS}] + list(fresh.values())
     applicable = [r for r in records if r["status"] in ("killed", "survived", "timeout")]
     killed = [r for r in applicable if r["status"] == "killed"]
     summary = {"mutants": len(records), "applicable": len(applicable), "killed": len(killed),
@@ -304,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
                "issue_survivors_killed": sorted(r["id"] for r in killed if r["issue"]),
                "per_mutant_timeout_s": args.timeout}
     print(f"killed {len(killed)} of {len(applicable)} applicable mutants ({summary['killed_fraction']})")
-    if not args.only:
+    if not args.only or args.merge:
         write_json({"summary": summary, "tool": "explicit list (benchmarks/mutation.py; see its docstring for why not "
                     "mutmut)", "mutants": records}, args.out)
     return 0
