@@ -83,6 +83,27 @@ def test_unreachable_target_is_invalid_with_a_reason(model):
     assert "left wrist" in out.reason and ("target too far" in out.reason or "joint limits" in out.reason)
 
 
+@pytest.mark.parametrize("drift", [(0.0, 0.8, 0.0), (0.0, 0.0, 0.8)], ids=["left", "up"])
+def test_invalid_reason_says_joint_limits_exactly_when_an_arm_target_is_at_one(model, drift):
+    """The left wrist target drifts 0.8 m away over the episode (to the left: the shoulder roll runs into its
+    limit; upwards: the arm is just too short). The reason names joint limits exactly when, at the first invalid
+    frame, an arm target of the action (by name) is within the model's limit_tolerance of its URDF limit."""
+    from trajbooster_g1.robot import assets
+
+    ep = model.contract_episode()
+    far = ep.ee_pos.copy()
+    far[:, 0] += np.linspace(0.0, 1.0, ep.num_frames)[:, None] * np.array(drift)
+    out = model.retarget([ep.replace(ee_pos=far)], [_hands(ep)], [1])[0]
+    assert not out.ok
+    i = int(np.argmax(~out.valid))
+    info = assets.joint_info()
+    arm = out.action[i, out.action_layout.indices(names.ARM_JOINTS)]
+    margin = np.minimum(arm - [info[n].lower for n in names.ARM_JOINTS], [info[n].upper for n in names.ARM_JOINTS] - arm)
+    at_limit = bool(margin.min() < model.config.limit_tolerance)
+    assert at_limit == (drift[1] > 0)  # the two cases do differ
+    assert out.reason.startswith("joint limits" if at_limit else "target too far"), out.reason
+
+
 def test_bad_episode_raises_naming_the_field(model):
     ep = model.contract_episode()
     bad = ep.ee_quat.copy()
