@@ -172,17 +172,17 @@ def check_mapper_changes_positions(mapper) -> None:
 
 
 def out_of_range(ep):
-    """``ep`` with every third frame's left hand 3 m higher and every third (offset) right hand 3 m lower."""
+    """``ep`` with every third frame's left hand 1 m higher and every third (offset) right hand 1 m lower."""
     pos = np.array(ep.ee_pos, dtype=np.float64, copy=True)
-    pos[0::3, 0, 2] += 3.0
-    pos[1::3, 1, 2] -= 3.0
+    pos[0::3, 0, 2] += 1.0
+    pos[1::3, 1, 2] -= 1.0
     return ep.replace(ee_pos=pos)
 
 
 @check("workspace_mapper")
 def check_mapper_clipped_exact(mapper) -> None:
     """``clipped`` is True exactly on the frames where some output position coordinate stops following its
-    input, on an episode with hands planted 3 m above and below the workspace.
+    input, on an episode with hands planted 1 m above and below their paths.
 
     A coordinate is clipped when nudging the input positions by 1e-7 m along each axis moves it by less than
     a thousandth of that; a mapper that saturates without flagging, or flags frames it did not clip, fails.
