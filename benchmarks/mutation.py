@@ -175,7 +175,8 @@ MUTANTS: tuple[Mutant, ...] = (
            (f"{AGI}/tests/test_agibot_mapper.py", AGI_CONTRACT), "mapper uses the other hand's target mean x"),
     Mutant("mapper_no_axes_rotation", f"{AGI}/trajbooster_agibot/mapper.py",
            "q = quat_multiply(q, np.asarray(c.ee_axes_rotation, float))", "q = q",
-           (f"{AGI}/tests/test_agibot_mapper.py",), "mapper ignores ee_axes_rotation"),
+           (f"{AGI}/tests/test_agibot_mapper_axes.py", f"{AGI}/tests/test_agibot_mapper.py"),
+           "mapper ignores ee_axes_rotation"),
     # --- G1 target plugin ------------------------------------------------------------------------------------------
     Mutant("dex3_zeros", f"{G1}/trajbooster_g1/dex3.py",
            "q = self.open[None] + c[:, :, None] * (self.closed - self.open)[None]",
