@@ -275,6 +275,17 @@ def run_mutant(m: Mutant, root: Path, timeout: float) -> dict:
     return record
 
 
+def kit_demonstrations() -> dict[str, list[str]]:
+    """Every semantic kit check (``checks_semantic_*`` and the NaN-in-every-field check) with the broken
+    components of ``tests/broken`` that ``tests/test_kit_broken.py`` shows it catching."""
+    sys.path.insert(0, str(REPO))
+    from tests.test_kit_broken import BROKEN
+    from trajbooster.testing import CATALOGUE
+
+    semantic = [c.name for c in CATALOGUE if ".checks_semantic_" in c.func.__module__] + ["check_mapper_nan_input"]
+    return {name: [b.defect for b in BROKEN if b.check == name] for name in semantic}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--only", default="", help="comma-separated mutant ids")
@@ -321,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
                "per_mutant_timeout_s": args.timeout}
     print(f"killed {len(killed)} of {len(applicable)} applicable mutants ({summary['killed_fraction']})")
     if not args.only or args.merge:
-        write_json({"summary": summary, "tool": "explicit list (benchmarks/mutation.py; see its docstring for why not "
+        write_json({"summary": summary, "kit_semantic_checks_and_their_broken_components": kit_demonstrations(),
+                    "tool": "explicit list (benchmarks/mutation.py; see its docstring for why not "
                     "mutmut)", "mutants": records}, args.out)
     return 0
 
