@@ -133,7 +133,7 @@ MUTANTS: tuple[Mutant, ...] = (
            ("tests/test_seeding.py", "tests/test_pipeline.py"), "per-episode seeds ignore the episode id"),
     Mutant("select_by_position", "trajbooster/core/types.py",
            "        return self.positions[:, idx]", "        return self.positions[:, : len(idx)]",
-           ("tests/test_pipeline.py", f"{G1}/tests/test_dex3_kinematics.py", G1_CONTRACT),
+           (f"{G1}/tests/test_dex3_kinematics.py", G1_CONTRACT, "tests/test_pipeline.py"),
            "JointTrajectory.select ignores the names (first columns)"),
     Mutant("layout_slice_off_by_one", "trajbooster/core/types.py",
            "return slice(start, start + len(g.names))", "return slice(start, start + len(g.names) - 1)",
@@ -308,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True,
                             text=True).stdout.strip()
-    dirty = bool(subprocess.run(["git", "status", "--porcelain"], cwd=REPO, capture_output=True, text=True).stdout)
+    dirty = bool(subprocess.run(["git", "status", "--porcelain", "--", ".", ":!benchmarks/results"], cwd=REPO,
+                                capture_output=True, text=True).stdout)  # results files do not change the code
     chosen = [m for m in MUTANTS if not args.only or m.id in args.only.split(",")]
     records = []
     with tempfile.TemporaryDirectory(prefix="trajbooster-mutation-") as tmp:
