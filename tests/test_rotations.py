@@ -31,7 +31,13 @@ def test_heading_frame_puts_the_heading_on_x_for_batches_of_yaws():
 
 def test_quaternion_order_conversions_on_known_rotations():
     """90 deg about z is wxyz (cos 45, 0, 0, sin 45), written out by hand; scipy's own quaternion is xyzw."""
-    from trajbooster.core.rotations import from_rotation, quat_to_matrix, to_rotation, wxyz_to_xyzw, xyzw_to_wxyz
+    from trajbooster.core.rotations import (
+        from_rotation,
+        quat_to_matrix,
+        to_rotation,
+        wxyz_to_xyzw,
+        xyzw_to_wxyz,
+    )
 
     h = np.sqrt(0.5)
     rz = Rotation.from_euler("z", 90, degrees=True)
