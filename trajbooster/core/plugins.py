@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import types
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -62,21 +63,23 @@ def load_plugins(extra: list[object] | None = None) -> LoadedPlugins:
     for name in blocked:
         pm.set_blocked(name)
     pm.load_setuptools_entrypoints(hookspecs.PROJECT)
-    for obj in extra or []:
-        pm.register(obj)
+    for obj in extra or []:  # a module keeps its name (the loader's registration order goes by name)
+        pm.register(obj, name=obj.__name__ if isinstance(obj, types.ModuleType) else None)
 
     registry = Registry()
     for kind, base in INTERFACES.items():
         registry.add_kind(kind, base, (base.__doc__ or "").strip().splitlines()[0])
     dists = {id(p): (d.project_name, d.version) for p, d in pm.list_plugin_distinfo()}
-    # Register plugin by plugin so each entry records the distribution it came from.
-    for plugin in pm.get_plugins():
+    # Register plugin by plugin so each entry records the distribution it came from. pluggy keeps plugins in
+    # a set (no fixed order): the registry accepts components before their kind and finish() checks the rest.
+    for plugin in sorted(pm.get_plugins(), key=lambda p: pm.get_name(p) or repr(p)):
         if pm.is_blocked(pm.get_name(plugin) or ""):
             continue
         dist, version = dists.get(id(plugin), (pm.get_name(plugin) or repr(plugin), ""))
         others = [p for p in pm.get_plugins() if p is not plugin]
         caller = pm.subset_hook_caller("trajbooster_register", remove_plugins=others)
         caller(registry=registry._bound(dist, version))
+    registry.finish()
     log.debug("loaded %d components from %d plugins", len(registry.entries()), len(pm.get_plugins()))
     return LoadedPlugins(pm, registry, blocked)
 

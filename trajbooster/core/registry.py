@@ -56,11 +56,16 @@ class Registry:
     def __init__(self) -> None:
         self._kinds: dict[str, Kind] = {}
         self._entries: dict[tuple[str, str], Entry] = {}
+        # components added to a kind nobody has declared yet, in registration order, each with the
+        # distribution that added it: plugins register in no fixed order, so a plugin may add to a kind
+        # another plugin declares later; these are checked when the kind arrives (or by finish())
+        self._pending: list[tuple[str, str, type, type, tuple[str, str]]] = []
         self._dist = ("trajbooster", "")
 
     def _bound(self, distribution: str, version: str) -> Registry:
         view = object.__new__(Registry)
-        view._kinds, view._entries, view._dist = self._kinds, self._entries, (distribution, version)
+        view._kinds, view._entries, view._pending = self._kinds, self._entries, self._pending
+        view._dist = (distribution, version)
         return view
 
     # kinds -----------------------------------------------------------------------------------
@@ -74,6 +79,25 @@ class Registry:
                 f"{self._dist[0]}: kind {name!r} already declared by {prev.distribution} with base "
                 f"{prev.base.__qualname__}")
         self._kinds[name] = Kind(name, base, self._dist[0], description)
+        waiting = [p for p in self._pending if p[0] == name]
+        self._pending[:] = [p for p in self._pending if p[0] != name]
+        for kind, comp, cls, config_cls, dist in waiting:
+            self._bound(*dist)._add_now(kind, comp, cls, config_cls)
+
+    def finish(self) -> None:
+        """End of registration: components still waiting for their kind are an error.
+
+        Raises:
+            RegistryError: naming each component, the kind it was added to and the distribution that added it.
+        """
+        if self._pending:
+            lines = [f"{dist[0]}: {kind} {comp!r} was added to kind {kind!r}, which no installed plugin declares"
+                     for kind, comp, _, _, dist in self._pending]
+            raise RegistryError("; ".join(lines) + f" (declared kinds: {sorted(self._kinds)})")
+
+    def pending(self) -> list[tuple[str, str]]:
+        """``(kind, name)`` of components waiting for their kind to be declared."""
+        return [(p[0], p[1]) for p in self._pending]
 
     def kinds(self) -> list[Kind]:
         """All declared kinds."""
@@ -90,10 +114,23 @@ class Registry:
     def add(self, kind: str, name: str, cls: type, config_cls: type[ComponentConfig]) -> Entry:
         """Register ``cls`` under ``(kind, name)``.
 
+        A kind not declared yet (another plugin declares it and registers later) is not an error: the
+        component waits and is checked and added when the kind is declared; :meth:`finish` (called by the
+        plugin loader after every plugin registered) reports components whose kind never came. The returned
+        entry of a waiting component is not in :meth:`entries` until then.
+
         Raises:
-            RegistryError: unknown kind, a name already taken, ``cls`` not implementing the kind's
-                base class (or still abstract), or a config class whose ``type`` is not ``name``.
+            RegistryError: a name already taken, ``cls`` not implementing the kind's base class (or still
+                abstract), or a config class whose ``type`` is not ``name``.
         """
+        if kind not in self._kinds:
+            if any(p[0] == kind and p[1] == name for p in self._pending):
+                raise RegistryError(f"{self._dist[0]}: {kind} {name!r} is already waiting for its kind")
+            self._pending.append((kind, name, cls, config_cls, self._dist))
+            return Entry(kind, name, cls, config_cls, *self._dist)
+        return self._add_now(kind, name, cls, config_cls)
+
+    def _add_now(self, kind: str, name: str, cls: type, config_cls: type[ComponentConfig]) -> Entry:
         dist, version = self._dist
         k = self.kind(kind)
         if not (isinstance(cls, type) and issubclass(cls, k.base)):
