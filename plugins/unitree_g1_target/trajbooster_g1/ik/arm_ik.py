@@ -68,6 +68,20 @@ class ArmIKBase(Component):
     def solve(self, target_pos: np.ndarray, target_quat: np.ndarray) -> IKResult:
         """Iterate to convergence from the current warm starts (no output smoothing)."""
 
+    @classmethod
+    def solved_joints(cls, config: ComponentConfig) -> tuple[str, ...] | None:
+        """Joints an IK with this config solves, known before it is built; None: not known until then."""
+        return None
+
+    @classmethod
+    def lock_joints(cls, config: ComponentConfig, joints: Sequence[str]) -> tuple[ComponentConfig, list[str]]:
+        """A config that leaves ``joints`` unsolved (a worker holds them), and the settings it changed.
+
+        Raises:
+            ValueError: ``(setting, reason)``: the config explicitly asks to solve one of them.
+        """
+        return config, []
+
 
 class DlsArmIKConfig(ComponentConfig):
     """Damped-least-squares arm IK.
@@ -95,8 +109,29 @@ class DlsArmIKConfig(ComponentConfig):
     seed: int = Field(0, description="seed of the restart configurations (per env: seed + env index)")
 
 
+_WAIST_MODES = {"all": names.WAIST_JOINTS, "yaw": ("waist_yaw_joint",), "locked": ()}
+
+
 class DlsArmIK(ArmIKBase):
     """Closed-loop arm IK (Pinocchio, damped least squares, joint-limit active set), batched across envs."""
+
+    @classmethod
+    def solved_joints(cls, config: DlsArmIKConfig) -> tuple[str, ...]:
+        return names.ARM_JOINTS + _WAIST_MODES[config.waist]
+
+    @classmethod
+    def lock_joints(cls, config: DlsArmIKConfig, joints: Sequence[str]) -> tuple[DlsArmIKConfig, list[str]]:
+        """Narrow ``waist`` to the widest mode that leaves ``joints`` alone (``all`` -> ``yaw`` for a worker holding
+        roll and pitch, -> ``locked`` when it holds the yaw too); an explicit ``waist`` that moves them is refused."""
+        clash = set(_WAIST_MODES[config.waist]) & set(joints)
+        if not clash:
+            return config, []
+        if "waist" in config.model_fields_set:
+            raise ValueError("waist", f"{config.waist!r} moves {', '.join(sorted(clash))}")
+        for mode in ("all", "yaw", "locked"):
+            if set(_WAIST_MODES[mode]) <= set(_WAIST_MODES[config.waist]) and not set(_WAIST_MODES[mode]) & set(joints):
+                return config.model_copy(update={"waist": mode}), [f"waist: {config.waist} -> {mode}"]
+        raise AssertionError("unreachable: 'locked' solves no waist joint")
 
     def __init__(self, config: DlsArmIKConfig):
         super().__init__(config)

@@ -22,6 +22,7 @@ One control step of environment ``i`` at reference step ``k``:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -32,7 +33,7 @@ from trajbooster_g1.retarget.reference import Reference
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import SimConfig, VecSim
 from trajbooster_g1.sim.observation import Observation
-from trajbooster_g1.workers.base import WorkerBase
+from trajbooster_g1.workers.base import CommandLimits, WorkerBase
 
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])
 
@@ -77,7 +78,9 @@ class HierarchicalEnv:
         end_reason: Per environment, why the episode ended early (None while running or when finished).
         arm_target: ``(N, 14)`` arm joint targets sent last (``names.ARM_JOINTS`` order).
         hand_target: ``(N, J)`` hand joint targets sent last.
-        command: ``(N, 4)`` command used last.
+        command: ``(N, 4)`` command executed last, in the manager's units (:attr:`command_limits`): the
+            worker's command with the height offset added back.
+        worker_command: ``(N, 4)`` what the worker got for it (:meth:`executable`).
         waist_target: ``(N, 3)`` waist targets sent last (:data:`names.WAIST_JOINTS` order; joints the IK does
             not solve hold their measured value).
     """
@@ -92,6 +95,15 @@ class HierarchicalEnv:
         self.sim = VecSim(num_envs, sim_config)
         self.velocity_feedforward, self.velocity_filter = velocity_feedforward, velocity_filter
         self.arm_ik, self.worker = arm_ik, worker
+        needs = worker.needs
+        held = set(needs.held_joints) & set(arm_ik.joint_names)
+        if held:
+            raise ValueError(f"the arm IK solves {sorted(held)}, which worker {worker.config.type!r} holds "
+                             f"(WorkerNeeds.held_joints); use an IK that leaves them alone")
+        if needs.control_dt is not None and abs(needs.control_dt - sim_config.control_dt) > 1e-9:
+            raise ValueError(f"worker {worker.config.type!r} runs at a control period of {needs.control_dt} s, the "
+                             f"simulation at {sim_config.control_dt} s")
+        self.height_offset = float(needs.height_offset)
         self.gravity_compensation = gravity_compensation
         self.terminate_distance = terminate_distance
         n = num_envs
@@ -117,6 +129,7 @@ class HierarchicalEnv:
         self.arm_target = np.tile(names.default_pose(self.arm_names), (n, 1))
         self.hand_target = np.zeros((n, len(self.hand_names)))
         self.command = np.zeros((n, 4))
+        self.worker_command = np.zeros((n, 4))
         self.waist_target = np.zeros((n, len(names.WAIST_JOINTS)))
         self._waist_solved = tuple(w for w in names.WAIST_JOINTS if w in ik_names)
         self._ik_waist_cols = np.array([ik_names.index(j) for j in self._waist_solved], dtype=np.int64)
@@ -162,7 +175,8 @@ class HierarchicalEnv:
         self.hand_target[ids] = obs.q(self.hand_names)[ids]
         self.waist_target[ids] = obs.q(names.WAIST_JOINTS)[ids]
         self._upper_speed[ids] = 0.0
-        self.command[ids] = (0.0, 0.0, 0.0, self.worker.command_limits.height[1])
+        self.command[ids] = (0.0, 0.0, 0.0, self.command_limits.height[1])
+        self.worker_command[ids] = self.command[ids] - (0.0, 0.0, 0.0, self.height_offset)
         self.obs = obs
         return obs
 
@@ -187,6 +201,30 @@ class HierarchicalEnv:
                 hands[i, self._hand_cols[i]] = r.hands[kk]
         return pos, quat, hands
 
+    @property
+    def command_limits(self) -> CommandLimits:
+        """The worker's real command envelope, in the units the manager means: its limits and dead band, the
+        height range moved by the worker's calibrated height offset (a worker standing 2 cm above its command
+        reaches ``[lo + 0.02, hi + 0.02]``)."""
+        lim, off = self.worker.command_limits, self.height_offset
+        if off == 0.0:
+            return lim
+        return dataclasses.replace(lim, height=(lim.height[0] + off, lim.height[1] + off),
+                                   walk_height=None if lim.walk_height is None else lim.walk_height + off)
+
+    def executable(self, command: np.ndarray, threshold: float = 0.02) -> np.ndarray:
+        """What the worker gets for a meant ``(N, 4)`` command: the height minus the worker's height offset;
+        velocities the worker's dead band would swallow (above ``threshold``, below the band) lifted to the
+        band, so that a small correction is executed instead of ignored; then :meth:`feasible` and clipped
+        into the worker's limits."""
+        cmd = np.array(command, float)
+        cmd[:, 3] -= self.height_offset
+        band = np.asarray(self.worker.command_limits.dead_band, float)
+        v = cmd[:, :3]
+        lift = (np.abs(v) > threshold) & (np.abs(v) < band)
+        v[lift] = np.sign(v[lift]) * np.broadcast_to(band, v.shape)[lift]
+        return self.worker.command_limits.clip(self.feasible(cmd, threshold))
+
     def feasible(self, command: np.ndarray, walk_threshold: float = 0.02) -> np.ndarray:
         """Make a command follow the worker's :attr:`~trajbooster_g1.workers.base.CommandLimits.walk_height`
         rule (no velocity below that height), which box limits cannot express: where some velocity exceeds
@@ -202,17 +240,19 @@ class HierarchicalEnv:
 
     def step(self, command: np.ndarray) -> Observation:
         """Advance all environments by one control period with the held ``(N, 4)`` manager command
-        (made :meth:`feasible` first; :attr:`command` is what the worker got)."""
+        (:attr:`command`: as meant; :attr:`worker_command`: what the worker got, :meth:`executable`)."""
         obs, sim = self.obs, self.sim
-        self.command = self.feasible(np.asarray(command, float))
-        out = self.worker.act(obs, self.command, sim.dt)
+        self.worker_command = self.executable(np.asarray(command, float))
+        self.command = self.worker_command.copy()
+        self.command[:, 3] += self.height_offset
+        out = self.worker.act(obs, self.worker_command, sim.dt)
         sim.set_targets(out.q_target, joint_names=self.worker.joint_names, tau_ff=out.tau_ff)
         pos, quat, hands = self.targets(self.k + 1)
         rel_pos, rel_quat = world_to_pelvis(pos, quat, obs.base_pos, obs.base_quat)
         fixed = {w: obs.q([w])[:, 0] for w in self._waist_fixed}
         hold = None
         if self._walk_hold.any():
-            walking = np.any(self.command[:, :3] != 0.0, axis=1) | self.worker.stepping(self.num_envs)
+            walking = np.any(self.worker_command[:, :3] != 0.0, axis=1) | self.worker.stepping(self.num_envs)
             hold = walking[:, None] & self._walk_hold[None] if walking.any() else None
         q_ik = self.arm_ik.step(rel_pos, rel_quat, fixed=fixed or None, hold=hold)
         self.arm_target = q_ik[:, self._ik_arm_cols]

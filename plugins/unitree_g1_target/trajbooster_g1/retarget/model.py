@@ -10,6 +10,7 @@ every reference ends or its environment fails, and samples the result back at th
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from typing import ClassVar, Literal
 
@@ -27,6 +28,8 @@ from trajbooster_g1.retarget.reference import Reference, build_reference, check_
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim import SimConfig
 
+log = logging.getLogger(__name__)
+
 
 class G1HierarchicalConfig(ComponentConfig):
     """Settings of the hierarchical G1 retarget model."""
@@ -38,13 +41,17 @@ class G1HierarchicalConfig(ComponentConfig):
         "real time (the per-step numpy and Python work is shared by the batch), 64 gave 43x but a slower physics "
         "loop (cache)"))
     arm_ik: component("g1.arm_ik") = Field(
-        default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True)
+        default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True,
+        description="waist 'all' unless the worker holds waist joints (WorkerNeeds.held_joints): then the widest "
+                    "mode that leaves them alone ('yaw' for HOMIE-style policies); an explicit waist that moves "
+                    "them is refused")
     manager: component("g1.manager") = Field(
         default_factory=lambda: {"type": "planner"}, validate_default=True,
         description="planner: the committed learned manager tracks better on 6 s held-out references but worse "
                     "on 60 s episodes (it was trained on 5 s rollouts), see benchmarks/tracking.py")
     worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True)
-    sim: SimConfig = Field(default_factory=SimConfig)
+    sim: SimConfig = Field(default_factory=SimConfig, description="sim.control_dt follows the worker's declared "
+                           "control period when it has one (an explicit different one is refused)")
     hold_s: float = Field(1.0, ge=0, description="hold at the start pose before the blend (s)")
     blend_s: float = Field(1.0, ge=0, description="blend from the start pose to the first frame (s)")
     z_offset: float = Field(0.0, description="added to every wrist target height (m)")
@@ -68,14 +75,31 @@ class G1HierarchicalRetarget(RetargetModel):
     capabilities: ClassVar[frozenset[str]] = frozenset({"batched", "render"})
 
     def __init__(self, config: G1HierarchicalConfig, registry=None):
-        super().__init__(config)
         if registry is None:
             from trajbooster.core.plugins import get_registry
 
             registry = get_registry()
+        self.requested_config = config
+        config, self.applied = apply_worker_needs(config, registry)
+        super().__init__(config)
+        for line in self.applied:
+            log.info("g1_hierarchical applies the worker's needs: %s", line)
         self.registry = registry
         self.manager = registry.create("g1.manager", config.manager)
         self._env: HierarchicalEnv | None = None
+
+    @classmethod
+    def check_config(cls, config: G1HierarchicalConfig) -> list[tuple[str, str]]:
+        """Settings that contradict what the worker declares it needs (held joints, control period)."""
+        from trajbooster.core.plugins import get_registry
+
+        try:
+            apply_worker_needs(config, get_registry())
+        except WorkerNeedsConflict as exc:
+            return list(exc.problems)
+        except (ValueError, OSError) as exc:  # the worker's layout / file cannot be read: its own check says so
+            return [("worker", f"cannot read what the worker needs: {exc}")]
+        return []
 
     @property
     def state_layout(self) -> Layout:
@@ -165,6 +189,65 @@ class G1HierarchicalRetarget(RetargetModel):
                 for ep, r, tr in zip(episodes, refs, traces, strict=True)]
 
 
+class WorkerNeedsConflict(ValueError):
+    """An explicit setting of ``g1_hierarchical`` contradicts what its worker needs."""
+
+    def __init__(self, problems: list[tuple[str, str]]):
+        super().__init__("; ".join(f"{f}: {m}" for f, m in problems))
+        self.problems = problems
+
+
+def apply_worker_needs(config: G1HierarchicalConfig, registry) -> tuple[G1HierarchicalConfig, list[str]]:
+    """The config with the worker's declared needs applied, and what changed (one line each).
+
+    * joints the worker holds are taken out of the arm IK (:meth:`ArmIKBase.lock_joints`), unless ``arm_ik``
+      explicitly solves them;
+    * ``sim.control_dt`` takes the worker's control period, unless it is set explicitly to another.
+
+    Raises:
+        WorkerNeedsConflict: an explicit setting contradicts the needs; the message says which and why.
+    """
+    worker_cls = registry.get("g1.worker", config.worker.type).cls
+    needs = worker_cls.declared_needs(config.worker)
+    applied: list[str] = []
+    problems: list[tuple[str, str]] = []
+    upd: dict = {}
+    who = f"worker {config.worker.type!r}"
+    if needs.held_joints:
+        ik_cls = registry.get("g1.arm_ik", config.arm_ik.type).cls
+        ik_cfg = config.arm_ik
+        if "arm_ik" not in config.model_fields_set:  # the default: nothing in it was chosen by the user
+            ik_cfg = type(ik_cfg).model_construct(_fields_set={"type"}, **ik_cfg.model_dump())
+        why = (f"{who} holds {', '.join(needs.held_joints)} (the policy was trained with them locked, or drives "
+               f"them itself), so the arm IK must leave them alone")
+        try:
+            new_ik, changed = ik_cls.lock_joints(ik_cfg, needs.held_joints)
+        except ValueError as exc:
+            setting, reason = exc.args if len(exc.args) == 2 else ("", str(exc))
+            problems.append((f"arm_ik.{setting}".rstrip("."), f"{reason}: {why}; leave arm_ik.{setting} out and "
+                                                              f"g1_hierarchical chooses a setting that does"))
+            new_ik, changed = ik_cfg, []
+        clash = sorted(set(ik_cls.solved_joints(new_ik) or ()) & set(needs.held_joints))
+        if clash and not problems:
+            problems.append(("arm_ik", f"arm IK {config.arm_ik.type!r} solves {', '.join(clash)}: {why}"))
+        if changed:
+            upd["arm_ik"] = new_ik
+            applied += [f"arm_ik.{c} ({who} holds {', '.join(needs.held_joints)})" for c in changed]
+    if needs.control_dt is not None and abs(config.sim.control_dt - needs.control_dt) > 1e-9:
+        if "sim" in config.model_fields_set and "control_dt" in config.sim.model_fields_set:
+            problems.append((
+                "sim.control_dt", f"{config.sim.control_dt} s, but {who} runs at {needs.control_dt} s "
+                                  f"({1 / needs.control_dt:g} Hz, the rate it was trained at); leave it out"))
+        else:
+            upd["sim"] = config.sim.model_copy(update={"control_dt": needs.control_dt})
+            applied.append(f"sim.control_dt: {config.sim.control_dt} -> {needs.control_dt} ({who}'s control rate)")
+    if problems:
+        raise WorkerNeedsConflict(problems)
+    for w in needs.warnings:
+        applied.append(f"warning: {w}")
+    return (config.model_copy(update=upd) if upd else config), applied
+
+
 def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) -> list[Trace]:
     """Run freshly reset and begun environments (all of them) to the end of their references.
 
@@ -172,7 +255,7 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
         One :class:`Trace` per environment, cut where its episode ended.
     """
     n = env.num_envs
-    manager.reset(n, list(range(n)), refs, obs, env.worker.command_limits)
+    manager.reset(n, list(range(n)), refs, obs, env.command_limits)
     dec = manager.decimation(env.dt)
     rec_obs = [_snap(obs)]
     issued: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []

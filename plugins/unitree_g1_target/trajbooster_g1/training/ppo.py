@@ -93,7 +93,7 @@ class PPOTrainer(ManagerTrainer):
         obs = env.reset(list(range(n)), seeds)
         refs = make_references(env, obs, seed, self.reference_configs(seed), self.robot, self.motions)
         env.begin(list(range(n)), refs)
-        m.reset(n, list(range(n)), refs, obs, env.worker.command_limits)
+        m.reset(n, list(range(n)), refs, obs, env.command_limits)
         dec = m.decimation(env.dt)
         self.policy.train()
         pe_all, re_all = [], []
@@ -101,7 +101,7 @@ class PPOTrainer(ManagerTrainer):
         for t in range(c.rollout_steps):
             x = self._norm(m.features(env.k, obs))
             a = self.ppo.act(x, x)
-            cmd = env.worker.command_limits.clip(ACTION_CENTER + ACTION_SCALE * a.double().numpy())
+            cmd = env.command_limits.clip(ACTION_CENTER + ACTION_SCALE * a.double().numpy())
             m.push_history(cmd)
             pe, re = np.zeros(n), np.zeros(n)
             for _ in range(dec):

@@ -73,7 +73,7 @@ def collect(env: HierarchicalEnv, manager, refs: list[Reference], seeds: list[in
     if obs is None:
         obs = env.reset(list(range(n)), seeds)
     env.begin(list(range(n)), refs)
-    limits = env.worker.command_limits
+    limits = env.command_limits
     manager.reset(n, list(range(n)), refs, obs, limits)
     if expert is not None and policy in ("expert", "learner"):
         expert.reset(n, list(range(n)), refs, obs, limits)

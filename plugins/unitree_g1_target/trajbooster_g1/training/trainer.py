@@ -114,7 +114,7 @@ class ManagerTrainer:
         walks = "walk" in self.env.worker.capabilities
         self.mobile_fraction = config.mobile_fraction if config.mobile_fraction is not None else (0.5 if walks else 0.0)
         if self.mobile_fraction > 0:
-            check_mobile_speeds(config.trajectories, self.env.worker.command_limits)
+            check_mobile_speeds(config.trajectories, self.env.command_limits)
 
     def reference_configs(self, seed: int) -> list[TrajectoryConfig]:
         """One reference config per environment: mobile with probability ``mobile_fraction`` (seeded)."""

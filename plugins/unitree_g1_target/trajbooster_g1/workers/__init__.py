@@ -5,7 +5,8 @@ from trajbooster_g1.workers.base import (
     CommandError,
     CommandLimits,
     WorkerBase,
+    WorkerNeeds,
     WorkerOutput,
 )
 
-__all__ = ["COMMAND_NAMES", "CommandError", "CommandLimits", "WorkerBase", "WorkerOutput"]
+__all__ = ["COMMAND_NAMES", "CommandError", "CommandLimits", "WorkerBase", "WorkerNeeds", "WorkerOutput"]

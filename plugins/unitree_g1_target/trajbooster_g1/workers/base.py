@@ -50,6 +50,9 @@ class CommandLimits:
         height: Pelvis height range (m).
         walk_height: Lowest height at which the worker accepts non-zero velocities (m); None: any height.
             A rule box limits cannot express, so managers and the retarget environment read it here.
+        dead_band: ``(vx, vy, vyaw)`` magnitudes the worker does not execute: a smaller non-zero command
+            leaves the robot standing (a trained policy's property, measured by ``g1-calibrate-worker``).
+            The retarget environment lifts smaller non-negligible commands to it; 0: none.
     """
 
     vx: tuple[float, float] = (0.0, 0.0)
@@ -57,12 +60,15 @@ class CommandLimits:
     vyaw: tuple[float, float] = (0.0, 0.0)
     height: tuple[float, float] = (names.NOMINAL_PELVIS_HEIGHT, names.NOMINAL_PELVIS_HEIGHT)
     walk_height: float | None = None
+    dead_band: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         for f in COMMAND_NAMES:
             lo, hi = getattr(self, f)
             if not lo <= hi:
                 raise ValueError(f"CommandLimits.{f}: low {lo} > high {hi}")
+        if len(self.dead_band) != 3 or min(self.dead_band) < 0:
+            raise ValueError(f"CommandLimits.dead_band must be three magnitudes >= 0, got {self.dead_band}")
         if self.walk_height is not None and not self.height[0] <= self.walk_height <= self.height[1]:
             raise ValueError(f"CommandLimits.walk_height {self.walk_height} is outside the height range {self.height}")
 
@@ -74,6 +80,28 @@ class CommandLimits:
         """``(..., 4)`` command clipped into the limits."""
         lim = self.as_array()
         return np.clip(command, lim[:, 0], lim[:, 1])
+
+
+@dataclass(frozen=True)
+class WorkerNeeds:
+    """What a worker needs from the rest of the hierarchical model (``g1_hierarchical`` applies it).
+
+    Attributes:
+        held_joints: Body joints the rest of the model must leave alone: locked when the policy was trained
+            (HOMIE-style policies: waist roll and pitch) or driven by the worker itself. The arm IK does not
+            solve them; an explicit arm IK setting that does is refused by ``validate``.
+        control_dt: Control period the worker was made for (s); None: any. The simulation's control period
+            takes it; an explicit different one is refused.
+        height_offset: Achieved minus commanded pelvis height at rest (m), from a calibration: the environment
+            sends ``meant - offset`` so that the pelvis stands where the manager meant.
+        warnings: Mismatches between the worker and this robot that the worker cannot fix (e.g. a policy
+            trained on a lighter, 12-DoF G1), logged when the worker is built and shown by ``validate``.
+    """
+
+    held_joints: tuple[str, ...] = ()
+    control_dt: float | None = None
+    height_offset: float = 0.0
+    warnings: tuple[str, ...] = ()
 
 
 class WorkerOutput(NamedTuple):
@@ -107,6 +135,17 @@ class WorkerBase(Component):
     @abstractmethod
     def command_limits(self) -> CommandLimits:
         """The command ranges this worker follows."""
+
+    @classmethod
+    def declared_needs(cls, config) -> WorkerNeeds:
+        """What a worker with this config needs from the rest of the model, known before it is built (so that
+        ``validate`` can check a run config against it). The default needs nothing."""
+        return WorkerNeeds()
+
+    @property
+    def needs(self) -> WorkerNeeds:
+        """:meth:`declared_needs` of this worker's config."""
+        return type(self).declared_needs(self.config)
 
     @abstractmethod
     def reset(self, num_envs: int, env_ids: Sequence[int] | None = None,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 from pydantic import Field
@@ -152,6 +153,9 @@ class ModelBasedConfig(ComponentConfig):
         counter_rotation_time: Leak time constant of the counter-rotation (s); measured at gain 2 (seeds 7-9):
             0.3 -> 11, 0.5 -> 6, 1.0 -> 9 falls.
         max_counter_rotation: Largest counter-rotation about each axis (rad); 0.3 instead of 0.2 -> 7 falls.
+        calibration: A ``g1-calibrate-worker`` file for this config: its dead band and height offset are what
+            the worker declares to the retarget model (None: no dead band, no offset; the height integrator
+            already removes static sag).
     """
 
     type: Literal["model_based"] = "model_based"
@@ -197,3 +201,4 @@ class ModelBasedConfig(ComponentConfig):
     counter_rotation_gain: float = Field(2.0, ge=0.0)
     counter_rotation_time: float = Field(0.5, gt=0.0)
     max_counter_rotation: float = Field(0.2, gt=0.0)
+    calibration: Path | None = None

@@ -36,7 +36,8 @@ import pinocchio as pin
 from trajbooster.core.rotations import quat_to_matrix, to_heading_frame
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
-from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerOutput
+from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerNeeds, WorkerOutput
+from trajbooster_g1.workers.calibration import load_calibration
 from trajbooster_g1.workers.model_based.ankle_cap import cap_ankle_targets
 from trajbooster_g1.workers.model_based.config import ModelBasedConfig
 from trajbooster_g1.workers.model_based.counter_rotation import counter_rotation_rate, tilted
@@ -83,17 +84,39 @@ class ModelBasedWorker(WorkerBase):
                                       swing_height=c.swing_height, max_adjust=c.max_adjust,
                                       swing_margin=c.swing_margin, min_width=c.min_width)
         self._num_envs = 0
+        self._calibration = None
         self.loco: Locomotion | None = None
         self._obs_cols: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
 
     @property
     def command_limits(self) -> CommandLimits:
-        """Height in ``[min_height, max_height]``; velocities ``+-max_v*`` when walking, else 0."""
+        """Height in ``[min_height, max_height]``; velocities ``+-max_v*`` when walking, else 0; the dead band of
+        the calibration file, when one is set."""
         c = self.config
+        if self._calibration is None:
+            self._calibration = load_calibration(c.calibration) if c.calibration is not None else False
+        band = self._calibration.dead_band if self._calibration else (0.0, 0.0, 0.0)
         if not c.walking:
             return CommandLimits(height=(c.min_height, c.max_height))
         return CommandLimits(vx=(-c.max_vx, c.max_vx), vy=(-c.max_vy, c.max_vy), vyaw=(-c.max_vyaw, c.max_vyaw),
-                             height=(c.min_height, c.max_height), walk_height=c.min_walk_height)
+                             height=(c.min_height, c.max_height), walk_height=c.min_walk_height, dead_band=band)
+
+    @classmethod
+    def declared_needs(cls, config: ModelBasedConfig) -> WorkerNeeds:
+        """Any control period, no held joints (it balances whatever the waist does); the calibrated height
+        offset when a calibration file is set."""
+        if config.calibration is None:
+            return WorkerNeeds()
+        return WorkerNeeds(height_offset=load_calibration(config.calibration).height_offset)
+
+    @classmethod
+    def check_config(cls, config: ModelBasedConfig) -> list[tuple[str, str]]:
+        if config.calibration is not None:
+            try:
+                load_calibration(config.calibration)
+            except ValueError as exc:
+                return [("calibration", str(exc))]
+        return []
 
     def check_command(self, command: np.ndarray, num_envs: int | None = None) -> np.ndarray:
         """The base checks, and (walking) no velocity command below ``min_walk_height``."""
