@@ -33,9 +33,10 @@ def trajbooster_register(registry) -> None:
 
 @hookimpl
 def trajbooster_cli(cli) -> None:
-    """Add ``trajbooster g1-render`` and ``trajbooster g1-make-demos``."""
-    from trajbooster_g1.cli import g1_render
+    """Add ``trajbooster g1-render``, ``g1-make-demos`` and ``g1-calibrate-worker``."""
+    from trajbooster_g1.cli import g1_calibrate_worker, g1_render
     from trajbooster_g1.demos.cli import g1_make_demos
 
     cli.add_command(g1_render)
     cli.add_command(g1_make_demos)
+    cli.add_command(g1_calibrate_worker)
