@@ -24,9 +24,14 @@
 4. ``g1_walking_falls.png`` beside the JSON: pelvis attitude (measured and the IK's), CoM error and the
    supporting sole's tilt over the 2 s before each of the first falls of the main random-command run.
 
+Any registered worker runs with ``--worker JSON`` (a config mapping, or a JSON / YAML file holding one): the
+command tracking, the main random-command run and the variants that change only the arms or the commands
+(the ``model_based`` variants are skipped); results go to ``results/g1_walking_<type>.json``.
+
 Usage::
 
     .venv/bin/python benchmarks/g1_walking.py            # quick: 6 random episodes of 10 s
+    .venv/bin/python benchmarks/g1_walking.py --worker '{"type": "policy_file", "path": "homie.onnx"}'
     .venv/bin/python benchmarks/g1_walking.py --full     # 20 random episodes of 20 s (the committed JSON)
 """
 
@@ -44,6 +49,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 from _fall_traces import FallTraces  # noqa: E402
 from _results import write_json  # noqa: E402
+from g1_worker import make_worker, sim_config  # noqa: E402
 
 from trajbooster_g1.managers.base import heading  # noqa: E402
 from trajbooster_g1.robot import names  # noqa: E402
@@ -58,13 +64,24 @@ COMMANDS = [(0.1, 0, 0), (0.2, 0, 0), (0.3, 0, 0), (-0.2, 0, 0), (0, 0.15, 0), (
             (0, 0, 0.4), (0, 0, -0.4), (0.2, 0.1, 0.3)]
 
 
+WORKER: str | None = None
+"""``--worker``: the worker config (JSON) every run builds instead of ``ModelBasedWorker(config)``."""
+
+
+def new_worker(config: ModelBasedConfig | None):
+    """The ``--worker`` worker, else the walking ``model_based`` worker with ``config``."""
+    if WORKER is not None:
+        return make_worker(WORKER)
+    return ModelBasedWorker(config or ModelBasedConfig(walking=True))
+
+
 def run_commands(height: float, warmup: float, window: float = 10.0, config: ModelBasedConfig | None = None,
                  arm_amplitude: float = 0.4) -> list[dict]:
     """Track each command of :data:`COMMANDS` in its own environment; returns the JSON rows."""
     n = len(COMMANDS)
-    sim = VecSim(n)
+    worker = new_worker(config)
+    sim = VecSim(n, sim_config(worker))
     obs = sim.reset(seeds=list(range(n)))
-    worker = ModelBasedWorker(config or ModelBasedConfig(walking=True))
     worker.reset(n, obs=obs)
     cmd = np.zeros((n, 4))
     cmd[:, 3] = height
@@ -106,10 +123,10 @@ def run_random(episodes: int, seconds: float, height: float, seed: int = COMMAND
     ``pause_share``: every 0.3 s each environment's velocity command is zero for the next 0.3 s with this
     probability (stop / restart); the pauses have their own RNG, so the drawn commands are the same.
     ``plot``: draw the balance state before the first falls there (:mod:`_fall_traces`; not timed)."""
-    sim = VecSim(episodes)
+    worker = new_worker(config)
+    sim = VecSim(episodes, sim_config(worker))
     seeds = list(range(2000, 2000 + episodes))
     obs = sim.reset(seeds=seeds)
-    worker = ModelBasedWorker(config or ModelBasedConfig(walking=True))
     worker.reset(episodes, obs=obs)
     lim = worker.command_limits.as_array()[:3]
     rng = np.random.default_rng(seed)
@@ -177,19 +194,27 @@ def main() -> None:
     parser.add_argument("--skip-commands", action="store_true")
     parser.add_argument("--seeds", type=int, default=1,
                         help="also count the main run's falls over command seeds 7 .. 6 + SEEDS (1: seed 7 only)")
-    parser.add_argument("--out", type=Path, default=RESULTS)
+    parser.add_argument("--worker", default=None,
+                        help="worker config as JSON (or a JSON / YAML file); default: model_based walking")
+    parser.add_argument("--out", type=Path, default=None, help="default: results/g1_walking[_<type>].json")
     args = parser.parse_args()
+    global WORKER
+    WORKER = args.worker
+    if args.out is None:
+        args.out = RESULTS if WORKER is None else RESULTS.with_name(f"g1_walking_{make_worker(WORKER).config.type}.json")
     episodes = args.episodes or (20 if args.full else 6)
     seconds = args.seconds or (20.0 if args.full else 10.0)
     cfg = ModelBasedConfig(walking=True, min_walk_height=min(ModelBasedConfig().min_walk_height, args.height))
     res: dict = {"height_m": args.height, "min_walk_height": cfg.min_walk_height}
+    if WORKER is not None:
+        res = {"height_m": args.height, "worker": make_worker(WORKER).config.model_dump(mode="json")}
     if not args.skip_commands:
         res["commands"] = run_commands(args.height, args.warmup, config=cfg)
         print(f"{'command (vx, vy, vyaw)':28s} {'achieved':28s} falls")
         for r in res["commands"]:
             print(f"{str(r['cmd']):28s} {str(r['achieved']):28s} {r['falls']}")
-    res.update(run_random(episodes, seconds, args.height, config=cfg, plot=args.out.with_name(
-        args.out.stem + "_falls.png")))
+    plot = None if WORKER is not None else args.out.with_name(args.out.stem + "_falls.png")  # model_based internals
+    res.update(run_random(episodes, seconds, args.height, config=cfg, plot=plot))
     # the worker as it was before it used the upper body's targets and dynamics and the pelvis attitude
     before = cfg.model_copy(update={"upper_body_dynamics": False, "momentum_gain": 0.0, "upper_body_input": "measured",
                                     "attitude_feedback": False, "counter_rotation_gain": 0.0})
@@ -199,9 +224,10 @@ def main() -> None:
                      ("arms_50pct", {"arm_fraction": 0.5}), ("arms_70pct", {"arm_fraction": 0.7}),
                      ("arm_period_2s", {"arm_period": 2.0}), ("arm_period_4s", {"arm_period": 4.0}),
                      ("standing", {"pause_share": 1.0}),
-                     ("no_counter_rotation", {"config": cfg.model_copy(update={"counter_rotation_gain": 0.0})}),
-                     ("measured_upper_body", {"config": before}),
-                     ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3})):
+                     *(() if WORKER is not None else (  # these change the model_based worker itself
+                         ("no_counter_rotation", {"config": cfg.model_copy(update={"counter_rotation_gain": 0.0})}),
+                         ("measured_upper_body", {"config": before}),
+                         ("measured_upper_body_arms_30pct", {"config": before, "arm_fraction": 0.3})))):
         r = run_random(episodes, seconds, args.height, **({"config": cfg} | kw))
         res[f"random_command_falls_{name}"] = r["random_command_falls"]
     if args.seeds > 1:
