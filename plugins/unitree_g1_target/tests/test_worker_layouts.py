@@ -195,3 +195,47 @@ def test_a_plugin_can_register_a_layout():
     assert preset("test_homie_h2").input_dim == 152
     with pytest.raises(ValueError, match="already exists"):
         register_layout("homie", lay)
+
+
+class _LstmStep(torch.nn.Module):
+    """An LSTM policy step with its memory as inputs / outputs, as rsl_rl exports recurrent ONNX policies."""
+
+    def __init__(self, inp=47, out=12, hidden=8):
+        super().__init__()
+        torch.manual_seed(2)
+        self.rnn = torch.nn.LSTM(inp, hidden)
+        self.actor = torch.nn.Linear(hidden, out)
+
+    def forward(self, x, h_in, c_in):
+        y, (h, c) = self.rnn(x.unsqueeze(0), (h_in, c_in))
+        return self.actor(y.squeeze(0)), h, c
+
+
+def test_recurrent_onnx_with_state_inputs_is_batched_per_env(tmp_path):
+    path = tmp_path / "lstm.onnx"
+    z = torch.zeros(1, 1, 8)
+    torch.onnx.export(_LstmStep(), (torch.zeros(1, 47), z, z), str(path), input_names=["obs", "h_in", "c_in"],
+                      output_names=["actions", "h_out", "c_out"], dynamo=False,
+                      dynamic_axes={"obs": {0: "b"}, "h_in": {1: "b"}, "c_in": {1: "b"}, "actions": {0: "b"},
+                                    "h_out": {1: "b"}, "c_out": {1: "b"}})
+    cfg = PolicyFileWorkerConfig(path=path, layout="unitree_rl_gym_g1")
+    cmd = np.array([[0.3, 0.0, 0.2, names.NOMINAL_PELVIS_HEIGHT], [-0.2, 0.1, 0.0, names.NOMINAL_PELVIS_HEIGHT]])
+    batched = PolicyFileWorker(cfg)
+    assert batched.runners[0].recurrent
+    batched.reset(2)
+    got = [batched.act(_obs(2, k), cmd, 0.02).q_target for k in range(6)]
+    net = _LstmStep().eval()   # the same weights, run by hand one env at a time
+    for i in range(2):
+        h = c = torch.zeros(1, 1, 8)
+        alone = PolicyFileWorker(cfg)
+        alone.reset(1)
+        for k in range(6):
+            o = _obs(2, k)
+            one = Observation(**{f.name: (getattr(o, f.name)[i:i + 1] if isinstance(getattr(o, f.name), np.ndarray)
+                                          else getattr(o, f.name)) for f in dataclasses.fields(o)})
+            x = alone.observation(one, cmd[i:i + 1])
+            with torch.no_grad():
+                a, h, c = net(torch.from_numpy(x), h, c)
+            alone.buffer.last_action[:] = a.numpy()
+            want = names.default_pose(names.LEG_JOINTS) + 0.25 * a.numpy()[0]
+            assert np.abs(got[k][i] - want).max() < 1e-6, (i, k)

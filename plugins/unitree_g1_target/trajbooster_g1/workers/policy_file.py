@@ -48,7 +48,8 @@ class PolicyFileWorkerConfig(ComponentConfig):
     history_init: Literal["zeros", "repeat"] | None = Field(None, description="override of the layout's")
     threads: int = Field(1, ge=0, description="intra-op inference threads (0: one per core). 1 by default: the "
                                               "simulation uses the other cores; on 2 cores onnxruntime's default "
-                                              "made the retarget stage 2.8x slower with identical results")
+                                              "made the retarget stage 1.8x slower with identical results "
+                                              "(benchmarks/policy_file_threads.py)")
     state_names: Literal["auto"] | tuple[str, ...] = Field(
         "auto", description="TorchScript attributes holding recurrent memory (auto: hidden_state, cell_state, ...)")
     vx: tuple[float, float] | None = Field(None, description="command range override (m/s); None: the layout's")

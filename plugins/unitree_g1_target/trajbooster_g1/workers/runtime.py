@@ -12,7 +12,8 @@ Recurrent policies come in two shapes, both run batched here:
 
 :meth:`PolicyRunner.reset` zeroes the memory of the environments being reset. Inference runs on
 ``threads`` intra-op threads (default 1: the simulation uses the other cores, and on 2 cores onnxruntime's
-default of one thread per core tripled the retarget time with identical results).
+default of one thread per core made the retarget stage 1.8x slower with identical results,
+``benchmarks/policy_file_threads.py``).
 """
 
 from __future__ import annotations
