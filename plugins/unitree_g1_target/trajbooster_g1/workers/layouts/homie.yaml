@@ -19,6 +19,7 @@ vy: [-0.5, 0.5]
 vyaw: [-0.8, 0.8]
 height: [0.24, 0.74]
 # measured on such a policy in MuJoCo (REFERENCE 9): no motion for |v| <= ~0.2 m/s, |vyaw| <= ~0.3 rad/s,
-# pelvis ~2 cm above the command; `trajbooster g1-calibrate-worker` measures them for your file
-dead_band: [0.2, 0.2, 0.3]
+# pelvis ~2 cm above the command. The dead band is the smallest magnitude executed, so just above those;
+# `trajbooster g1-calibrate-worker` measures both for your file
+dead_band: [0.25, 0.25, 0.35]
 height_offset: 0.02
