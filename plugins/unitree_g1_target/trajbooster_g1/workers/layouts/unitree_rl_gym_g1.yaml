@@ -16,7 +16,7 @@ action_joints: [left_hip_pitch_joint, left_hip_roll_joint, left_hip_yaw_joint, l
 action_scale: 0.25
 held_joints: [waist_yaw_joint, waist_roll_joint, waist_pitch_joint]   # rigid upper body in training
 control_dt: 0.02
-vx: [-1.0, 1.0]
+vx: [-1.0, 1.0]       # legged_gym default ranges (assumed; REFERENCE 9 does not give them)
 vy: [-1.0, 1.0]
 vyaw: [-1.0, 1.0]
 trained_mass: 32.0
