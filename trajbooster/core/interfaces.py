@@ -118,6 +118,12 @@ class WorkspaceMapper(Component):
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         """Restore what :meth:`state_dict` returned."""
 
+    def fit_summary(self) -> dict[str, Any]:
+        """A short JSON account of the fit for the run summary and report: the fitted statistics, how
+        many frames were left out as outliers, and ``"flags"`` (a list of sentences) when the fit looks
+        fragile. Empty for mappers without a fit."""
+        return {}
+
 
 class EndEffectorMapper(Component):
     """Maps hand closure in ``[0, 1]`` to target hand joint positions, and back."""

@@ -1,7 +1,12 @@
 """The run: source -> workspace mapping -> end-effector mapping -> retargeting -> export -> policy.
 
-Resumable: an episode with a record in ``episodes.jsonl`` (and, when it was retargeted, its ``.npz``)
-is not redone unless ``force``; exported shards are reused; policy stages resume from their checkpoints.
+Resumable: an episode with a retarget record in ``episodes.jsonl`` (and, when it was retargeted, its
+``.npz``) is not retargeted again unless ``force``; exported shards are reused; policy stages resume from
+their checkpoints. Each episode keeps one result per phase (retarget, export), so an episode skipped at
+export keeps its retarget result and is exported once the cause is fixed and the run is repeated with
+``retry_failed`` (which also retries episodes skipped or failed in the retarget phase). A run directory
+remembers the settings of each stage (:mod:`.run_state`): changed retarget or training settings are
+refused (they would mix old and new outputs), changed export settings re-export every episode.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from trajbooster.core.episode_io import load_target_episode
 from trajbooster.core.errors import ConfigError, EpisodeError
 from trajbooster.core.retarget_runner import Components, Record, RetargetRunner, build_components
 from trajbooster.core.run_dir import FAILED, INVALID, OK, SKIPPED, EpisodeRecords, RunPaths, write_json
+from trajbooster.core.run_state import RunState
 
 log = logging.getLogger(__name__)
 STAGES = ("retarget", "export", "train", "evaluate", "report")
@@ -33,18 +39,46 @@ class Pipeline:
         cfg: The validated run config.
         registry: The registry the config was validated against.
         force: Redo finished episodes and stages.
+        retry_failed: Also redo episodes whose last result in a phase is skipped or failed.
     """
 
-    def __init__(self, cfg: RunConfig, registry: Any, force: bool = False):
-        self.cfg, self.registry, self.force = cfg, registry, force
+    def __init__(self, cfg: RunConfig, registry: Any, force: bool = False, retry_failed: bool = False):
+        self.cfg, self.registry, self.force, self.retry_failed = cfg, registry, force, retry_failed
         self.paths = RunPaths(Path(cfg.output_dir))
         self.records = EpisodeRecords(self.paths.records)
+        self.state = RunState(self.paths.run_state)
         self.timings: dict[str, float] = {}
         self.policy_metrics: dict[str, Any] = {}
+        self.workspace_fit: dict[str, Any] = {}
+        self._reexport = False
+
+    def check_settings(self, stages: Sequence[str]) -> None:
+        """Compare each requested stage's settings with those its outputs were made with.
+
+        Raises:
+            ConfigError: retarget or training settings changed while their outputs exist (use ``force``
+                or another ``output_dir``).
+        """
+        if self.force:
+            return
+        problems = []
+        for stage, has_output in (("retarget", self.paths.records.is_file()),
+                                  ("train", (self.paths.root / "policy").is_dir())):
+            if stage in stages and has_output:
+                problems += [(f"{stage} settings", f"{c} since {self.paths.root} was made")
+                             for c in self.state.changes(self.cfg, stage)]
+        if problems:
+            raise ConfigError(problems + [("output_dir", "its outputs were made with the old settings: run with "
+                                           "--force to redo them, or choose another output_dir")])
+        changes = self.state.changes(self.cfg, "export") if "export" in stages else []
+        if changes and (self.paths.shards.exists() or self.paths.dataset.exists()):
+            log.warning("export settings changed (%s): every episode is exported again", "; ".join(changes))
+            self._reexport = True
 
     # ------------------------------------------------------------------------------------------
     def run(self, stages: Sequence[str] = STAGES) -> dict[str, Any]:
         """Run the stages in order and return the summary (also written to ``summary.json``)."""
+        self.check_settings(stages)
         self.paths.root.mkdir(parents=True, exist_ok=True)
         self.paths.config.write_text(dump_config(self.cfg))
         if self.force and self.paths.records.exists():
@@ -58,7 +92,9 @@ class Pipeline:
         if self.paths.summary.is_file() and not self.force:  # keep earlier policy results when stages are skipped
             import json
 
-            self.policy_metrics = dict(json.loads(self.paths.summary.read_text()).get("policy", {}))
+            earlier = json.loads(self.paths.summary.read_text())
+            self.policy_metrics = dict(earlier.get("policy", {}))
+            self.workspace_fit = dict(earlier.get("workspace_fit", {}))
         if "retarget" in stages or "report" in stages:
             self.prepare_mapper(comps, ids)
         if "retarget" in stages:
@@ -106,22 +142,27 @@ class Pipeline:
 
         if self.paths.workspace_stats.is_file() and not self.force:
             mapper.load_state_dict(json.loads(self.paths.workspace_stats.read_text()))
-            return
-        log.info("fitting workspace mapping on %d episodes", len(ids))
-        mapper.fit(self._good_episodes(comps, ids))
-        write_json(self.paths.workspace_stats, mapper.state_dict())
+        else:
+            log.info("fitting workspace mapping on the episodes of %d that read and pass their checks", len(ids))
+            mapper.fit(self._good_episodes(comps, ids))
+            write_json(self.paths.workspace_stats, mapper.state_dict())
+        self.workspace_fit = mapper.fit_summary()
 
-    @staticmethod
-    def _good_episodes(comps: Components, ids: Sequence[str]):
+    def _good_episodes(self, comps: Components, ids: Sequence[str]):
+        """Episodes that load (read and plausibility checks passed) and were not skipped at load before."""
+        skipped = {e for e, r in self.records.latest().items() if r["status"] == SKIPPED and not self.force}
         for eid in ids:
+            if eid in skipped:
+                continue
             try:
                 yield comps.source.load(eid)
-            except EpisodeError:
+            except (EpisodeError, OSError):
                 continue  # recorded when the retarget stage reaches it
 
     def pending(self, ids: Sequence[str]) -> list[str]:
-        """Ids without a final record (or whose retargeted file went missing)."""
-        done = self.records.latest()
+        """Ids without a retarget result, whose retargeted file went missing, or (``retry_failed``)
+        whose last retarget result is skipped or failed."""
+        done = self.records.latest("retarget")
         out = []
         for eid in ids:
             rec = done.get(eid)
@@ -129,12 +170,15 @@ class Pipeline:
                 out.append(eid)
             elif rec["status"] in (OK, INVALID) and not self.paths.episode_file(eid).is_file():
                 out.append(eid)
+            elif rec["status"] in (SKIPPED, FAILED) and self.retry_failed:
+                out.append(eid)
         return out
 
     def retarget(self, comps: Components, ids: Sequence[str]) -> None:
         """Retarget every pending episode (locally or on Ray); the mapper is already prepared."""
         todo = self.pending(ids)
         log.info("%d episodes to retarget (%d already done)", len(todo), len(ids) - len(todo))
+        self.state.record(self.cfg, "retarget")
         if not todo:
             return
         with progress.task("retargeting", total=len(todo)) as bar:
@@ -152,7 +196,7 @@ class Pipeline:
     # ------------------------------------------------------------------------------------------
     def exportable(self, ids: Sequence[str]) -> list[str]:
         """Retargeted episodes good enough to export, in source order."""
-        latest = self.records.latest()
+        latest = self.records.latest("retarget")
         out = []
         for eid in ids:
             rec = latest.get(eid)
@@ -165,16 +209,28 @@ class Pipeline:
         return out
 
     def export(self, comps: Components, ids: Sequence[str]) -> None:
-        """Write new shards for episodes not yet exported, then aggregate all shards into ``dataset/``."""
+        """Write new shards for episodes not yet exported, then aggregate all shards into ``dataset/``.
+
+        An episode whose last export result is skipped or failed is tried again only with ``retry_failed``.
+        """
         wanted = self.exportable(ids)
-        if self.force and self.paths.shards.exists():
+        if (self.force or self._reexport) and self.paths.shards.exists():
             import shutil
 
             shutil.rmtree(self.paths.shards)
+        self.state.record(self.cfg, "export")
         have = exporter.exported_ids(self.paths.shards)
-        todo = [e for e in wanted if e not in have]
+        refused = {e for e, r in self.records.latest("export").items()
+                   if r["status"] in (SKIPPED, FAILED)} if not (self.retry_failed or self.force or self._reexport) else set()
+        todo = [e for e in wanted if e not in have and e not in refused]
         size = self.cfg.export.shard_size
         next_index = len({s for s in have.values()})
+
+        def on_error(exc: EpisodeError) -> None:
+            log.warning("not exported: %s", exc)
+            self.records.append({"episode_id": exc.episode or "?", "status": SKIPPED, "stage": "export",
+                                 "reason": str(exc), "error": exc.to_dict()})
+
         with progress.task("exporting", total=len(todo)) as bar:
             for k in range(0, len(todo), size):
                 chunk = todo[k:k + size]
@@ -183,18 +239,25 @@ class Pipeline:
 
                 def episodes(chunk: list[str] = chunk):
                     for eid in chunk:
-                        cams = comps.source.load(eid).cameras
-                        yield load_target_episode(self.paths.episode_file(eid), cams)
                         bar.advance(1)
-
-                def on_error(exc: EpisodeError) -> None:
-                    self.records.append({"episode_id": exc.episode or "?", "status": SKIPPED, "stage": "export",
-                                         "reason": str(exc), "error": exc.to_dict()})
+                        try:
+                            cams = comps.source.load(eid).cameras
+                            yield load_target_episode(self.paths.episode_file(eid), cams)
+                        except EpisodeError as exc:
+                            exc.episode = exc.episode or eid
+                            on_error(exc)
+                        except OSError as exc:
+                            on_error(EpisodeError(f"cannot read ({exc.strerror or exc})", episode=eid,
+                                                  file=exc.filename, field="(file)"))
 
                 try:
                     exporter.write_lerobot_dataset(episodes(), shard, self.cfg.export, on_error=on_error)
                 except EpisodeError as exc:  # every episode of the shard was bad: nothing to write
                     log.warning("shard %s: %s", shard.name, exc)
+                    continue
+                for row in exporter.read_manifest(shard):
+                    self.records.append({"episode_id": row["episode_id"], "status": OK, "stage": "export",
+                                         "shard": shard.name})
         shards = sorted({self.paths.shards / s for e, s in exporter.exported_ids(self.paths.shards).items()
                          if e in set(wanted)})
         if not shards:
@@ -202,7 +265,7 @@ class Pipeline:
             return
         in_dataset = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
         in_shards = [r["episode_id"] for s in shards for r in exporter.read_manifest(s)]
-        if in_dataset != in_shards or self.force:
+        if in_dataset != in_shards or self.force or self._reexport:
             exporter.aggregate(shards, self.paths.dataset, self.cfg.export)
 
     # ------------------------------------------------------------------------------------------
@@ -211,6 +274,7 @@ class Pipeline:
 
     def train(self) -> None:
         """Post-pre-train on the exported triplets, then post-train on target-domain data if given."""
+        self.state.record(self.cfg, "train")
         policy = self._policy()
         init = None
         if self.cfg.training.ppt and self.paths.dataset.is_dir():
@@ -241,10 +305,11 @@ class Pipeline:
     # ------------------------------------------------------------------------------------------
     def summary(self, ids: Sequence[str]) -> dict[str, Any]:
         """Counts, reasons, tracking errors, throughput, policy metrics and paths."""
-        latest = self.records.latest()
-        recs = [latest[i] for i in ids if i in latest]
+        outcome = self.records.outcome()
+        retarget = self.records.latest("retarget")
+        recs = [outcome[i] for i in ids if i in outcome]
         status = Counter(r["status"] for r in recs)
-        retargeted = [r for r in recs if r["status"] in (OK, INVALID)]
+        retargeted = [retarget[i] for i in ids if i in retarget and retarget[i]["status"] in (OK, INVALID)]
         frames = sum(r.get("num_frames", 0) for r in retargeted)
         sim_seconds = sum(r.get("seconds", 0.0) for r in retargeted)
         duration = sum(r.get("duration_s", 0.0) for r in retargeted)
@@ -254,6 +319,11 @@ class Pipeline:
             return float(np.mean(vals)) if vals else None
 
         exported = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
+        hints = []
+        if status.get(SKIPPED, 0) + status.get(FAILED, 0):
+            hints.append(f"{status.get(SKIPPED, 0) + status.get(FAILED, 0)} episodes were skipped or failed; fix the "
+                         "cause and run again with --retry-failed to redo only those")
+        hints += list(self.workspace_fit.get("flags", []))
         return {
             "name": self.cfg.name,
             "episodes": {"selected": len(ids), "ok": status.get(OK, 0), "invalid": status.get(INVALID, 0),
@@ -267,6 +337,8 @@ class Pipeline:
                            "frames_per_s": frames / sim_seconds if sim_seconds > 0 else None,
                            "realtime_factor": duration / sim_seconds if sim_seconds > 0 else None},
             "stage_seconds": self.timings,
+            "workspace_fit": self.workspace_fit,
+            "hints": hints,
             "policy": self.policy_metrics,
             "paths": {"run": str(self.paths.root), "dataset": str(self.paths.dataset) if exported else None,
                       "records": str(self.paths.records), "summary": str(self.paths.summary),

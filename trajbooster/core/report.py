@@ -65,7 +65,7 @@ def write_report(paths: RunPaths, comps: Components, ids: Sequence[str], summary
     """Write the report folder and return the path of ``index.html``."""
     out = paths.root / "report"
     out.mkdir(parents=True, exist_ok=True)
-    latest = EpisodeRecords(paths.records).latest()
+    latest = EpisodeRecords(paths.records).outcome()
     records = [latest[i] for i in ids if i in latest]
     figures: list[tuple[str, Path]] = []
     hm = _heatmaps(comps, ids, out)
@@ -100,7 +100,17 @@ def _table(rows: dict[str, Any]) -> str:
 
 
 def _fmt(v: Any) -> str:
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def _fit_rows(summary: dict[str, Any]) -> dict[str, Any]:
+    """The fitted workspace statistics as flat ``domain.key -> value`` rows, flags last."""
+    fit = summary.get("workspace_fit") or {}
+    rows = {f"{dom}.{k}": v for dom, sec in fit.items() if isinstance(sec, dict) for k, v in sec.items()}
+    rows.update({f"flag {i + 1}": f for i, f in enumerate(fit.get("flags", []))})
+    return rows
 
 
 def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path]], video: Path | None) -> None:
@@ -110,6 +120,8 @@ def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Pa
              f"</head><body><h1>TrajBooster run: {html.escape(summary['name'])}</h1>",
              "<h2>Episodes</h2>", _table(summary["episodes"]),
              "<h2>Tracking and throughput</h2>", _table({**summary["tracking"], **summary["throughput"]})]
+    if _fit_rows(summary):
+        parts += ["<h2>Fitted workspace statistics</h2>", _table(_fit_rows(summary))]
     if summary["problems"]:
         parts.append("<h2>Episodes not OK</h2><table><tr><th>episode</th><th>status</th><th>stage</th><th>reason</th></tr>")
         for r in summary["problems"]:
@@ -132,6 +144,8 @@ def _write_md(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path
     lines += [f"- {k}: {_fmt(v)}" for k, v in summary["episodes"].items()]
     lines += ["", "## Tracking and throughput", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in {**summary["tracking"], **summary["throughput"]}.items()]
+    if _fit_rows(summary):
+        lines += ["", "## Fitted workspace statistics", ""] + [f"- {k}: {_fmt(v)}" for k, v in _fit_rows(summary).items()]
     if summary["problems"]:
         lines += ["", "## Episodes not OK", "", "| episode | status | stage | reason |", "|---|---|---|---|"]
         lines += [f"| {r['episode_id']} | {r['status']} | {r['stage']} | {r['reason']} |" for r in summary["problems"]]

@@ -117,6 +117,10 @@ class RetargetRunner:
                 exc.episode = eid
             log.warning("skipping %s: %s", eid, exc)
             self.emit(error_record(eid, stage, exc))
+        except OSError as exc:  # unreadable file or folder (permissions, a vanished mount): bad input
+            err = EpisodeError(f"cannot read ({exc.strerror or exc})", episode=eid, file=exc.filename, field="(file)")
+            log.warning("skipping %s: %s", eid, err)
+            self.emit(error_record(eid, stage, err))
         except Exception as exc:  # a component bug: record it with its traceback and go on
             log.error("episode %s crashed in %s:\n%s", eid, stage, traceback.format_exc())
             self.emit({"episode_id": eid, "status": FAILED, "stage": stage,

@@ -4,7 +4,8 @@ Layout::
 
     <output_dir>/
       config.resolved.yaml     the validated config with every default filled in
-      episodes.jsonl           append-only per-episode records (the last record of an id wins)
+      episodes.jsonl           append-only per-episode records: each stage's result, the history kept
+      run_state.json           the settings each stage's outputs were made with (see run_state.py)
       workspace_stats.json     fitted workspace-mapping statistics
       retargeted/<id>.npz      target episodes (atomic writes)
       export/shards/<shard>/   LeRobot datasets of a few episodes each (atomic)
@@ -27,6 +28,14 @@ from typing import Any
 OK, SKIPPED, INVALID, FAILED = "ok", "skipped", "invalid", "failed"
 """Episode statuses: retargeted fine; bad input (not retargeted); retargeted but invalid (fall,
 unreachable); crashed in a component (a bug or environment problem, logged with its traceback)."""
+PHASES = ("retarget", "export")
+"""Per-episode phases with their own result: ``retarget`` (record stages load, map, ee_map, retarget) and
+``export`` (record stage export)."""
+
+
+def phase_of(record: dict[str, Any]) -> str:
+    """The phase a record reports on."""
+    return "export" if record.get("stage") == "export" else "retarget"
 
 
 @dataclass(frozen=True)
@@ -42,6 +51,10 @@ class RunPaths:
     @property
     def records(self) -> Path:
         return self.root / "episodes.jsonl"
+
+    @property
+    def run_state(self) -> Path:
+        return self.root / "run_state.json"
 
     @property
     def workspace_stats(self) -> Path:
@@ -92,9 +105,9 @@ class EpisodeRecords:
                 fh.flush()
                 os.fsync(fh.fileno())
 
-    def latest(self) -> dict[str, dict[str, Any]]:
-        """The last record of each episode id. A truncated last line (crash mid-write) is ignored."""
-        out: dict[str, dict[str, Any]] = {}
+    def history(self) -> dict[str, list[dict[str, Any]]]:
+        """Every record of each episode id, oldest first. A truncated last line (crash mid-write) is ignored."""
+        out: dict[str, list[dict[str, Any]]] = {}
         if not self.path.is_file():
             return out
         for line in self.path.read_text().splitlines():
@@ -102,7 +115,26 @@ class EpisodeRecords:
                 rec = json.loads(line)
             except json.JSONDecodeError:
                 continue
-            out[rec["episode_id"]] = rec
+            if isinstance(rec, dict) and "episode_id" in rec:
+                out.setdefault(rec["episode_id"], []).append(rec)
+        return out
+
+    def latest(self, phase: str = "retarget") -> dict[str, dict[str, Any]]:
+        """The last record of each episode id in ``phase`` (see :data:`PHASES`)."""
+        out: dict[str, dict[str, Any]] = {}
+        for eid, recs in self.history().items():
+            mine = [r for r in recs if phase_of(r) == phase]
+            if mine:
+                out[eid] = mine[-1]
+        return out
+
+    def outcome(self) -> dict[str, dict[str, Any]]:
+        """Each episode's overall result: its retarget record, unless its last export record says it was
+        skipped or failed at export."""
+        out = self.latest("retarget")
+        for eid, rec in self.latest("export").items():
+            if rec["status"] in (SKIPPED, FAILED) or eid not in out:
+                out[eid] = rec
         return out
 
 

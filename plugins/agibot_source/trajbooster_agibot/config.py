@@ -8,6 +8,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from trajbooster.core.config import ComponentConfig, component
+from trajbooster_agibot.plausibility import PlausibilityConfig
+from trajbooster_agibot.stats import RobustFitConfig
 
 CAMERA_FILES = {"head": "head_color", "hand_left": "hand_left_color", "hand_right": "hand_right_color"}
 """Framework camera name -> Agibot video file stem under ``observations/<task>/<episode>/videos/``."""
@@ -77,6 +79,8 @@ class AgibotSourceConfig(ComponentConfig):
     video_frame_tolerance: int = Field(3, ge=0, description="allowed |video frames - state frames|")
     check_actions: bool = Field(True, description="check /action/* lengths against the state (or their index)")
     clip_subtasks: bool = Field(False, description="clip out-of-range subtask frames instead of failing")
+    plausibility: PlausibilityConfig = Field(
+        default_factory=PlausibilityConfig, description="workspace box, speed and acceleration limits of the EE track")
 
 
 class TargetDatasetConfig(BaseModel):
@@ -106,6 +110,8 @@ class AgibotMapperConfig(ComponentConfig):
     fit_max_episodes: int | None = Field(
         None, ge=1, description="fit on at most this many source episodes, in dataset order (None: all)")
     min_std: float = Field(1e-3, gt=0, description="floor on standard deviations, m")
+    robust: RobustFitConfig = Field(
+        default_factory=RobustFitConfig, description="outlier exclusion and the one-episode influence flag of fits")
 
     @model_validator(mode="after")
     def _check(self) -> AgibotMapperConfig:

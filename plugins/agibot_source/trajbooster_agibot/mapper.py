@@ -81,7 +81,7 @@ class AgibotToTarget(WorkspaceMapper):
                     raise ValueError(f"episode {ep.episode_id} is in frame {ep.frame!r}, fit needs {SOURCE_FRAME!r}")
                 yield ep.replace(ee_pos=self._positions(ep))
 
-        self.source = source_stats(rotated(), self.config.fit_max_episodes)
+        self.source = source_stats(rotated(), self.config.fit_max_episodes, self.config.robust)
         if self.target is None:
             td = self.config.target_dataset
             if td is None:
@@ -89,9 +89,12 @@ class AgibotToTarget(WorkspaceMapper):
             from trajbooster.core.plugins import get_registry
 
             kin = get_registry().create("kinematics", td.kinematics)
-            self.target = target_stats_from_dataset(Path(td.root), kin, td.state_key, td.max_frames)
-        log.info("fitted workspace statistics on %d source episodes (%d frames)", self.source.episodes,
-                 self.source.frames)
+            self.target = target_stats_from_dataset(Path(td.root), kin, td.state_key, td.max_frames,
+                                                    self.config.robust)
+        log.info("fitted workspace statistics on %d source episodes (%d frames, %d outlier frames left out)",
+                 self.source.episodes, self.source.frames, self.source.excluded_frames)
+        for flag in self.fit_summary()["flags"]:
+            log.warning("workspace fit: %s", flag)
 
     @property
     def fitted(self) -> bool:
@@ -156,6 +159,24 @@ class AgibotToTarget(WorkspaceMapper):
         mine = self.state_dict()["mapping"]
         if saved and saved != mine:
             log.warning("statistics were saved with mapping %s; this mapper uses %s", saved, mine)
+
+    def fit_summary(self) -> dict[str, Any]:
+        """Statistics used by the mapping (x mean / std per hand), outlier frames left out, and a flag
+        when removing one source episode moves an x mean or std by more than ``robust.influence_limit``."""
+        if not self.fitted:
+            return {}
+        limit = self.config.robust.influence_limit
+        out: dict[str, Any] = {"flags": []}
+        for name, st in (("source", self.source), ("target", self.target)):
+            out[name] = {"x_mean_m": st.mean[:, 0].tolist(), "x_std_m": st.std[:, 0].tolist(), "frames": st.frames,
+                         "episodes": st.episodes, "excluded_frames": st.excluded_frames,
+                         "max_one_episode_change_x_m": None if st.influence is None else st.influence[:, 0].tolist()}
+            if st.influence is not None and (st.influence[:, 0] > limit).any():
+                h = int(np.argmax(st.influence[:, 0]))
+                out["flags"].append(f"{name} statistics: removing episode {st.influence_episode} moves the "
+                                    f"{('left', 'right')[h]} hand's x statistics by {st.influence[h, 0]:.4g} m "
+                                    f"(> influence_limit {limit:g} m)")
+        return out
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`state_dict` as JSON."""

@@ -32,6 +32,7 @@ from trajbooster_agibot.layout import (
     task_info_path,
     video_path,
 )
+from trajbooster_agibot.plausibility import check_plausibility
 from trajbooster_agibot.proprio import EFFECTOR, read_proprio
 from trajbooster_agibot.selection import select
 
@@ -174,6 +175,7 @@ class AgibotSource(SourceDataset):
                                          file=str(h5), key=EFFECTOR)
         ee_pos, ee_quat = flange_to_ee(pro.flange_pos, pro.flange_quat, np.asarray(c.flange_to_ee_pos, float),
                                        np.asarray(c.flange_to_ee_quat, float))
+        check_plausibility(ee_pos, pro.timestamps_ns, c.plausibility, episode=episode_id, file=str(h5))
         info = task_info_path(self.root, task)
         task_name = str(entry.get("task_name", ""))
         scene = str(entry.get("init_scene_text", ""))

@@ -3,6 +3,13 @@
 Source statistics come from source episodes; target statistics from a target-domain LeRobot v3
 dataset (end-effector positions by forward kinematics of its joint states, joints matched by the
 feature *names* in ``meta/info.json``) or from a JSON file.
+
+The estimates are robust: a frame whose position lies more than ``outlier_mads`` scaled median
+absolute deviations from the median on any hand and axis is left out (and counted), and the mean and
+standard deviation are taken over the remaining frames. One wild frame (a hand at x = 1e6 m) then
+cannot move the statistics, while clean data gives the plain mean and standard deviation. With the
+episodes known, the largest change of any mean or standard deviation when one episode is removed is
+reported too (``influence``), so a fit that hangs on one episode can be flagged.
 """
 
 from __future__ import annotations
@@ -16,10 +23,73 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
 from trajbooster.core.types import HANDS, JointTrajectory, SourceEpisode
 
 AXES = ("x", "y", "z")
+MAD_TO_SIGMA = 1.4826
+"""Scaled MAD: for normally distributed data 1.4826 * MAD estimates the standard deviation."""
+
+
+class RobustFitConfig(BaseModel):
+    """How fitted workspace statistics resist outliers, and when a fit is flagged."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    outlier_mads: float = Field(
+        6.0, gt=0, description="a frame further than this many scaled MADs from the median (any hand, any axis) "
+                               "is left out of the statistics; 6 keeps every frame of normal-looking data")
+    min_scale: float = Field(1e-3, gt=0, description="floor on the scaled MAD, m (constant data keeps its frames)")
+    influence_limit: float = Field(
+        0.02, gt=0, description="flag the fit when removing one episode moves the x mean or x std of a hand "
+                                "by more than this, m")
+
+
+def robust_moments(positions: np.ndarray, outlier_mads: float = 6.0,
+                   min_scale: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and std of ``(T, 2, 3)`` positions over the frames within ``outlier_mads`` scaled MADs.
+
+    Returns:
+        ``(mean (2, 3), std (2, 3), inlier mask (T,))``.
+    """
+    med = np.median(positions, axis=0)
+    scale = np.maximum(MAD_TO_SIGMA * np.median(np.abs(positions - med), axis=0), min_scale)
+    inlier = (np.abs(positions - med) <= outlier_mads * scale).all(axis=(1, 2))
+    kept = positions[inlier]
+    if kept.shape[0] < 2:
+        raise ValueError(f"only {kept.shape[0]} of {positions.shape[0]} frames are within {outlier_mads:g} MADs")
+    return kept.mean(axis=0), kept.std(axis=0), inlier
+
+
+def episode_influence(positions: np.ndarray, episode_of_frame: np.ndarray,
+                      inlier: np.ndarray) -> tuple[np.ndarray, int] | None:
+    """Largest change of each mean and std when one episode's inlier frames are removed.
+
+    The inlier set is kept fixed (the exact leave-one-out change of the trimmed moments, computed from
+    per-episode sums in one pass instead of one refit per episode).
+
+    Returns:
+        ``((2, 3) largest |change| of mean or std, m; index of the episode that causes the largest)``,
+        or None with fewer than two episodes.
+    """
+    ids = episode_of_frame[inlier]
+    pos = positions[inlier]
+    n_ep = int(ids.max()) + 1 if ids.size else 0
+    if np.unique(ids).size < 2:
+        return None
+    cnt = np.bincount(ids, minlength=n_ep).astype(float)
+    s1 = np.stack([np.bincount(ids, pos[:, h, a], minlength=n_ep) for h in range(2) for a in range(3)], 1)
+    s2 = np.stack([np.bincount(ids, pos[:, h, a] ** 2, minlength=n_ep) for h in range(2) for a in range(3)], 1)
+    n, t1, t2 = cnt.sum(), s1.sum(0), s2.sum(0)
+    mean = t1 / n
+    std = np.sqrt(np.maximum(t2 / n - mean ** 2, 0.0))
+    rest = n - cnt
+    ok = (cnt > 0) & (rest >= 2)
+    m_loo = (t1 - s1[ok]) / rest[ok, None]
+    sd_loo = np.sqrt(np.maximum((t2 - s2[ok]) / rest[ok, None] - m_loo ** 2, 0.0))
+    change = np.maximum(np.abs(m_loo - mean), np.abs(sd_loo - std))      # (E_ok, 6)
+    worst = np.flatnonzero(ok)[np.argmax(change.max(axis=1))]
+    return change.max(axis=0).reshape(2, 3), int(worst)
 
 
 @dataclass(frozen=True)
@@ -29,9 +99,13 @@ class HandStats:
     Attributes:
         mean: ``(2, 3)`` per-hand mean position (hand axis [left, right], x y z), m.
         std: ``(2, 3)`` per-hand standard deviation, m.
-        frames: Number of frames the statistics were taken over.
+        frames: Number of frames the statistics were taken over (outliers excluded).
         episodes: Number of episodes.
         provenance: What data, when, which episodes, versions.
+        excluded_frames: Frames left out as outliers (see the module docstring).
+        influence: ``(2, 3)`` largest change of the mean or std when one episode is removed, m
+            (None when unknown: fewer than two episodes, or statistics read from a file).
+        influence_episode: The episode whose removal changes the statistics most (or None).
     """
 
     mean: np.ndarray
@@ -39,20 +113,47 @@ class HandStats:
     frames: int
     episodes: int
     provenance: Mapping[str, Any] = field(default_factory=dict)
+    excluded_frames: int = 0
+    influence: np.ndarray | None = None
+    influence_episode: str | None = None
 
     @classmethod
-    def from_positions(cls, positions: np.ndarray, episodes: int, provenance: Mapping[str, Any]) -> HandStats:
-        """Statistics of ``(T, 2, 3)`` positions."""
+    def from_positions(cls, positions: np.ndarray, episodes: int, provenance: Mapping[str, Any],
+                       robust: RobustFitConfig | None = None, episode_of_frame: np.ndarray | None = None,
+                       episode_ids: list[str] | None = None) -> HandStats:
+        """Robust statistics of ``(T, 2, 3)`` positions (see the module docstring).
+
+        Args:
+            positions: The frames.
+            episodes: Number of episodes they come from.
+            provenance: Stored with the statistics.
+            robust: Outlier settings (defaults when None).
+            episode_of_frame: ``(T,)`` episode index of each frame, for the leave-one-episode-out influence.
+            episode_ids: Names of those episode indices.
+        """
         if positions.ndim != 3 or positions.shape[1:] != (2, 3) or positions.shape[0] < 2:
             raise ValueError(f"need (T >= 2, 2, 3) positions, got {positions.shape}")
-        return cls(positions.mean(axis=0), positions.std(axis=0), int(positions.shape[0]), episodes,
-                   dict(provenance))
+        r = robust or RobustFitConfig()
+        mean, std, inlier = robust_moments(positions, r.outlier_mads, r.min_scale)
+        infl, worst = None, None
+        if episode_of_frame is not None:
+            found = episode_influence(positions, np.asarray(episode_of_frame, np.int64), inlier)
+            if found is not None:
+                infl, k = found
+                worst = episode_ids[k] if episode_ids is not None else str(k)
+        prov = dict(provenance, method=f"mean/std of frames within {r.outlier_mads:g} scaled MADs of the median")
+        return cls(mean, std, int(inlier.sum()), episodes, prov, int((~inlier).sum()), infl, worst)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form ``{hand: {axis: {mean, std}}, frames, episodes, provenance}``."""
+        """JSON form ``{hand: {axis: {mean, std}}, frames, episodes, excluded_frames, influence, provenance}``."""
         out: dict[str, Any] = {h: {a: {"mean": float(self.mean[i, j]), "std": float(self.std[i, j])}
                                    for j, a in enumerate(AXES)} for i, h in enumerate(HANDS)}
-        out.update(frames=self.frames, episodes=self.episodes, provenance=dict(self.provenance))
+        out.update(frames=self.frames, episodes=self.episodes, excluded_frames=self.excluded_frames)
+        if self.influence is not None:
+            out["influence"] = {"max_change_m": {h: {a: float(self.influence[i, j]) for j, a in enumerate(AXES)}
+                                                 for i, h in enumerate(HANDS)},
+                                "episode": self.influence_episode}
+        out["provenance"] = dict(self.provenance)
         return out
 
     @classmethod
@@ -68,8 +169,16 @@ class HandStats:
                     raise ValueError(f"{where}: missing or invalid {h}.{a}.mean/std") from None
         if not (np.isfinite(mean).all() and np.isfinite(std).all() and (std >= 0).all()):
             raise ValueError(f"{where}: statistics must be finite with std >= 0")
+        infl, worst = None, None
+        if isinstance(data.get("influence"), Mapping):
+            try:
+                ch = data["influence"]["max_change_m"]
+                infl = np.array([[float(ch[h][a]) for a in AXES] for h in HANDS])
+                worst = data["influence"].get("episode")
+            except (KeyError, TypeError, ValueError):
+                raise ValueError(f"{where}: malformed influence entry") from None
         return cls(mean, std, int(data.get("frames", 0)), int(data.get("episodes", 0)),
-                   dict(data.get("provenance", {})))
+                   dict(data.get("provenance", {})), int(data.get("excluded_frames", 0)), infl, worst)
 
 
 def versions() -> dict[str, str]:
@@ -88,32 +197,32 @@ def now() -> str:
     return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
-def source_stats(episodes: Iterable[SourceEpisode], max_episodes: int | None = None) -> HandStats:
-    """Statistics of the EE positions of the episodes (in their own frame), accumulated as running
-    sums so memory does not grow with the dataset.
+def source_stats(episodes: Iterable[SourceEpisode], max_episodes: int | None = None,
+                 robust: RobustFitConfig | None = None) -> HandStats:
+    """Robust statistics of the EE positions of the episodes (in their own frame).
+
+    The positions are held in memory (48 bytes per frame: a million frames take 48 MB); fit on a
+    seeded sample of episodes (the source's ``episodes_per_task``) for larger datasets.
 
     Args:
         episodes: Source episodes.
         max_episodes: Stop after this many (None: all).
+        robust: Outlier settings (defaults when None).
     """
-    n, total, total_sq = 0, np.zeros((2, 3)), np.zeros((2, 3))
-    ids, frames = [], set()
+    chunks, owners, ids, frames = [], [], [], set()
     for ep in episodes:
         pos = np.asarray(ep.ee_pos, float)
-        n += pos.shape[0]
-        total += pos.sum(axis=0)
-        total_sq += np.square(pos).sum(axis=0)
+        chunks.append(pos)
+        owners.append(np.full(pos.shape[0], len(ids), np.int64))
         ids.append(ep.episode_id)
         frames.add(ep.frame)
         if max_episodes is not None and len(ids) >= max_episodes:
             break
-    if n < 2:
+    if sum(c.shape[0] for c in chunks) < 2:
         raise ValueError("no source episodes to take statistics from")
-    mean = total / n
-    std = np.sqrt(np.maximum(total_sq / n - np.square(mean), 0.0))
     prov = {"kind": "source_episodes", "frame": sorted(frames), "episode_ids": ids, "computed_at": now(),
             "versions": versions()}
-    return HandStats(mean, std, n, len(ids), prov)
+    return HandStats.from_positions(np.concatenate(chunks), len(ids), prov, robust, np.concatenate(owners), ids)
 
 
 def _feature_names(info: Mapping[str, Any], key: str, path: Path) -> list[str]:
@@ -156,7 +265,8 @@ def read_joint_states(root: Path, state_key: str) -> tuple[JointTrajectory, int,
     return JointTrajectory(tuple(names), states), len(episodes), info
 
 
-def target_stats_from_dataset(root: Path, kinematics: Any, state_key: str, max_frames: int | None) -> HandStats:
+def target_stats_from_dataset(root: Path, kinematics: Any, state_key: str, max_frames: int | None,
+                              robust: RobustFitConfig | None = None) -> HandStats:
     """Target statistics by forward kinematics of a LeRobot dataset's joint states.
 
     Args:
@@ -177,7 +287,7 @@ def target_stats_from_dataset(root: Path, kinematics: Any, state_key: str, max_f
             "robot_type": info.get("robot_type"), "fps": info.get("fps"), "total_frames": info.get("total_frames"),
             "state_key": state_key, "kinematics": kinematics.config.model_dump(mode="json"),
             "frames_used": int(pos.shape[0]), "computed_at": now(), "versions": versions()}
-    return HandStats.from_positions(np.asarray(ee_pos, float), n_eps, prov)
+    return HandStats.from_positions(np.asarray(ee_pos, float), n_eps, prov, robust)
 
 
 def load_target_stats(path: Path) -> HandStats:
@@ -192,4 +302,5 @@ def load_target_stats(path: Path) -> HandStats:
     stats = HandStats.from_dict(section, str(path))
     prov = dict(stats.provenance)
     prov.setdefault("file", str(path))
-    return HandStats(stats.mean, stats.std, stats.frames, stats.episodes, prov)
+    return HandStats(stats.mean, stats.std, stats.frames, stats.episodes, prov, stats.excluded_frames,
+                     stats.influence, stats.influence_episode)
