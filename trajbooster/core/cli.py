@@ -19,6 +19,11 @@ from trajbooster.core import progress as tb_progress
 from trajbooster.core.errors import ConfigError, TrajBoosterError
 
 console = Console(stderr=True)
+_DEBUG = {"on": False}
+"""Set by ``--debug``: show the traceback of every failure, expected ones included."""
+EXPECTED = (TrajBoosterError, OSError)
+"""Failures a user can cause and fix (bad config, bad or missing file, corrupt checkpoint): one line and exit
+code 2. Anything else is a bug and keeps its traceback."""
 
 
 class RichReporter:
@@ -75,18 +80,24 @@ def _parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
         if "=" not in s:
             raise click.BadParameter(f"--set needs KEY=VALUE, got {s!r}")
         k, v = s.split("=", 1)
-        out[k] = yaml.safe_load(v)
+        try:
+            out[k] = yaml.safe_load(v)
+        except yaml.YAMLError as exc:
+            problem = str(exc).splitlines()[0]
+            raise ConfigError([(k, f"--set value {v!r} is not a YAML value ({problem})")]) from None
     return out
 
 
 @click.group()
 @click.option("-v", "--verbose", is_flag=True, help="Debug logging.")
+@click.option("--debug", is_flag=True, help="Show the traceback of every failure (expected ones too).")
 @click.pass_context
-def cli(ctx: click.Context, verbose: bool) -> None:
+def cli(ctx: click.Context, verbose: bool, debug: bool) -> None:
     """TrajBooster: retarget source-robot trajectories to a humanoid and train a policy on them."""
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("MUJOCO_GL", "egl")
-    ctx.obj = {"verbose": verbose}
+    _DEBUG["on"] = debug
+    ctx.obj = {"verbose": verbose, "debug": debug}
     _setup_logging(verbose)
 
 
@@ -125,31 +136,18 @@ def _load_config(path: str, sets: tuple[str, ...]) -> Any:
     return cfg, registry
 
 
-def _semantic_problems(cfg: Any, registry: Any) -> list[tuple[str, str]]:
-    problems = []
-    for kind, field in (("source", "source"), ("workspace_mapper", "workspace_mapper"), ("ee_mapper", "ee_mapper"),
-                        ("retarget", "retarget"), ("policy", "policy")):
-        sub = getattr(cfg, field)
-        if sub is None:
-            continue
-        cls = registry.get(kind, sub.type).cls
-        problems += [(f"{field}.{p}" if p else field, m) for p, m in cls.check_config(sub)]
-    t = cfg.training
-    for name in ("post_train_dataset", "evaluate_dataset"):
-        p = getattr(t, name)
-        if p is not None and not (Path(p) / "meta" / "info.json").is_file():
-            problems.append((f"training.{name}", f"{p} is not a LeRobot dataset (no meta/info.json)"))
-    return problems
-
-
 def _validated_config(config: str, sets: tuple[str, ...]) -> tuple[Any, Any]:
     """Schema and semantic checks; on any problem print them all and exit with status 2."""
+    from trajbooster.core.validate import semantic_problems
+
     try:
         cfg, registry = _load_config(config, sets)
-        problems = _semantic_problems(cfg, registry)
+        problems = semantic_problems(cfg, registry)
         if problems:
             raise ConfigError(problems, config)
     except ConfigError as exc:
+        if _DEBUG["on"]:
+            raise
         _error(exc)
         sys.exit(2)
     return cfg, registry
@@ -168,15 +166,18 @@ def validate_cmd(config: str, sets: tuple[str, ...]) -> None:
 @click.argument("config", type=click.Path(dir_okay=False))
 @click.option("--set", "sets", multiple=True, help="Override a key: --set execution.max_episodes=2")
 @click.option("--force", is_flag=True, help="Redo finished episodes and stages.")
+@click.option("--retry-failed", is_flag=True,
+              help="Also redo episodes whose last retarget or export result is skipped or failed.")
 @click.option("--stage", "stages", multiple=True, type=click.Choice(["retarget", "export", "train", "evaluate", "report"]),
               help="Run only these stages (repeatable).")
 @click.pass_context
-def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool, stages: tuple[str, ...]) -> None:
+def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool, retry_failed: bool,
+            stages: tuple[str, ...]) -> None:
     """Run the configured pipeline; re-running resumes."""
     from trajbooster.core.pipeline import STAGES, Pipeline
 
     cfg, registry = _validated_config(config, sets)
-    pipe = Pipeline(cfg, registry, force=force)
+    pipe = Pipeline(cfg, registry, force=force, retry_failed=retry_failed)
     _setup_logging(ctx.obj["verbose"], pipe.paths.log)
     with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
         summary = pipe.run(stages or STAGES)
@@ -213,6 +214,8 @@ def render_summary(summary: dict[str, Any]) -> None:
     for k, v in summary["paths"].items():
         if v:
             out.print(f"[bold]{k}[/bold]: {v}")
+    for hint in summary.get("hints", []):
+        out.print(f"[yellow]{hint}[/yellow]")
 
 
 def build_cli() -> click.Group:
@@ -226,10 +229,23 @@ def build_cli() -> click.Group:
     return cli
 
 
+def one_line(exc: BaseException) -> str:
+    """An expected failure as one line (a config error keeps one line per problem)."""
+    if isinstance(exc, ConfigError):
+        return str(exc)
+    if isinstance(exc, OSError) and not isinstance(exc, TrajBoosterError):
+        where = f": {exc.filename}" if exc.filename else ""
+        return f"error: {exc.strerror or exc}{where}"
+    return "error: " + " ".join(str(exc).split())
+
+
 def main() -> None:
-    """Entry point of the ``trajbooster`` script."""
+    """Entry point of the ``trajbooster`` script (plugin commands included): an expected failure prints one
+    line and exits with status 2; ``--debug`` shows its traceback."""
     try:
         build_cli()(standalone_mode=True)
-    except TrajBoosterError as exc:
-        _error(exc)
+    except EXPECTED as exc:
+        if _DEBUG["on"]:
+            raise
+        click.secho(one_line(exc), fg="red", err=True)
         sys.exit(2)

@@ -56,5 +56,10 @@ class ConfigError(TrajBoosterError, ValueError):
         super().__init__(head + ":\n" + "\n".join(f"  {p}: {m}" for p, m in problems))
 
 
+class CheckpointError(TrajBoosterError, ValueError):
+    """A checkpoint or saved training state cannot be read (corrupt, truncated, not this format) or does
+    not fit the configured model. The message names the file."""
+
+
 class RegistryError(TrajBoosterError):
     """A plugin tried to register something invalid (duplicate name, wrong base class, unknown kind)."""

@@ -55,6 +55,19 @@ class SourceDataset(Component):
 
     kind: ClassVar[str] = "source"
 
+    @classmethod
+    def camera_names(cls, config: ComponentConfig) -> tuple[str, ...] | None:
+        """Names of the camera streams episodes carry under ``config``, known before reading any data
+        (``validate`` checks ``export.cameras`` against them), or None when the source cannot tell.
+
+        The default reads a ``cameras`` field of the config when it holds a list of names; a source whose
+        cameras are decided otherwise overrides this.
+        """
+        cams = getattr(config, "cameras", None)
+        if isinstance(cams, list | tuple) and all(isinstance(c, str) for c in cams):
+            return tuple(cams)
+        return None
+
     @abstractmethod
     def episode_ids(self) -> list[str]:
         """Ids of the selected episodes, in a deterministic order. Must not load episode data."""

@@ -15,6 +15,8 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
+from trajbooster.core.errors import CheckpointError
+
 FORMAT = "trajbooster-gr00t/1"
 WEIGHTS, META, TRAIN_STATE = "model.safetensors", "policy.json", "train_state.pt"
 
@@ -50,9 +52,13 @@ def read_meta(path: Path) -> dict[str, Any]:
     meta_path = Path(path) / META
     if not meta_path.is_file():
         raise FileNotFoundError(f"{meta_path} not found: {path} is not a gr00t_flow checkpoint folder")
-    meta = json.loads(meta_path.read_text())
-    if meta.get("format") != FORMAT:
-        raise ValueError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"{meta_path}: not readable JSON ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        got = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+        raise CheckpointError(f"{meta_path}: format {got!r}, expected {FORMAT!r}")
     return meta
 
 
@@ -61,7 +67,10 @@ def read_weights(path: Path) -> dict[str, torch.Tensor]:
     wpath = Path(path) / WEIGHTS
     if not wpath.is_file():
         raise FileNotFoundError(f"{wpath} not found")
-    return load_file(str(wpath))
+    try:  # an untrusted file: whatever the parser raises means it is not a readable checkpoint
+        return load_file(str(wpath))
+    except Exception as exc:
+        raise CheckpointError(f"{wpath}: not a readable safetensors file ({exc})") from None
 
 
 def load_into(model: torch.nn.Module, path: Path) -> None:
@@ -76,7 +85,7 @@ def load_into(model: torch.nn.Module, path: Path) -> None:
     extra = sorted(set(weights) - set(own))
     shapes = sorted(k for k in set(own) & set(weights) if own[k].shape != weights[k].shape)
     if missing or extra or shapes:
-        raise ValueError(
+        raise CheckpointError(
             f"checkpoint {path} does not fit this model (other preset, backbone or cameras?): "
             f"missing {missing[:5]}{'...' if len(missing) > 5 else ''}, unexpected {extra[:5]}, "
             f"shape mismatch {shapes[:5]}")
@@ -92,4 +101,11 @@ def write_train_state(path: Path, state: dict[str, Any]) -> None:
 
 def read_train_state(path: Path) -> dict[str, Any]:
     """Inverse of :func:`write_train_state`, without unpickling arbitrary objects."""
-    return torch.load(Path(path) / TRAIN_STATE, weights_only=True, map_location="cpu")
+    file = Path(path) / TRAIN_STATE
+    try:  # weights_only: a pickle that is not plain tensors and containers is refused, never run
+        return torch.load(file, weights_only=True, map_location="cpu")
+    except FileNotFoundError:
+        raise
+    except Exception as exc:
+        raise CheckpointError(f"{file}: training state not readable, corrupt or truncated ({exc}); "
+                              "delete it to train from the last weights without resuming") from None

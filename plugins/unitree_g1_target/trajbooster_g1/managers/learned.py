@@ -102,6 +102,12 @@ class LearnedManager(ManagerBase):
             self.load(ck if isinstance(ck, Path) else packaged_checkpoint(ck or "default"))
         self.hist = np.zeros((0, config.history, 4))
 
+    @classmethod
+    def check_config(cls, config: LearnedManagerConfig) -> list[tuple[str, str]]:
+        if config.init == "checkpoint" and isinstance(config.checkpoint, Path) and not config.checkpoint.is_file():
+            return [("checkpoint", f"file not found: {config.checkpoint}")]
+        return []
+
     # persistence --------------------------------------------------------------------------------
     def metadata(self) -> dict[str, str]:
         """Architecture stored beside the weights."""
@@ -133,15 +139,24 @@ class LearnedManager(ManagerBase):
             raise FileNotFoundError(f"manager checkpoint {path} not found")
         from safetensors import safe_open
 
-        with safe_open(str(path), "pt") as f:
-            meta = f.metadata() or {}
+        from trajbooster.core.errors import CheckpointError
+
+        try:  # an untrusted file: whatever the parser raises means it is not a readable checkpoint
+            with safe_open(str(path), "pt") as f:
+                meta = f.metadata() or {}
+            weights = load_file(str(path))
+        except Exception as exc:
+            raise CheckpointError(f"manager checkpoint {path}: not a readable safetensors file ({exc})") from None
         mine = self.metadata()
         meta.setdefault("walk_gate", "false")    # checkpoints written before the gate existed
         for key in ARCHITECTURE_FIELDS:
             if meta.get(key) != mine[key]:
-                raise ValueError(f"manager checkpoint {path}: {key} is {meta.get(key)} but the config says "
-                                 f"{mine[key]}")
-        self.net.load_state_dict({k: v.double() for k, v in load_file(str(path)).items()})
+                raise CheckpointError(f"manager checkpoint {path}: {key} is {meta.get(key)} but the config says "
+                                      f"{mine[key]}")
+        try:
+            self.net.load_state_dict({k: v.double() for k, v in weights.items()})
+        except RuntimeError as exc:
+            raise CheckpointError(f"manager checkpoint {path}: tensors do not fit the network ({exc})") from None
 
     # acting -------------------------------------------------------------------------------------
     def future_steps(self, dt: float) -> list[int]:
