@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from trajbooster.core.errors import EpisodeError
+from trajbooster.core.safe_io import read_json_bounded
 
 SAFE_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
 
@@ -75,7 +76,7 @@ class TaskIndex:
 def _read_task_info(path: Path, task_id: str) -> TaskIndex:
     index = TaskIndex(task_id)
     try:
-        data = json.loads(path.read_text())
+        data = read_json_bounded(path)  # regular files only, bounded: not a symlink to /dev/zero
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         index.problem = EpisodeError(f"task_info unreadable ({exc})", file=str(path), field="(file)")
         return index
@@ -111,5 +112,9 @@ def scan(root: Path) -> dict[str, TaskIndex]:
     if proprio_dir.is_dir():
         for tdir in sorted(p for p in proprio_dir.iterdir() if p.is_dir()):
             index = tasks.setdefault(tdir.name, TaskIndex(tdir.name))
-            index.proprio_dirs.update(p.name for p in tdir.iterdir() if p.is_dir())
+            try:
+                index.proprio_dirs.update(p.name for p in tdir.iterdir() if p.is_dir())
+            except OSError as exc:  # unreadable task folder: an error for each of its episodes, not the run
+                index.problem = EpisodeError(f"folder unreadable ({exc.strerror or exc})", file=str(tdir),
+                                             field="(folder)")
     return tasks

@@ -15,6 +15,7 @@ import numpy as np
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import xyzw_to_wxyz
+from trajbooster.core.safe_io import check_regular_file
 
 TIMESTAMP = "/timestamp"
 END_POS = "/state/end/position"
@@ -28,6 +29,10 @@ META_KEYS = {
     "base_orientation": ("/state/robot/orientation", (4,)),
 }
 """Optional per-frame state arrays kept as metadata: name -> (key, trailing shape or None for any)."""
+MAX_FILE_BYTES = 4 * 1024**3
+MAX_DATASET_BYTES = 1024**3
+"""Size limits (bytes) of a proprio file and of one dataset in it: real files are a few MB, so a header that
+claims more is corrupt and must not make the reader allocate it."""
 
 
 @dataclass(frozen=True)
@@ -80,6 +85,8 @@ class _Reader:
             raise self.error(f"wrong shape {list(ds.shape)}, expected {want}", key)
         if ds.dtype.kind not in "iuf":
             raise self.error(f"non-numeric dtype {ds.dtype}", key)
+        if ds.size * ds.dtype.itemsize > MAX_DATASET_BYTES:
+            raise self.error(f"{ds.size * ds.dtype.itemsize} bytes, above the {MAX_DATASET_BYTES} byte limit", key)
         try:
             data = ds[()]
         except (OSError, RuntimeError) as exc:  # truncated or corrupt storage
@@ -166,8 +173,13 @@ def read_proprio(path: Path, episode: str, *, fps: float, fps_tolerance: float, 
     Raises:
         EpisodeError: naming ``path``, ``episode`` and the offending key.
     """
-    if not path.is_file():
-        raise EpisodeError("proprio file missing", episode=episode, file=str(path), field="(file)")
+    try:
+        check_regular_file(path, MAX_FILE_BYTES)
+    except FileNotFoundError:
+        raise EpisodeError("proprio file missing", episode=episode, file=str(path), field="(file)") from None
+    except OSError as exc:  # permissions, a device or FIFO, a file over the limit
+        raise EpisodeError(f"cannot read ({exc.strerror or exc})", episode=episode, file=str(path),
+                           field="(file)") from None
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
