@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
+from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import Layout, TargetEpisode
 from trajbooster.core.video import VideoStream
 
@@ -41,11 +43,19 @@ def save_target_episode(path: Path, ep: TargetEpisode) -> Path:
 
 
 def load_target_episode(path: Path, cameras: Mapping[str, VideoStream] | None = None) -> TargetEpisode:
-    """Read what :func:`save_target_episode` wrote; attach ``cameras`` if given."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data["__meta__"]))
-        arrays = {k: data[k] for k in _ARRAYS}
-        extras = {k: data[f"extra__{k}"] for k in meta["extras"]}
+    """Read what :func:`save_target_episode` wrote; attach ``cameras`` if given.
+
+    Raises:
+        EpisodeError: the file is missing, truncated or not such a file (naming it).
+    """
+    try:
+        with np.load(Path(path), allow_pickle=False) as data:
+            meta = json.loads(str(data["__meta__"]))
+            arrays = {k: data[k] for k in _ARRAYS}
+            extras = {k: data[f"extra__{k}"] for k in meta["extras"]}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:
+        raise EpisodeError(f"retargeted episode unreadable ({type(exc).__name__}: {exc})", episode=Path(path).stem,
+                           file=str(path), field="(file)") from None
     return TargetEpisode(
         episode_id=meta["episode_id"], task_id=meta["task_id"], instruction=meta["instruction"],
         fps=float(meta["fps"]), state_layout=Layout.from_dict(meta["state_layout"]),

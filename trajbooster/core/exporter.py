@@ -274,6 +274,17 @@ def exported_ids(shards_dir: Path) -> dict[str, str]:
     return out
 
 
+def _sort_stats_keys(path: Path) -> None:
+    """Rewrite LeRobot's aggregated ``stats.json`` with its features in sorted order.
+
+    ``aggregate_datasets`` collects the feature names in a set, so their order in the file follows
+    Python's per-process string hashing: two identical runs wrote different bytes. Values are untouched
+    (same JSON numbers), and LeRobot reads the file by key.
+    """
+    if path.is_file():
+        path.write_text(json.dumps(json.loads(path.read_text()), indent=4, sort_keys=True))
+
+
 def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig) -> Path:
     """Merge complete shard datasets into one dataset at ``root`` (atomically)."""
     from lerobot.datasets.aggregate import aggregate_datasets
@@ -286,6 +297,7 @@ def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig) -> 
     shard_roots = [Path(s) for s in shard_roots]
     aggregate_datasets(repo_ids=[config.repo_id] * len(shard_roots), aggr_repo_id=config.repo_id,
                        roots=shard_roots, aggr_root=partial)
+    _sort_stats_keys(partial / "meta" / "stats.json")
     manifest = [rec for s in shard_roots for rec in read_manifest(s)]
     layouts_file = shard_roots[0] / "meta/trajbooster_layouts.json"
     layouts = None

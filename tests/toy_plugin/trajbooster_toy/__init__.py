@@ -7,6 +7,7 @@ are installed only by the tests, into a temporary folder.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -114,6 +115,9 @@ class ToyTrackerConfig(ComponentConfig):
     lag: float = 0.3
     seconds_per_episode: float = 0.0
     """Artificial work per episode, so tests can interrupt a run mid-way."""
+    crash_list: str | None = None
+    """A file naming episode ids (one a line) that crash in retarget while listed: a stand-in for an
+    environment failure (a lost device, a full disk) that a user fixes without changing the config."""
 
 
 class ToyTracker(RetargetModel):
@@ -142,6 +146,9 @@ class ToyTracker(RetargetModel):
         out = []
         for ep, h, seed in zip(episodes, hands, seeds, strict=True):
             time.sleep(self.config.seconds_per_episode)
+            listed = self.config.crash_list
+            if listed and Path(listed).is_file() and ep.episode_id in Path(listed).read_text().split():
+                raise RuntimeError(f"simulated environment failure for {ep.episode_id}")
             rng = np.random.default_rng(seed)
             achieved = np.empty_like(ep.ee_pos)
             achieved[0] = ep.ee_pos[0]
