@@ -15,10 +15,17 @@ or ``check_component(MyMapper(MyMapperConfig()))`` for one call that runs everyt
 """
 
 from trajbooster.testing.base import CATALOGUE, CheckFailure, component_label
+from trajbooster.testing.checks_corrupt_input import (
+    CorruptInputFormat,
+    corrupt_input_checks,
+    run_corrupt_input_checks,
+    unprivileged,
+)
 from trajbooster.testing.runner import check_component, iter_checks, parametrize_with_checks
 from trajbooster.testing.validation import validate_source_episode, validate_target_episode
 
 __all__ = [
-    "CATALOGUE", "CheckFailure", "check_component", "component_label", "iter_checks",
+    "CATALOGUE", "CheckFailure", "CorruptInputFormat", "check_component", "component_label", "corrupt_input_checks",
+    "iter_checks", "run_corrupt_input_checks", "unprivileged",
     "parametrize_with_checks", "validate_source_episode", "validate_target_episode",
 ]

@@ -34,8 +34,8 @@ class PlausibilityConfig(BaseModel):
     max_speed: float = Field(
         5.0, gt=0, description="largest allowed end-effector speed, m/s (arms of the sample move under 1 m/s)")
     max_accel: float = Field(
-        300.0, gt=0, description="largest allowed end-effector acceleration, m/s^2 (sample: under 20; noise "
-                                 "of 1 mm at 30 Hz alone gives about 2)")
+        100.0, gt=0, description="largest allowed end-effector acceleration, m/s^2 (the sample: under 16; 1 mm of "
+                                 "noise at 30 Hz gives about 2; a one-frame 10 cm spike about 180)")
 
     @model_validator(mode="after")
     def _check(self) -> PlausibilityConfig:

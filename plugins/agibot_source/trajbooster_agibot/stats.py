@@ -4,12 +4,16 @@ Source statistics come from source episodes; target statistics from a target-dom
 dataset (end-effector positions by forward kinematics of its joint states, joints matched by the
 feature *names* in ``meta/info.json``) or from a JSON file.
 
-The estimates are robust: a frame whose position lies more than ``outlier_mads`` scaled median
-absolute deviations from the median on any hand and axis is left out (and counted), and the mean and
-standard deviation are taken over the remaining frames. One wild frame (a hand at x = 1e6 m) then
-cannot move the statistics, while clean data gives the plain mean and standard deviation. With the
-episodes known, the largest change of any mean or standard deviation when one episode is removed is
-reported too (``influence``), so a fit that hangs on one episode can be flagged.
+The estimates are robust: per hand and axis, the central range ``[q, Q]`` between the
+``tail_quantile`` and ``1 - tail_quantile`` quantiles is widened by ``fence`` times its width (at least
+``min_range``) on each side, a frame outside it on any hand and axis is left out (and counted), and the
+mean and standard deviation are taken over the remaining frames. One wild frame (a hand at x = 1e6 m)
+cannot move a quantile, so it is left out; clean data keeps every frame and gives the plain mean and
+standard deviation. Quantile fences rather than median / MAD: positions of a hand that rests most of an
+episode have a MAD of zero, which would throw away every frame where it moves, and heights of several
+tasks are multi-modal. A burst of wild frames longer than the tail (a whole bad episode) is what the
+second check is for: with the episodes known, the largest change of any mean or standard deviation when
+one episode is removed is reported (``influence``), so a fit that hangs on one episode is flagged.
 """
 
 from __future__ import annotations
@@ -28,36 +32,33 @@ from pydantic import BaseModel, ConfigDict, Field
 from trajbooster.core.types import HANDS, JointTrajectory, SourceEpisode
 
 AXES = ("x", "y", "z")
-MAD_TO_SIGMA = 1.4826
-"""Scaled MAD: for normally distributed data 1.4826 * MAD estimates the standard deviation."""
-
-
 class RobustFitConfig(BaseModel):
-    """How fitted workspace statistics resist outliers, and when a fit is flagged."""
+    """How fitted workspace statistics resist outliers, and when a fit is flagged (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    outlier_mads: float = Field(
-        6.0, gt=0, description="a frame further than this many scaled MADs from the median (any hand, any axis) "
-                               "is left out of the statistics; 6 keeps every frame of normal-looking data")
-    min_scale: float = Field(1e-3, gt=0, description="floor on the scaled MAD, m (constant data keeps its frames)")
+    tail_quantile: float = Field(0.01, gt=0, lt=0.5, description="quantile that bounds the central range")
+    fence: float = Field(1.0, gt=0, description="frames further outside the central range than this many of "
+                                                "its widths (any hand, any axis) are left out")
+    min_range: float = Field(0.05, gt=0, description="floor on the central range's width, m")
     influence_limit: float = Field(
         0.02, gt=0, description="flag the fit when removing one episode moves the x mean or x std of a hand "
                                 "by more than this, m")
 
 
-def robust_moments(positions: np.ndarray, outlier_mads: float = 6.0,
-                   min_scale: float = 1e-3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean and std of ``(T, 2, 3)`` positions over the frames within ``outlier_mads`` scaled MADs.
+def robust_moments(positions: np.ndarray, config: RobustFitConfig | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean and std of ``(T, 2, 3)`` positions over the frames inside the quantile fences.
 
     Returns:
         ``(mean (2, 3), std (2, 3), inlier mask (T,))``.
     """
-    med = np.median(positions, axis=0)
-    scale = np.maximum(MAD_TO_SIGMA * np.median(np.abs(positions - med), axis=0), min_scale)
-    inlier = (np.abs(positions - med) <= outlier_mads * scale).all(axis=(1, 2))
+    c = config or RobustFitConfig()
+    lo, hi = np.quantile(positions, [c.tail_quantile, 1.0 - c.tail_quantile], axis=0)
+    margin = c.fence * np.maximum(hi - lo, c.min_range)
+    inlier = ((positions >= lo - margin) & (positions <= hi + margin)).all(axis=(1, 2))
     kept = positions[inlier]
     if kept.shape[0] < 2:
-        raise ValueError(f"only {kept.shape[0]} of {positions.shape[0]} frames are within {outlier_mads:g} MADs")
+        raise ValueError(f"only {kept.shape[0]} of {positions.shape[0]} frames are inside the outlier fences")
     return kept.mean(axis=0), kept.std(axis=0), inlier
 
 
@@ -134,14 +135,15 @@ class HandStats:
         if positions.ndim != 3 or positions.shape[1:] != (2, 3) or positions.shape[0] < 2:
             raise ValueError(f"need (T >= 2, 2, 3) positions, got {positions.shape}")
         r = robust or RobustFitConfig()
-        mean, std, inlier = robust_moments(positions, r.outlier_mads, r.min_scale)
+        mean, std, inlier = robust_moments(positions, r)
         infl, worst = None, None
         if episode_of_frame is not None:
             found = episode_influence(positions, np.asarray(episode_of_frame, np.int64), inlier)
             if found is not None:
                 infl, k = found
                 worst = episode_ids[k] if episode_ids is not None else str(k)
-        prov = dict(provenance, method=f"mean/std of frames within {r.outlier_mads:g} scaled MADs of the median")
+        prov = dict(provenance, method=f"mean/std of frames inside the {r.tail_quantile:g}-quantile fences "
+                                       f"(fence {r.fence:g}, min_range {r.min_range:g} m)")
         return cls(mean, std, int(inlier.sum()), episodes, prov, int((~inlier).sum()), infl, worst)
 
     def to_dict(self) -> dict[str, Any]:
