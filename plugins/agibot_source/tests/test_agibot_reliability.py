@@ -167,3 +167,11 @@ def test_folder_with_mode_000_is_a_per_episode_error(sample_copy, make_source, l
     finally:
         os.chmod(locked, 0o755)
         shutil.rmtree(root.parent)
+
+
+# --- seeds ---------------------------------------------------------------------------------------------
+def test_episode_sampling_follows_its_seed(make_source):
+    picks = {seed: make_source(None, episodes_per_task=1, seed=seed).episode_ids() for seed in range(6)}
+    assert all(make_source(None, episodes_per_task=1, seed=s).episode_ids() == picks[s] for s in (0, 3))
+    assert len({tuple(p) for p in picks.values()}) > 1
+    assert all(len({e.split("-")[0] for e in p}) == 4 for p in picks.values())   # every task sampled

@@ -58,8 +58,10 @@ def evaluate_command(checkpoint: Path, dataset: Path, episodes: str | None, json
         policy = Gr00tFlowPolicy(cfg)
         policy.load(checkpoint)
         metrics = policy.evaluate(dataset, parse_episodes(episodes))
-    except (FileNotFoundError, ValueError, RuntimeError) as exc:
-        raise click.ClickException(str(exc)) from exc
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:  # CheckpointError included: a corrupt file
+        err = click.ClickException(" ".join(str(exc).split()))
+        err.exit_code = 2   # an expected failure, as everywhere in the trajbooster command line
+        raise err from exc
     out = json_path or checkpoint / "eval.json"
     out.write_text(json.dumps({"checkpoint": str(checkpoint), "dataset": str(dataset),
                                "episodes": parse_episodes(episodes), **metrics}, indent=2))

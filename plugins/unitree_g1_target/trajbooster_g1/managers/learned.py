@@ -104,8 +104,17 @@ class LearnedManager(ManagerBase):
 
     @classmethod
     def check_config(cls, config: LearnedManagerConfig) -> list[tuple[str, str]]:
-        if config.init == "checkpoint" and isinstance(config.checkpoint, Path) and not config.checkpoint.is_file():
+        if config.init != "checkpoint" or not isinstance(config.checkpoint, Path):
+            return []
+        if not config.checkpoint.is_file():
             return [("checkpoint", f"file not found: {config.checkpoint}")]
+        from safetensors import safe_open
+
+        try:  # the header only: cheap, and a corrupt file is found before any work
+            with safe_open(str(config.checkpoint), "pt") as f:
+                f.metadata()
+        except Exception as exc:
+            return [("checkpoint", f"{config.checkpoint} is not a readable safetensors file ({exc})")]
         return []
 
     # persistence --------------------------------------------------------------------------------
