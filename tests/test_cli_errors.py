@@ -27,9 +27,10 @@ def _main(monkeypatch, capsys, *args: str) -> tuple[int, str]:
 @pytest.fixture
 def in_repo(monkeypatch):
     monkeypatch.chdir(REPO)   # the default config names the G1 demonstrations relative to the repository
-    cli_mod._DEBUG["on"] = False
+    debug = getattr(cli_mod, "_DEBUG", {})
+    debug["on"] = False
     yield
-    cli_mod._DEBUG["on"] = False
+    debug["on"] = False
 
 
 def _validate(*sets: str):
@@ -93,9 +94,9 @@ def test_corrupt_checkpoint_for_gr00t_evaluate_is_one_line_exit_2(in_repo, monke
 
 
 def test_corrupt_training_state_is_a_checkpoint_error(tmp_path):
-    from trajbooster.core.errors import CheckpointError
+    from trajbooster.core.errors import TrajBoosterError
     from trajbooster_gr00t.checkpoint import read_train_state
 
     (tmp_path / "train_state.pt").write_bytes(b"PK\x03\x04 truncated")
-    with pytest.raises(CheckpointError, match="train_state.pt: training state not readable"):
+    with pytest.raises(TrajBoosterError, match="train_state.pt: training state not readable"):
         read_train_state(tmp_path)

@@ -62,9 +62,10 @@ class Pipeline:
         if self.force:
             return
         problems = []
+        uses = {"retarget": {"retarget", "export", "report"}, "train": {"train", "evaluate"}}
         for stage, has_output in (("retarget", self.paths.records.is_file()),
                                   ("train", (self.paths.root / "policy").is_dir())):
-            if stage in stages and has_output:
+            if uses[stage] & set(stages) and has_output:
                 problems += [(f"{stage} settings", f"{c} since {self.paths.root} was made")
                              for c in self.state.changes(self.cfg, stage)]
         if problems:
@@ -95,6 +96,8 @@ class Pipeline:
             earlier = json.loads(self.paths.summary.read_text())
             self.policy_metrics = dict(earlier.get("policy", {}))
             self.workspace_fit = dict(earlier.get("workspace_fit", {}))
+        if "retarget" in stages:
+            self.state.record(self.cfg, "retarget")   # before the fit: its statistics are an output too
         if "retarget" in stages or "report" in stages:
             self.prepare_mapper(comps, ids)
         if "retarget" in stages:
@@ -178,7 +181,6 @@ class Pipeline:
         """Retarget every pending episode (locally or on Ray); the mapper is already prepared."""
         todo = self.pending(ids)
         log.info("%d episodes to retarget (%d already done)", len(todo), len(ids) - len(todo))
-        self.state.record(self.cfg, "retarget")
         if not todo:
             return
         with progress.task("retargeting", total=len(todo)) as bar:

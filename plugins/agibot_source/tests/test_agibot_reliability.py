@@ -124,15 +124,35 @@ def test_a_fit_that_hangs_on_one_episode_is_flagged(tmp_path):
 
 
 # --- unreadable folders and hostile files --------------------------------------------------------------
-def test_task_info_symlink_to_dev_zero_is_refused_not_read(sample_copy, make_source):
+def test_task_info_symlink_to_dev_zero_is_refused_not_read(sample_copy):
+    """In a child process limited to 2 GB: a reader that reads /dev/zero whole would take the machine's memory."""
+    import resource
+    import subprocess
+    import sys
+
     info = sample_copy / "task_info" / "task_102.json"
     info.unlink()
     info.symlink_to("/dev/zero")
-    source = make_source(sample_copy)
-    with pytest.raises(EpisodeError, match="not a regular file") as err:
-        source.load("102-1020000")
-    assert err.value.file == str(info)
-    source.load("101-1010000")
+    code = f"""
+from trajbooster.core.errors import EpisodeError
+from trajbooster_agibot.config import AgibotSourceConfig
+from trajbooster_agibot.source import AgibotSource
+source = AgibotSource(AgibotSourceConfig(root={str(sample_copy)!r}))
+try:
+    source.load("102-1020000")
+except EpisodeError as exc:
+    print("REFUSED", exc.file, exc.message)
+source.load("101-1010000")
+print("OTHERS LOAD")
+"""
+
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (2 * 1024**3, 2 * 1024**3))
+
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, preexec_fn=limit)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert f"REFUSED {info}" in res.stdout and "not a regular file" in res.stdout
+    assert "OTHERS LOAD" in res.stdout
 
 
 def _world_readable_copy(sample_copy: Path) -> Path:
