@@ -118,3 +118,15 @@ def test_mapper_is_fitted_only_on_episodes_that_load(tmp_path, toy_registry):
                           for i in (0, 2, 3, 4)])
     np.testing.assert_allclose(mean, pos.mean(0), atol=1e-12)
     shutil.rmtree(run)
+
+
+def test_warnings_of_accepted_input_are_recorded_and_counted(tmp_path, toy_registry):
+    run = tmp_path / "run"
+    cfg = parse_run_config(toy_config(run, source={"type": "toy_source", "num_episodes": 5, "bad": [1],
+                                                   "warn": [2, 4]}), toy_registry)
+    summary = Pipeline(cfg, toy_registry).run(["retarget"])
+    assert summary["warnings"]["episodes"] == 2 and summary["warnings"]["total"] == 2
+    assert summary["warnings"]["most_common"] == [{"warning": "gripper values clipped to [0, 1] in 3 frames",
+                                                   "count": 2}]
+    warned = sorted(r["episode_id"] for r in _records(run) if r.get("warnings"))
+    assert warned == ["toy_002", "toy_004"]

@@ -326,6 +326,11 @@ class Pipeline:
             hints.append(f"{status.get(SKIPPED, 0) + status.get(FAILED, 0)} episodes were skipped or failed; fix the "
                          "cause and run again with --retry-failed to redo only those")
         hints += list(self.workspace_fit.get("flags", []))
+        warned = {r["episode_id"]: r["warnings"] for r in retargeted if r.get("warnings")}
+        warning_counts = Counter(w for ws in warned.values() for w in ws)
+        if warned:
+            hints.append(f"{len(warned)} episodes were accepted with {sum(warning_counts.values())} warnings "
+                         f"(summary.json: warnings; episodes.jsonl: per episode)")
         return {
             "name": self.cfg.name,
             "episodes": {"selected": len(ids), "ok": status.get(OK, 0), "invalid": status.get(INVALID, 0),
@@ -340,6 +345,8 @@ class Pipeline:
                            "realtime_factor": duration / sim_seconds if sim_seconds > 0 else None},
             "stage_seconds": self.timings,
             "workspace_fit": self.workspace_fit,
+            "warnings": {"episodes": len(warned), "total": sum(warning_counts.values()),
+                         "most_common": [{"warning": w, "count": n} for w, n in warning_counts.most_common(20)]},
             "hints": hints,
             "policy": self.policy_metrics,
             "paths": {"run": str(self.paths.root), "dataset": str(self.paths.dataset) if exported else None,

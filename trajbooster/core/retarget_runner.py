@@ -146,6 +146,10 @@ class RetargetRunner:
                        "reason": f"{type(exc).__name__}: {exc}"})
             return
         per = (time.perf_counter() - t0) / len(eps)
+        warnings = {e.episode_id: [str(w) for w in e.meta.get("warnings", ())] for e in eps}
         for out in outs:
             save_target_episode(self.paths.episode_file(out.episode_id), out)
-            self.emit(target_record(out, per))
+            rec = target_record(out, per)
+            if warnings.get(out.episode_id):
+                rec["warnings"] = warnings[out.episode_id]
+            self.emit(rec)

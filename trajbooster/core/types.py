@@ -189,7 +189,8 @@ class SourceEpisode:
             stream is read.
         clipped: ``(T,)`` bool, True where a workspace mapping clipped the frame; None before mapping.
         meta: Extra per-episode data (source waist/head/base arrays, file paths); never needed by the
-            core.
+            core, except ``meta["warnings"]``: sentences about input accepted with a doubt (values
+            clipped, a rate that differs), which the run records per episode and counts in its summary.
     """
 
     episode_id: str

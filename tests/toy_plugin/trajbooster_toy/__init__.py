@@ -35,6 +35,8 @@ class ToySourceConfig(ComponentConfig):
     num_frames: int = 30
     bad: list[int] = []
     """Indices of episodes that fail to load (bad input)."""
+    warn: list[int] = []
+    """Indices of episodes that load with a warning in ``meta["warnings"]``."""
 
 
 class ToySource(SourceDataset):
@@ -52,7 +54,10 @@ class ToySource(SourceDataset):
         if i in self.config.bad:
             raise EpisodeError("quaternion not unit", episode=episode_id, file=f"/toy/{episode_id}.h5",
                                field="/state/end/orientation")
-        return synthetic_episode(i, self.config.num_frames, episode_id=episode_id)
+        ep = synthetic_episode(i, self.config.num_frames, episode_id=episode_id)
+        if i in self.config.warn:
+            ep = ep.replace(meta={**ep.meta, "warnings": ["gripper values clipped to [0, 1] in 3 frames"]})
+        return ep
 
 
 class ToyMapperConfig(ComponentConfig):
