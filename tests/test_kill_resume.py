@@ -1,13 +1,16 @@
-"""kill -9 during retargeting, export or aggregation, then resume: the dataset is bitwise identical to the
-one an uninterrupted run writes (issue 23, done-when 3)."""
+"""kill -9 during retargeting, export or aggregation, then resume: every episode is recorded, exported once,
+and the dataset is bitwise identical to the one an uninterrupted run writes (issue 23, done-when 3)."""
 
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 
 import pytest
 import yaml
+
+from trajbooster.core.exporter import read_manifest
 
 from .test_pipeline import _kill_when, _spawn, toy_config
 
@@ -60,4 +63,8 @@ def test_kill_9_then_resume_gives_a_bitwise_identical_dataset(tmp_path, toy_site
     assert not (run / "dataset" / "meta" / "info.json").exists()
     _finish(cfg_path, toy_site)
     assert not (run / "dataset.partial").exists()
+    assert [r["episode_id"] for r in read_manifest(run / "dataset")] == ["toy_000", "toy_002", "toy_003", "toy_004",
+                                                                          "toy_005"]
+    recorded = {json.loads(line)["episode_id"] for line in (run / "episodes.jsonl").read_text().splitlines()}
+    assert recorded == {f"toy_{i:03d}" for i in range(6)}
     assert _tree(run / "dataset") == uninterrupted

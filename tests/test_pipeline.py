@@ -105,39 +105,6 @@ def _kill_when(proc: subprocess.Popen, cond, timeout: float = 120.0) -> None:
     proc.wait()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("when", ["retarget", "export"])
-def test_killed_run_resumes_to_a_complete_dataset(tmp_path, toy_site, when):
-    run = tmp_path / "run"
-    cfg = toy_config(run, source={"type": "toy_source", "num_episodes": 6, "bad": [1]},
-                     retarget={"type": "toy_tracker", "seconds_per_episode": 0.4})
-    cfg_path = tmp_path / "run.yaml"
-    cfg_path.write_text(yaml.safe_dump(cfg))
-    proc = _spawn(cfg_path, toy_site)
-    if when == "retarget":
-        def cond():
-            rec = run / "episodes.jsonl"
-            return rec.is_file() and len(rec.read_text().splitlines()) >= 2
-    else:
-        def cond():
-            shards = run / "export" / "shards"
-            return shards.is_dir() and any(p.name.endswith(".partial") for p in shards.iterdir())
-    _kill_when(proc, cond)
-    assert not (run / "dataset" / "meta" / "info.json").exists()
-    again = _spawn(cfg_path, toy_site)
-    _, err = again.communicate(timeout=300)
-    assert again.returncode == 0, err.decode()[-3000:]
-    ids = [r["episode_id"] for r in read_manifest(run / "dataset")]
-    assert ids == ["toy_000", "toy_002", "toy_003", "toy_004", "toy_005"]
-    ds = load_dataset(run / "dataset")
-    assert ds.num_episodes == 5 and ds.num_frames == 5 * 30
-    latest = {}
-    for line in (run / "episodes.jsonl").read_text().splitlines():
-        rec = json.loads(line)
-        latest.setdefault(rec["episode_id"], []).append(rec["status"])
-    assert sorted(latest) == [f"toy_{i:03d}" for i in range(6)]
-
-
 def test_report_has_figures(tmp_path, toy_registry):
     cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry)
     summary = Pipeline(cfg, toy_registry).run()

@@ -8,7 +8,12 @@ import threading
 
 import pytest
 
-from trajbooster.core.safe_io import UnsafeFileError, check_regular_file, read_bytes_bounded, read_json_bounded
+from trajbooster.core.safe_io import (
+    UnsafeFileError,
+    check_regular_file,
+    read_bytes_bounded,
+    read_json_bounded,
+)
 
 
 def test_regular_json_is_read(tmp_path):
