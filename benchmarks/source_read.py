@@ -6,7 +6,9 @@ Measures, in one run (the machine is noisy, so ratios are against baselines time
   all checks, task_info, video header probe), against a bare ``h5py`` read of the same datasets (and
   the same load without the video probe);
 * ``frames_per_s_video``: decoding the head video of every episode to RGB through the episode's camera
-  stream, against a bare PyAV decode loop.
+  stream, against a bare PyAV decode loop;
+* ``*_archived``: the same load and decode with the root re-packed as ``.tar`` archives (one per layout
+  folder and task, read in place), against the extracted root.
 
 Usage: ``python benchmarks/source_read.py [--root DIR] [--repeats N]``; writes
 ``benchmarks/results/source_read.json``.
@@ -15,6 +17,8 @@ Usage: ``python benchmarks/source_read.py [--root DIR] [--repeats N]``; writes
 from __future__ import annotations
 
 import argparse
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -79,12 +83,36 @@ def main() -> None:
         for i in ids:
             noprobe.load(i)
 
+    tmp = tempfile.TemporaryDirectory()
+    packed = Path(tmp.name)
+    for part in ("task_info", "proprio_stats", "observations", "parameters"):
+        folder = src.root / part
+        if not folder.is_dir():
+            continue
+        (packed / part).mkdir()
+        with tarfile.open(packed / part / "all.tar", "w") as tf:
+            tf.add(folder, arcname=part)
+    archived = AgibotSource(AgibotSourceConfig(root=packed))
+    arch_eps = [archived.load(i) for i in ids]
+
+    def load_archived() -> None:
+        for i in ids:
+            archived.load(i)
+
+    def decode_archived() -> None:
+        for ep in arch_eps:
+            for _ in ep.cameras["head"].iter_frames():
+                pass
+
     load_all()  # warm file caches
     t_load = _best(load_all, args.repeats)
     t_noprobe = _best(load_no_probe, args.repeats)
     t_h5 = _best(raw_h5, args.repeats)
     t_video = _best(decode_all, args.video_repeats)
     t_av = _best(raw_av, args.video_repeats)
+    t_load_arch = _best(load_archived, args.repeats)
+    t_video_arch = _best(decode_archived, args.video_repeats)
+    tmp.cleanup()
     res = {
         "episodes": len(ids), "frames": frames,
         "episodes_per_s": len(ids) / t_load,
@@ -95,6 +123,10 @@ def main() -> None:
         "frames_per_s_video": frames / t_video,
         "frames_per_s_video_raw_pyav": frames / t_av,
         "video_ratio_vs_raw_pyav": t_av / t_video,
+        "episodes_per_s_archived": len(ids) / t_load_arch,
+        "load_ratio_archived_vs_extracted": t_load / t_load_arch,
+        "frames_per_s_video_archived": frames / t_video_arch,
+        "video_ratio_archived_vs_extracted": t_video / t_video_arch,
         "repeats": args.repeats,
         "root": str(src.root),
     }
@@ -107,6 +139,10 @@ def main() -> None:
                   f"{res['proprio_ratio_vs_raw_h5py']:.2f}")
     table.add_row("frames/s head video", f"{res['frames_per_s_video']:.0f}", f"{res['frames_per_s_video_raw_pyav']:.0f} (raw PyAV)",
                   f"{res['video_ratio_vs_raw_pyav']:.2f}")
+    table.add_row("episodes/s (load) from .tar", f"{res['episodes_per_s_archived']:.1f}",
+                  f"{res['episodes_per_s']:.1f} (extracted)", f"{res['load_ratio_archived_vs_extracted']:.2f}")
+    table.add_row("frames/s head video from .tar", f"{res['frames_per_s_video_archived']:.0f}",
+                  f"{res['frames_per_s_video']:.0f} (extracted)", f"{res['video_ratio_archived_vs_extracted']:.2f}")
     Console().print(table)
     write_json(res, RESULTS)
 

@@ -117,6 +117,10 @@ class RetargetRunner:
                 exc.episode = eid
             log.warning("skipping %s: %s", eid, exc)
             self.emit(error_record(eid, stage, exc))
+        except OSError as exc:  # unreadable file or folder (permissions, a vanished mount): bad input
+            err = EpisodeError(f"cannot read ({exc.strerror or exc})", episode=eid, file=exc.filename, field="(file)")
+            log.warning("skipping %s: %s", eid, err)
+            self.emit(error_record(eid, stage, err))
         except Exception as exc:  # a component bug: record it with its traceback and go on
             log.error("episode %s crashed in %s:\n%s", eid, stage, traceback.format_exc())
             self.emit({"episode_id": eid, "status": FAILED, "stage": stage,
@@ -142,6 +146,10 @@ class RetargetRunner:
                        "reason": f"{type(exc).__name__}: {exc}"})
             return
         per = (time.perf_counter() - t0) / len(eps)
+        warnings = {e.episode_id: [str(w) for w in e.meta.get("warnings", ())] for e in eps}
         for out in outs:
             save_target_episode(self.paths.episode_file(out.episode_id), out)
-            self.emit(target_record(out, per))
+            rec = target_record(out, per)
+            if warnings.get(out.episode_id):
+                rec["warnings"] = warnings[out.episode_id]
+            self.emit(rec)

@@ -27,11 +27,7 @@ def _mapper() -> AgibotToTarget:
     return AgibotToTarget(AgibotMapperConfig(target_stats=STATS))
 
 
-KNOWN_DEFECTS = {
-    "AgibotToTarget(agibot_to_target)-check_mapper_nan_input":
-        "map() checks ee_pos and ee_quat for NaN but passes a NaN closure through (fix: add 'closure' to the fields "
-        "map() checks in mapper.py; then remove this entry)",
-}
+KNOWN_DEFECTS: dict[str, str] = {}
 """Test id -> reason, for a defect found by the kit and not yet fixed (strict xfail: the fix makes it fail)."""
 
 

@@ -37,7 +37,7 @@ def test_ee_axes_rotation_relabels_the_tool_axes():
 
 
 def test_frame_rotation_turns_the_frame():
-    ep, out = _mapped(frame_rotation=(H, 0.0, 0.0, H))  # the target frame is the source's turned 90 deg about z
+    ep, out = _mapped(frame_rotation=(H, 0.0, 0.0, H), ee_axes_rotation=(1.0, 0.0, 0.0, 0.0))  # frame only
     src, dst = _matrices(ep.ee_quat), _matrices(out.ee_quat)
     turn = Rotation.from_euler("z", 90, degrees=True).as_matrix()
     np.testing.assert_allclose(dst, turn @ src, atol=1e-9)

@@ -298,11 +298,11 @@ def test_archive_problems_are_named_and_extracted_files_win(tmp_path, make_sourc
         tf.add(src / "task_info", arcname="task_info")
     shutil.copytree(src / "proprio_stats" / "327" / "648642", arc / "proprio_stats" / "327" / "648642")
     with h5py.File(arc / "proprio_stats/327/648642/proprio_stats.h5", "r+") as f:  # the extracted copy differs
-        f["state/end/position"][0, 0, 0] = 0.123
+        f["state/end/position"][...] = f["state/end/position"][()] + 0.01
     src_b = make_source(arc, cameras=[])
     ep = src_b.load(EID)
     assert ep.meta["files"]["proprio"] == str(arc / "proprio_stats/327/648642/proprio_stats.h5")
-    assert ep.meta["flange_pos"][0, 0, 0] == 0.123 and w.flange_pos[0, 0, 0] != 0.123
+    np.testing.assert_allclose(ep.meta["flange_pos"], w.flange_pos + 0.01, atol=1e-12)
     problems = "\n".join(src_b.files.archive_problems)
     assert "bad.tar: not a readable uncompressed tar" in problems
     assert "other.tar.gz: compressed archives cannot be read in place" in problems

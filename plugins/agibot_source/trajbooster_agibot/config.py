@@ -8,6 +8,8 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from trajbooster.core.config import ComponentConfig, component
+from trajbooster_agibot.plausibility import PlausibilityConfig
+from trajbooster_agibot.stats import RobustFitConfig
 
 CAMERA_FILES: dict[str, tuple[str, ...]] = {
     "head": ("head_color",),
@@ -135,6 +137,8 @@ class AgibotSourceConfig(ComponentConfig):
     def _legacy_bool(cls, value: object) -> object:
         # Configs written before the three modes said true / false.
         return {True: "error", False: "off"}.get(value, value) if isinstance(value, bool) else value
+    plausibility: PlausibilityConfig = Field(
+        default_factory=PlausibilityConfig, description="workspace box, speed and acceleration limits of the EE track")
 
 
 class TargetDatasetConfig(BaseModel):
@@ -166,6 +170,8 @@ class AgibotMapperConfig(ComponentConfig):
     fit_max_episodes: int | None = Field(
         None, ge=1, description="fit on at most this many source episodes, in dataset order (None: all)")
     min_std: float = Field(1e-3, gt=0, description="floor on standard deviations, m")
+    robust: RobustFitConfig = Field(
+        default_factory=RobustFitConfig, description="outlier exclusion and the one-episode influence flag of fits")
 
     @model_validator(mode="after")
     def _check(self) -> AgibotMapperConfig:

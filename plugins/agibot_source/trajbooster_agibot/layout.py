@@ -20,10 +20,11 @@ from pathlib import Path
 from typing import Any
 
 from trajbooster.core.errors import EpisodeError
+from trajbooster.core.safe_io import DEFAULT_MAX_JSON_BYTES
 from trajbooster_agibot.storage import DatasetFiles, FileRef, read_bytes
 
 SAFE_ID = re.compile(r"^[A-Za-z0-9_.-]+$")
-MAX_TASK_INFO_BYTES = 256 * 2**20
+MAX_TASK_INFO_BYTES = DEFAULT_MAX_JSON_BYTES
 """Largest task_info JSON read, bytes (the largest real ones hold thousands of episodes, a few MB)."""
 
 
@@ -124,5 +125,9 @@ def scan(root: Path | DatasetFiles) -> dict[str, TaskIndex]:
             tasks[tid] = _read_task_info(path, tid)
     for tid in sorted(files.subdirs("proprio_stats")):
         index = tasks.setdefault(tid, TaskIndex(tid))
-        index.proprio_dirs.update(files.subdirs("proprio_stats", tid))
+        try:
+            index.proprio_dirs.update(files.subdirs("proprio_stats", tid))
+        except OSError as exc:  # unreadable task folder: an error for each of its episodes, not the run
+            index.problem = EpisodeError(f"folder unreadable ({exc.strerror or exc})",
+                                         file=str(files.root / "proprio_stats" / tid), field="(folder)")
     return tasks

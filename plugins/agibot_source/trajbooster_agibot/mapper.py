@@ -81,7 +81,7 @@ class AgibotToTarget(WorkspaceMapper):
                     raise ValueError(f"episode {ep.episode_id} is in frame {ep.frame!r}, fit needs {SOURCE_FRAME!r}")
                 yield ep.replace(ee_pos=self._positions(ep))
 
-        self.source = source_stats(rotated(), self.config.fit_max_episodes)
+        self.source = source_stats(rotated(), self.config.fit_max_episodes, self.config.robust)
         if self.target is None:
             td = self.config.target_dataset
             if td is None:
@@ -89,9 +89,12 @@ class AgibotToTarget(WorkspaceMapper):
             from trajbooster.core.plugins import get_registry
 
             kin = get_registry().create("kinematics", td.kinematics)
-            self.target = target_stats_from_dataset(Path(td.root), kin, td.state_key, td.max_frames)
-        log.info("fitted workspace statistics on %d source episodes (%d frames)", self.source.episodes,
-                 self.source.frames)
+            self.target = target_stats_from_dataset(Path(td.root), kin, td.state_key, td.max_frames,
+                                                    self.config.robust)
+        log.info("fitted workspace statistics on %d source episodes (%d frames, %d outlier frames left out)",
+                 self.source.episodes, self.source.frames, self.source.excluded_frames)
+        for flag in self.fit_summary()["flags"]:
+            log.warning("workspace fit: %s", flag)
 
     @property
     def fitted(self) -> bool:
@@ -103,14 +106,14 @@ class AgibotToTarget(WorkspaceMapper):
 
         Raises:
             RuntimeError: the mapper has no statistics yet.
-            EpisodeError: the episode is not in the source frame or holds non-finite poses.
+            EpisodeError: the episode is not in the source frame or holds non-finite poses or closures.
         """
         if not self.fitted:
             raise RuntimeError("agibot_to_target has no statistics: call fit() or configure stats")
         eid = episode.episode_id
         if episode.frame != SOURCE_FRAME:
             raise EpisodeError(f"expected frame {SOURCE_FRAME!r}, got {episode.frame!r}", episode=eid, field="frame")
-        for name in ("ee_pos", "ee_quat"):
+        for name in ("ee_pos", "ee_quat", "closure"):
             arr = np.asarray(getattr(episode, name))
             if not np.isfinite(arr).all():
                 raise EpisodeError("non-finite values", episode=eid, field=name)
@@ -156,6 +159,24 @@ class AgibotToTarget(WorkspaceMapper):
         mine = self.state_dict()["mapping"]
         if saved and saved != mine:
             log.warning("statistics were saved with mapping %s; this mapper uses %s", saved, mine)
+
+    def fit_summary(self) -> dict[str, Any]:
+        """Statistics used by the mapping (x mean / std per hand), outlier frames left out, and a flag
+        when removing one source episode moves an x mean or std by more than ``robust.influence_limit``."""
+        if not self.fitted:
+            return {}
+        limit = self.config.robust.influence_limit
+        out: dict[str, Any] = {"flags": []}
+        for name, st in (("source", self.source), ("target", self.target)):
+            out[name] = {"x_mean_m": st.mean[:, 0].tolist(), "x_std_m": st.std[:, 0].tolist(), "frames": st.frames,
+                         "episodes": st.episodes, "excluded_frames": st.excluded_frames,
+                         "max_one_episode_change_x_m": None if st.influence is None else st.influence[:, 0].tolist()}
+            if st.influence is not None and (st.influence[:, 0] > limit).any():
+                h = int(np.argmax(st.influence[:, 0]))
+                out["flags"].append(f"{name} statistics: removing episode {st.influence_episode} moves the "
+                                    f"{('left', 'right')[h]} hand's x statistics by {st.influence[h, 0]:.4g} m "
+                                    f"(> influence_limit {limit:g} m)")
+        return out
 
     def save(self, path: str | Path) -> Path:
         """Write :meth:`state_dict` as JSON."""

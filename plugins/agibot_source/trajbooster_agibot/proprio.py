@@ -21,6 +21,7 @@ import numpy as np
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import xyzw_to_wxyz
+from trajbooster.core.safe_io import check_regular_file
 from trajbooster_agibot.storage import FileRef
 
 TIMESTAMP = "/timestamp"
@@ -35,6 +36,10 @@ META_KEYS = {
     "base_orientation": ("/state/robot/orientation", (4,)),
 }
 """Optional per-frame state arrays kept as metadata: name -> (key, trailing shape or None for any)."""
+MAX_FILE_BYTES = 4 * 1024**3
+MAX_DATASET_BYTES = 1024**3
+"""Size limits (bytes) of a proprio file and of one dataset in it: real files are a few MB, so a header that
+claims more is corrupt and must not make the reader allocate it."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,8 @@ class _Reader:
             raise self.error(f"wrong shape {list(ds.shape)}, expected {want}", key)
         if ds.dtype.kind not in "iuf":
             raise self.error(f"non-numeric dtype {ds.dtype}", key)
+        if ds.size * ds.dtype.itemsize > MAX_DATASET_BYTES:
+            raise self.error(f"{ds.size * ds.dtype.itemsize} bytes, above the {MAX_DATASET_BYTES} byte limit", key)
         try:
             data = ds[()]
         except (OSError, RuntimeError) as exc:  # truncated or corrupt storage
@@ -216,8 +223,16 @@ def read_proprio(path: FileRef, episode: str, *, fps: float, fps_tolerance: floa
     Raises:
         EpisodeError: naming ``path``, ``episode`` and the offending key.
     """
-    if not path.is_file():
-        raise EpisodeError("proprio file missing", episode=episode, file=str(path), field="(file)")
+    try:
+        if isinstance(path, Path):
+            check_regular_file(path, MAX_FILE_BYTES)
+        elif path.size > MAX_FILE_BYTES or not path.is_file():
+            raise OSError(f"{path}: archive missing or member larger than {MAX_FILE_BYTES} bytes")
+    except FileNotFoundError:
+        raise EpisodeError("proprio file missing", episode=episode, file=str(path), field="(file)") from None
+    except OSError as exc:  # permissions, a device or FIFO, a file over the limit
+        raise EpisodeError(f"cannot read ({exc.strerror or exc})", episode=episode, file=str(path),
+                           field="(file)") from None
     try:
         # an archive member is read through a seekable window on the .tar (h5py takes file objects)
         f = h5py.File(path if isinstance(path, Path) else path.open("rb"), "r")

@@ -35,12 +35,20 @@ from trajbooster_agibot.layout import (
     task_info_path,
     video_parts,
 )
+from trajbooster_agibot.plausibility import check_plausibility
 from trajbooster_agibot.proprio import EFFECTOR, read_proprio
 from trajbooster_agibot.selection import select
 from trajbooster_agibot.storage import DatasetFiles
 
 log = logging.getLogger(__name__)
 SOURCE_FRAME = "agibot_base"
+
+
+def _is_file(ref) -> bool:
+    try:
+        return ref.is_file()
+    except OSError:  # unreadable: the video check then reports why, for this episode
+        return False
 
 
 def sample_root() -> Path:
@@ -162,7 +170,7 @@ class AgibotSource(SourceDataset):
         for name in self.config.cameras:
             stems = CAMERA_FILES[name]
             refs = [self.files.file(*video_parts(task, ep, s)) for s in stems]
-            path = next((p for p in refs if p.is_file()), refs[0])
+            path = next((p for p in refs if _is_file(p)), refs[0])
             field = "videos/" + video_parts(task, ep, stems[refs.index(path)])[-1]
             video = Mp4Video(path)
             if self.config.check_video != "none":
@@ -210,6 +218,7 @@ class AgibotSource(SourceDataset):
                             f"[0, 1] clipped")
         ee_pos, ee_quat = flange_to_ee(pro.flange_pos, pro.flange_quat, np.asarray(c.flange_to_ee_pos, float),
                                        np.asarray(c.flange_to_ee_quat, float))
+        check_plausibility(ee_pos, pro.timestamps_ns, c.plausibility, episode=episode_id, file=str(h5))
         info = task_info_path(self.root, task)
         task_name, scene = entry.get("task_name"), entry.get("init_scene_text", "")
         if not isinstance(task_name, str) or not task_name.strip():

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 from typing import BinaryIO
 
+from trajbooster.core.safe_io import read_bytes_bounded
+
 log = logging.getLogger(__name__)
 LAYOUT_FOLDERS = ("task_info", "proprio_stats", "observations", "parameters")
 
@@ -178,20 +180,24 @@ class DatasetFiles:
         """The file at a logical path: on disk when it exists there, else in an archive, else the (missing)
         path on disk, so that an error names where it was expected."""
         path = self.root.joinpath(*parts)
-        if path.is_file():
+        try:
+            if path.is_file():
+                return path
+        except OSError:  # e.g. an unreadable folder on the way: reading the path reports it per episode
             return path
         member = self._index().get(PurePosixPath(*parts))
         return member if member is not None else path
 
     def subdirs(self, *parts: str) -> set[str]:
-        """Names of the folders directly below a logical folder, on disk and in archives."""
+        """Names of the folders directly below a logical folder, on disk and in archives.
+
+        Raises:
+            OSError: the folder exists on disk but cannot be listed.
+        """
         names: set[str] = set()
         folder = self.root.joinpath(*parts)
         if folder.is_dir():
-            try:
-                names.update(p.name for p in folder.iterdir() if p.is_dir())
-            except OSError as exc:
-                log.warning("%s: cannot list (%s)", folder, exc)
+            names.update(p.name for p in folder.iterdir() if p.is_dir())
         self._index()
         key = PurePosixPath(*parts)
         for child in self._dirs.get(key, ()):
@@ -200,7 +206,8 @@ class DatasetFiles:
         return names
 
     def files(self, *parts: str, suffix: str = "") -> dict[str, FileRef]:
-        """Files directly in a logical folder whose names end with ``suffix``, by name (disk first)."""
+        """Entries (not folders) directly in a logical folder whose names end with ``suffix``, by name (disk
+        first)."""
         out: dict[str, FileRef] = {}
         self._index()
         key = PurePosixPath(*parts)
@@ -211,7 +218,8 @@ class DatasetFiles:
         folder = self.root.joinpath(*parts)
         if folder.is_dir():
             try:
-                out.update({p.name: p for p in sorted(folder.iterdir()) if p.is_file() and p.name.endswith(suffix)})
+                # not only regular files: a reader refuses a device or FIFO by name instead of missing it
+                out.update({p.name: p for p in sorted(folder.iterdir()) if not p.is_dir() and p.name.endswith(suffix)})
             except OSError as exc:
                 log.warning("%s: cannot list (%s)", folder, exc)
         return dict(sorted(out.items()))
@@ -233,10 +241,4 @@ def read_bytes(ref: FileRef, max_bytes: int) -> bytes:
         if ref.size > max_bytes:
             raise OSError(f"{ref}: {ref.size} bytes, more than the {max_bytes} allowed")
         return ref.read_bytes()
-    if not ref.is_file():
-        raise OSError(f"{ref}: not a regular file")
-    with open(ref, "rb") as f:
-        data = f.read(max_bytes + 1)
-    if len(data) > max_bytes:
-        raise OSError(f"{ref}: more than the {max_bytes} bytes allowed")
-    return data
+    return read_bytes_bounded(ref, max_bytes)

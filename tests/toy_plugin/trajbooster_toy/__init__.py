@@ -7,6 +7,7 @@ are installed only by the tests, into a temporary folder.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -34,6 +35,8 @@ class ToySourceConfig(ComponentConfig):
     num_frames: int = 30
     bad: list[int] = []
     """Indices of episodes that fail to load (bad input)."""
+    warn: list[int] = []
+    """Indices of episodes that load with a warning in ``meta["warnings"]``."""
 
 
 class ToySource(SourceDataset):
@@ -51,7 +54,10 @@ class ToySource(SourceDataset):
         if i in self.config.bad:
             raise EpisodeError("quaternion not unit", episode=episode_id, file=f"/toy/{episode_id}.h5",
                                field="/state/end/orientation")
-        return synthetic_episode(i, self.config.num_frames, episode_id=episode_id)
+        ep = synthetic_episode(i, self.config.num_frames, episode_id=episode_id)
+        if i in self.config.warn:
+            ep = ep.replace(meta={**ep.meta, "warnings": ["gripper values clipped to [0, 1] in 3 frames"]})
+        return ep
 
 
 class ToyMapperConfig(ComponentConfig):
@@ -115,6 +121,9 @@ class ToyTrackerConfig(ComponentConfig):
     lag: float = 0.3
     seconds_per_episode: float = 0.0
     """Artificial work per episode, so tests can interrupt a run mid-way."""
+    crash_list: str | None = None
+    """A file naming episode ids (one a line) that crash in retarget while listed: a stand-in for an
+    environment failure (a lost device, a full disk) that a user fixes without changing the config."""
 
 
 class ToyTracker(RetargetModel):
@@ -143,6 +152,9 @@ class ToyTracker(RetargetModel):
         out = []
         for ep, h, seed in zip(episodes, hands, seeds, strict=True):
             time.sleep(self.config.seconds_per_episode)
+            listed = self.config.crash_list
+            if listed and Path(listed).is_file() and ep.episode_id in Path(listed).read_text().split():
+                raise RuntimeError(f"simulated environment failure for {ep.episode_id}")
             rng = np.random.default_rng(seed)
             achieved = np.empty_like(ep.ee_pos)
             achieved[0] = ep.ee_pos[0]
