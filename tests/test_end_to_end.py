@@ -20,10 +20,12 @@ REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "configs" / "default.yaml"
 EXE = str(Path(sys.executable).with_name("trajbooster"))
 pytestmark = pytest.mark.slow
+FOUR = '["101-1010000", "102-1020001", "103-1030000", "104-1040000"]'
 
 
 def run_cmd(out: Path, *extra: str) -> list[str]:
-    return [EXE, "run", str(CONFIG), "--set", f"output_dir={out}", "--set", "execution.max_episodes=4",
+    # one episode of each task: the workspace fit then spans the sample's heights, as a full run's does
+    return [EXE, "run", str(CONFIG), "--set", f"output_dir={out}", "--set", f"source.episode_ids={FOUR}",
             "--set", "retarget.num_envs=2", "--set", "export.shard_size=1", "--set", "export.image_size=[64, 64]",
             "--stage", "retarget", "--stage", "export", *extra]
 
