@@ -13,6 +13,7 @@ entry.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +23,7 @@ import numpy as np
 from trajbooster.core.errors import EpisodeError
 from trajbooster.core.rotations import xyzw_to_wxyz
 from trajbooster.core.safe_io import check_regular_file
-from trajbooster_agibot.storage import FileRef
+from trajbooster_agibot.storage import FileRef, open_h5
 
 TIMESTAMP = "/timestamp"
 END_POS = "/state/end/position"
@@ -233,13 +234,13 @@ def read_proprio(path: FileRef, episode: str, *, fps: float, fps_tolerance: floa
     except OSError as exc:  # permissions, a device or FIFO, a file over the limit
         raise EpisodeError(f"cannot read ({exc.strerror or exc})", episode=episode, file=str(path),
                            field="(file)") from None
-    try:
-        # an archive member is read through a seekable window on the .tar (h5py takes file objects)
-        f = h5py.File(path if isinstance(path, Path) else path.open("rb"), "r")
-    except OSError as exc:
-        raise EpisodeError(f"not a readable HDF5 file, truncated or corrupt ({exc})", episode=episode,
-                           file=str(path), field="(file)") from None
-    with f, np.errstate(over="ignore", invalid="ignore"):
+    with contextlib.ExitStack() as stack:
+        try:
+            f = stack.enter_context(open_h5(path))
+        except OSError as exc:
+            raise EpisodeError(f"not a readable HDF5 file, truncated or corrupt ({exc})", episode=episode,
+                               file=str(path), field="(file)") from None
+        stack.enter_context(np.errstate(over="ignore", invalid="ignore"))
         try:
             return _read(_Reader(f, path, episode), fps, fps_tolerance, max_gap_s, quaternion_order,
                          quat_norm_tolerance, check_actions)

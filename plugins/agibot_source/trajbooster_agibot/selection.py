@@ -7,7 +7,6 @@ kind of each episode is read from the *shape* of its ``/state/effector/position`
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 
 import h5py
 import numpy as np
@@ -15,7 +14,7 @@ import numpy as np
 from trajbooster.core.seeding import derive_seed
 from trajbooster_agibot.layout import TaskIndex, composite_id, proprio_parts, safe_id
 from trajbooster_agibot.proprio import EFFECTOR
-from trajbooster_agibot.storage import DatasetFiles, FileRef
+from trajbooster_agibot.storage import DatasetFiles, FileRef, open_h5
 
 log = logging.getLogger(__name__)
 
@@ -23,7 +22,7 @@ log = logging.getLogger(__name__)
 def effector_kind(path: FileRef, joints_per_hand: int) -> str:
     """``"gripper"``, ``"dexterous"`` or ``"unknown"`` (unreadable files; reported when loaded)."""
     try:
-        with h5py.File(path if isinstance(path, Path) else path.open("rb"), "r") as f:
+        with open_h5(path) as f:
             ds = f.get(EFFECTOR)
             width = ds.shape[1] if isinstance(ds, h5py.Dataset) and len(ds.shape) == 2 else None
     except OSError:

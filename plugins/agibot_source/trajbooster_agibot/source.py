@@ -179,7 +179,7 @@ class AgibotSource(SourceDataset):
                     if self.config.check_video == "decode":
                         frames = sum(1 for _ in video.iter_frames())  # decodes every frame
                 except VideoError as exc:
-                    missing = "" if path.is_file() else f" (looked for {', '.join(s + '.mp4' for s in stems)})"
+                    missing = "" if _is_file(path) else f" (looked for {', '.join(s + '.mp4' for s in stems)})"
                     raise EpisodeError(f"camera {name!r}: {exc}{missing}", episode=eid, file=str(path),
                                        field=field) from None
                 if fps and abs(fps - self.config.fps) > self.config.fps_tolerance * self.config.fps:

@@ -17,15 +17,21 @@ contain ``..`` are ignored, so paths from an archive never leave the root.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import os
 import tarfile
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
-from typing import BinaryIO
+from typing import TYPE_CHECKING, BinaryIO
 
 from trajbooster.core.safe_io import read_bytes_bounded
+
+if TYPE_CHECKING:
+    from collections.abc import Iterator
+
+    import h5py
 
 log = logging.getLogger(__name__)
 LAYOUT_FOLDERS = ("task_info", "proprio_stats", "observations", "parameters")
@@ -154,7 +160,8 @@ class DatasetFiles:
     def _index(self) -> dict[PurePosixPath, TarMember]:
         if self._members is None:
             self._members = {}
-            for archive in self.archives():
+            archives = self.archives()
+            for archive in archives:
                 rel_dir = PurePosixPath(archive.parent.relative_to(self.root).as_posix())
                 try:
                     with tarfile.open(archive, "r:") as tf:
@@ -171,7 +178,7 @@ class DatasetFiles:
                         for i in range(1, len(rel.parts)):
                             self._dirs.setdefault(PurePosixPath(*rel.parts[:i]), set()).add(rel.parts[i])
             if self._members:
-                log.info("%s: %d files inside %d archives", self.root, len(self._members), len(self.archives()))
+                log.info("%s: %d files inside %d archives", self.root, len(self._members), len(archives))
             for problem in self.archive_problems:
                 log.warning(problem)
         return self._members
@@ -229,6 +236,24 @@ class DatasetFiles:
         if any((self.root / p).is_dir() for p in ("task_info", "proprio_stats")):
             return True
         return any(rel.parts[0] in ("task_info", "proprio_stats") for rel in self._index())
+
+
+@contextlib.contextmanager
+def open_h5(ref: FileRef) -> Iterator[h5py.File]:
+    """An HDF5 file opened read-only, from disk or from an archive member read in place; on exit both the
+    HDF5 file and the member's reader are closed (h5py leaves a file object it was given open).
+
+    Raises:
+        OSError: not a readable HDF5 file.
+    """
+    import h5py
+
+    if isinstance(ref, Path):
+        with h5py.File(ref, "r") as f:
+            yield f
+        return
+    with ref.open("rb") as raw, h5py.File(raw, "r") as f:
+        yield f
 
 
 def read_bytes(ref: FileRef, max_bytes: int) -> bytes:

@@ -89,15 +89,15 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
     train_eps = list(train_episodes) if train_episodes is not None else [e for e in range(total) if e not in eps]
     horizon = cfg.action_horizon
     bars = Bars(spec, read_frames(root, train_eps, data_spec.fps), horizon) if train_eps else None
-    held = read_frames(root, eps, data_spec.fps)
-    previous = {(int(e), int(f)): a for e, f, a in zip(held.episode, held.frame, held.action, strict=True)}
     ds = ChunkDataset(open_lerobot(root, horizon, data_spec.fps, eps), cfg.cameras,
                       ImageTransform(cfg.image_size, train=False))
     items = defaultdict(list)
+    recorded: dict[tuple[int, int], np.ndarray] = {}  # every frame's own action, for the repeat-previous bar
     with progress.task("gr00t evaluate: reading", total=len(ds)) as bar:
         for i in range(len(ds)):
             it = ds[i]
             f = int(it["frame_index"])
+            recorded[(int(it["episode_index"]), f)] = it["action"][0].double().numpy()
             if f % cfg.eval_stride == 0 or f % horizon == 0:
                 items[int(it["episode_index"])].append(it)
             bar.advance(1)
@@ -126,10 +126,11 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
             valid = (~pad[use]).astype(np.float64)
             args = (gt_n[use], raw.numpy()[use], valid, spec)
             scores["policy"].add(pred[use], *args)
-            scores["policy_mean_of_k"].add(pred_k[use], *args)
+            if k > 1:
+                scores["policy_mean_of_k"].add(pred_k[use], *args)
             if bars is not None:
                 state = torch.stack([r["state"] for r in rows]).double().numpy()[use]
-                prev = np.array([previous.get((ep, int(f) - 1), np.full(spec.action.dim, np.nan))
+                prev = np.array([recorded.get((ep, int(f) - 1), np.full(spec.action.dim, np.nan))
                                  for f in frames[use].tolist()])
                 scores["mean"].add(bars.mean(state.shape[0]), *args)
                 scores["copy_state"].add(bars.copy_state(state), *args)
