@@ -13,7 +13,7 @@ from trajbooster.core.exporter import aggregate, exported_ids, read_manifest, wr
 from trajbooster.core.video import ArrayVideo
 from trajbooster.testing.fixtures import synthetic_target_episode
 
-CFG = ExportConfig(image_size=(32, 32), cameras={"head": "ego_view"}, repo_id="test/triplets")
+CFG = ExportConfig(image_size=(32, 32), cameras={"head": "ego_view"}, repo_id="test/triplets", robot_type="toy")
 
 
 def load(root):
@@ -34,7 +34,12 @@ def test_roundtrip_values_names_and_modality(tmp_path):
     assert item["task"] == eps[1].instruction
     assert tuple(item["observation.images.ego_view"].shape) == (3, 32, 32)
     modality = json.loads((root / "meta/modality.json").read_text())
-    assert modality["action"]["base"] == {"start": 6, "end": 10}
+    assert modality["action"]["base"] == {"start": 6, "end": 10, "absolute": False, "dtype": "float32",
+                                          "original_key": "action"}
+    assert modality["state"]["left_arm"] == {"start": 0, "end": 2, "absolute": True, "dtype": "float32",
+                                             "original_key": "observation.state"}
+    assert modality["video"]["rs_view"]["original_key"] == "observation.images.ego_view"
+    assert json.loads((root / "meta/info.json").read_text())["robot_type"] == "toy"
     assert modality["video"]["ego_view"]["original_key"] == "observation.images.ego_view"
     assert [r["episode_id"] for r in read_manifest(root)] == ["synthetic_0", "synthetic_1"]
     assert not (tmp_path / "ds.partial").exists()

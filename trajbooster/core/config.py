@@ -25,6 +25,7 @@ from pydantic import (
     SerializeAsAny,
     ValidationError,
     ValidationInfo,
+    model_validator,
 )
 
 from trajbooster.core.errors import ConfigError
@@ -67,21 +68,41 @@ class _Strict(BaseModel):
 
 
 class ExportConfig(_Strict):
-    """How target episodes become a LeRobot v3 dataset."""
+    """How target episodes become a LeRobot dataset."""
 
     enabled: bool = True
+    format: Literal["v3", "v2.1"] = Field("v3", description=(
+        "dataset layout of dataset/. v3: what LeRobot 0.4.4 reads and trains on. v2.1: one file per episode, "
+        "meta/episodes.jsonl and tasks.jsonl, what Isaac-GR00T N1.5's loader reads; the v3 dataset the "
+        "project's own policy trains on is kept in export/dataset_v3/"))
     repo_id: str = Field("trajbooster/retargeted", description="LeRobot repo id stored in the dataset metadata")
     cameras: dict[str, str] = Field(
         default_factory=lambda: {"head": "ego_view"},
         description="source camera name -> feature name suffix (observation.images.<suffix>)")
+    gr00t_video_keys: dict[str, str] = Field(
+        default_factory=lambda: {"rs_view": "ego_view"},
+        description=("further names modality.json gives a camera: GR00T video key -> feature suffix. Each camera "
+                     "is also listed under its suffix; rs_view is what GR00T's unitree_g1 data configs read"))
     image_size: tuple[int, int] | None = Field(
         (224, 224), description="(H, W) frames are resized to; None keeps the source size")
     use_videos: bool = True
     vcodec: str = Field("h264", description="video codec for LeRobot's encoder (h264, libsvtav1, ...)")
-    robot_type: str | None = None
+    robot_type: str | None = Field(
+        None, description="LeRobot robot_type in info.json; None takes the retarget model's (unitree_g1 for the G1)")
     shard_size: int = Field(8, ge=1, description="episodes per atomically written shard")
     min_valid_fraction: float = Field(
         1.0, ge=0.0, le=1.0, description="episodes with fewer valid frames are not exported")
+
+    @model_validator(mode="after")
+    def _video_keys_name_cameras(self) -> ExportConfig:
+        suffixes = set(self.cameras.values())
+        for key, suffix in self.gr00t_video_keys.items():
+            if suffix not in suffixes:
+                raise ValueError(f"gr00t_video_keys: {key!r} names camera {suffix!r}, which is not exported "
+                                 f"(cameras give {sorted(suffixes)}); name one of those or drop the entry")
+            if key in suffixes and key != suffix:
+                raise ValueError(f"gr00t_video_keys: {key!r} is already the name of camera {key!r}")
+        return self
 
 
 class TrainingConfig(_Strict):

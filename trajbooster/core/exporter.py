@@ -1,12 +1,14 @@
-"""Write target episodes as a LeRobot v3 dataset of triplets <source vision, source language, target action>.
+"""Write target episodes as a LeRobot dataset of triplets <source vision, source language, target action>.
 
 Everything format-specific goes through lerobot's own dataset API (``LeRobotDataset.create``,
 ``add_frame``, ``save_episode``, ``finalize``, and ``aggregate_datasets`` for shards), so the output is
-exactly what LeRobot and GR00T tooling read. Feature names come from the target's declared layouts.
+exactly what LeRobot reads. Feature names come from the target's declared layouts, ``meta/modality.json``
+(GR00T's schema) from their groups, ``robot_type`` from the target. With ``export.format: v2.1`` the v3
+dataset is then rewritten in the layout Isaac-GR00T N1.5 reads (:mod:`.lerobot_v21`).
 
 Crash safety: a dataset is written into ``<root>.partial`` and renamed into place only after
 ``finalize()``; a rename is atomic on one filesystem, so a reader sees either no dataset or a complete
-one. :func:`export_sharded` builds on that: episodes go into shards of a few episodes each, every
+one. The pipeline builds on that: episodes go into shards of a few episodes each, every
 shard is atomic, and the final dataset is aggregated from the shards (again atomically). An interrupted
 export therefore loses at most the shard being written and never leaves a half-written episode.
 """
@@ -17,7 +19,7 @@ import json
 import logging
 import os
 import shutil
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ import numpy as np
 
 from trajbooster.core.config import ExportConfig
 from trajbooster.core.errors import EpisodeError
-from trajbooster.core.types import Layout, TargetEpisode
+from trajbooster.core.types import Group, Layout, TargetEpisode
 from trajbooster.core.video import VideoError
 
 log = logging.getLogger(__name__)
@@ -60,22 +62,54 @@ def lerobot_features(state_layout: Layout, action_layout: Layout, cameras: Seque
     return feats
 
 
-def modality_json(state_layout: Layout, action_layout: Layout, cameras: Sequence[str]) -> dict[str, Any]:
-    """GR00T-style ``meta/modality.json``: slices of each group, video keys and the language key."""
+def modality_json(state_layout: Layout, action_layout: Layout, cameras: Sequence[str],
+                  video_aliases: Mapping[str, str] | None = None) -> dict[str, Any]:
+    """GR00T ``meta/modality.json`` (Isaac-GR00T's ``LeRobotModalityMetadata``).
 
-    def slices(layout: Layout) -> dict[str, dict[str, int]]:
-        out = {}
-        for g in layout.groups:
-            s = layout.slice(g.name)
-            out[g.name] = {"start": s.start, "end": s.stop}
+    Each group of a layout becomes an entry with its column range, ``absolute``, ``rotation_type`` when
+    it is one rotation, and the dtype; a group's parts get entries of their own beside it.
+
+    Args:
+        state_layout: Columns of ``observation.state``.
+        action_layout: Columns of ``action``.
+        cameras: Feature suffixes; each is listed under its own name.
+        video_aliases: Further video names, ``{name: suffix}`` (e.g. ``{"rs_view": "ego_view"}``).
+    """
+
+    def entry(start: int, group: Group, key: str) -> dict[str, Any]:
+        out: dict[str, Any] = {"start": start, "end": start + len(group.names), "absolute": group.absolute}
+        if group.rotation_type is not None:
+            out["rotation_type"] = group.rotation_type
+        out.update({"dtype": "float32", "original_key": key})
         return out
 
+    def groups(layout: Layout, key: str) -> dict[str, dict[str, Any]]:
+        out: dict[str, dict[str, Any]] = {}
+        for g in layout.groups:
+            start = layout.slice(g.name).start
+            for name, part, first in [(g.name, g, start)] + [(p.name, p, start + g.part_slice(p.name).start)
+                                                             for p in g.parts]:
+                if name in out:
+                    raise ValueError(f"{key}: modality name {name!r} is used twice (group and part names must "
+                                     "be unique)")
+                out[name] = entry(first, part, key)
+        return out
+
+    video = {suffix: {"original_key": image_key(suffix)} for suffix in cameras}
+    for name, suffix in (video_aliases or {}).items():
+        if suffix in cameras:
+            video.setdefault(name, {"original_key": image_key(suffix)})
     return {
-        "state": slices(state_layout),
-        "action": slices(action_layout),
-        "video": {suffix: {"original_key": image_key(suffix)} for suffix in cameras},
+        "state": groups(state_layout, "observation.state"),
+        "action": groups(action_layout, "action"),
+        "video": video,
         "annotation": {"human.task_description": {"original_key": "task_index"}},
     }
+
+
+def resolve_config(config: ExportConfig, robot_type: str) -> ExportConfig:
+    """``config`` with ``robot_type`` filled in from the target (the retarget model's) when it is None."""
+    return config if config.robot_type else config.model_copy(update={"robot_type": robot_type})
 
 
 def _resize(frames: np.ndarray, hw: tuple[int, int] | None) -> np.ndarray:
@@ -171,28 +205,56 @@ def quiet_encoders() -> None:
     datasets.disable_progress_bars()
 
 
+def _check_robot_type(config: ExportConfig) -> None:
+    if not config.robot_type:
+        raise ValueError("export.robot_type is not set: give the target robot's name (e.g. unitree_g1); the "
+                         "pipeline takes it from the retarget model (see resolve_config)")
+
+
+def _finish(v3: Path, root: Path, config: ExportConfig, v3_root: Path | None) -> None:
+    """Put the finished v3 dataset ``v3`` (a ``.partial`` folder) in place as ``config.format`` asks."""
+    if config.format == "v3":
+        _atomic_replace(v3, root)
+        return
+    from trajbooster.core.lerobot_v21 import convert_v3_to_v21
+
+    partial = root.with_name(root.name + ".partial")
+    if partial.exists():
+        shutil.rmtree(partial)
+    convert_v3_to_v21(v3, partial)
+    if v3_root is None:
+        shutil.rmtree(v3)
+    else:
+        Path(v3_root).parent.mkdir(parents=True, exist_ok=True)
+        _atomic_replace(v3, Path(v3_root))
+    _atomic_replace(partial, root)
+
+
 def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config: ExportConfig,
-                          on_error: Any = None) -> Path:
-    """Write episodes into a new LeRobot v3 dataset at ``root`` (atomically).
+                          on_error: Any = None, v3_root: Path | None = None) -> Path:
+    """Write episodes into a new LeRobot dataset at ``root`` (atomically), in ``config.format``.
 
     Args:
         episodes: Target episodes sharing layouts and fps; their ``cameras`` supply the video.
         root: Dataset folder; it is replaced if it exists.
-        config: Export settings (cameras, frame size, codec).
+        config: Export settings (cameras, frame size, codec, format); ``robot_type`` must be set.
         on_error: Called with the :class:`EpisodeError` of an episode that cannot be written (that
             episode is left out); when None the error propagates.
+        v3_root: With format v2.1, where the v3 dataset it was converted from is kept (None: deleted).
 
     Returns:
         ``root``.
 
     Raises:
         EpisodeError: as above; also when no episode could be written.
+        ValueError: ``config.robot_type`` is not set.
     """
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    _check_robot_type(config)
     quiet_encoders()
     root = Path(root)
-    partial = root.with_name(root.name + ".partial")
+    partial = root.with_name(root.name + (".partial" if config.format == "v3" else ".v3.partial"))
     if partial.exists():
         shutil.rmtree(partial)
     root.parent.mkdir(parents=True, exist_ok=True)
@@ -251,17 +313,18 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
         raise EpisodeError(f"no episode could be exported to {root}")
     quiet_encoders()
     dataset.finalize()
-    _write_sidecars(partial, manifest, layouts, list(cams.values()))
-    _atomic_replace(partial, root)
-    log.info("wrote %d episodes to %s", len(manifest), root)
+    _write_sidecars(partial, manifest, layouts, config)
+    _finish(partial, root, config, v3_root)
+    log.info("wrote %d episodes to %s (LeRobot %s)", len(manifest), root, config.format)
     return root
 
 
 def _write_sidecars(root: Path, manifest: list[dict[str, Any]], layouts: tuple[Layout, Layout] | None,
-                    cameras: Sequence[str]) -> None:
+                    config: ExportConfig) -> None:
     (root / MANIFEST).write_text(json.dumps(manifest, indent=1))
     if layouts is not None:
-        (root / "meta/modality.json").write_text(json.dumps(modality_json(*layouts, cameras), indent=1))
+        modality = modality_json(*layouts, list(config.cameras.values()), config.gr00t_video_keys)
+        (root / "meta/modality.json").write_text(json.dumps(modality, indent=1))
         (root / "meta/trajbooster_layouts.json").write_text(json.dumps(
             {"state": layouts[0].to_dict(), "action": layouts[1].to_dict()}, indent=1))
 
@@ -296,13 +359,21 @@ def _sort_stats_keys(path: Path) -> None:
         path.write_text(json.dumps(json.loads(path.read_text()), indent=4, sort_keys=True))
 
 
-def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig) -> Path:
-    """Merge complete shard datasets into one dataset at ``root`` (atomically)."""
+def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig, v3_root: Path | None = None) -> Path:
+    """Merge complete v3 shard datasets into one dataset at ``root`` (atomically), in ``config.format``.
+
+    Args:
+        shard_roots: LeRobot v3 datasets written by :func:`write_lerobot_dataset` with format v3.
+        root: The merged dataset's folder; replaced if it exists.
+        config: Export settings; ``format`` decides the merged dataset's layout.
+        v3_root: With format v2.1, where the merged v3 dataset is kept (None: deleted).
+    """
     from lerobot.datasets.aggregate import aggregate_datasets
 
+    _check_robot_type(config)
     quiet_encoders()
     root = Path(root)
-    partial = root.with_name(root.name + ".partial")
+    partial = root.with_name(root.name + (".partial" if config.format == "v3" else ".v3.partial"))
     if partial.exists():
         shutil.rmtree(partial)
     shard_roots = [Path(s) for s in shard_roots]
@@ -315,6 +386,6 @@ def aggregate(shard_roots: Sequence[Path], root: Path, config: ExportConfig) -> 
     if layouts_file.is_file():
         d = json.loads(layouts_file.read_text())
         layouts = (Layout.from_dict(d["state"]), Layout.from_dict(d["action"]))
-    _write_sidecars(partial, manifest, layouts, list(config.cameras.values()))
-    _atomic_replace(partial, root)
+    _write_sidecars(partial, manifest, layouts, config)
+    _finish(partial, root, config, v3_root)
     return root

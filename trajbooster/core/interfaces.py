@@ -185,6 +185,12 @@ class RetargetModel(Component):
         """How many episodes one :meth:`retarget` call should get."""
         return 1
 
+    @property
+    def robot_type(self) -> str:
+        """The target robot's name, written as LeRobot's ``robot_type`` (e.g. ``unitree_g1``); datasets of
+        the same robot merge only when it matches. Default: the component's registered name; override it."""
+        return str(self.config.type)
+
     @abstractmethod
     def retarget(self, episodes: Sequence[SourceEpisode], hands: Sequence[JointTrajectory],
                  seeds: Sequence[int]) -> list[TargetEpisode]:

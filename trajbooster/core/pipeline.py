@@ -227,6 +227,8 @@ class Pipeline:
         todo = [e for e in wanted if e not in have and e not in refused]
         size = self.cfg.export.shard_size
         next_index = len({s for s in have.values()})
+        export_cfg = exporter.resolve_config(self.cfg.export, comps.retarget.robot_type)
+        shard_cfg = export_cfg.model_copy(update={"format": "v3"})  # shards are merged by LeRobot: always v3
 
         def on_error(exc: EpisodeError) -> None:
             log.warning("not exported: %s", exc)
@@ -253,7 +255,7 @@ class Pipeline:
                                                   file=exc.filename, field="(file)"))
 
                 try:
-                    exporter.write_lerobot_dataset(episodes(), shard, self.cfg.export, on_error=on_error)
+                    exporter.write_lerobot_dataset(episodes(), shard, shard_cfg, on_error=on_error)
                 except EpisodeError as exc:  # every episode of the shard was bad: nothing to write
                     log.warning("shard %s: %s", shard.name, exc)
                     continue
@@ -267,8 +269,14 @@ class Pipeline:
             return
         in_dataset = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
         in_shards = [r["episode_id"] for s in shards for r in exporter.read_manifest(s)]
-        if in_dataset != in_shards or self.force or self._reexport:
-            exporter.aggregate(shards, self.paths.dataset, self.cfg.export)
+        v3_root = self.paths.dataset_v3 if export_cfg.format == "v2.1" else None
+        v3_missing = v3_root is not None and not (v3_root / exporter.MANIFEST).is_file()
+        if in_dataset != in_shards or self.force or self._reexport or v3_missing:
+            exporter.aggregate(shards, self.paths.dataset, export_cfg, v3_root=v3_root)
+
+    def lerobot_dataset(self) -> Path:
+        """The exported dataset as LeRobot 0.4.4 reads it (v3): ``dataset/``, or its v3 copy with format v2.1."""
+        return self.paths.dataset_v3 if self.cfg.export.format == "v2.1" else self.paths.dataset
 
     # ------------------------------------------------------------------------------------------
     def _policy(self) -> Any:
@@ -279,8 +287,8 @@ class Pipeline:
         self.state.record(self.cfg, "train")
         policy = self._policy()
         init = None
-        if self.cfg.training.ppt and self.paths.dataset.is_dir():
-            rep = policy.train(self.paths.dataset, stage="ppt", output_dir=self.paths.policy("ppt"))
+        if self.cfg.training.ppt and self.lerobot_dataset().is_dir():
+            rep = policy.train(self.lerobot_dataset(), stage="ppt", output_dir=self.paths.policy("ppt"))
             self.policy_metrics["ppt"] = {"steps": rep.steps, "final_loss": rep.final_loss,
                                           "checkpoint": rep.checkpoint, **dict(rep.metrics),
                                           "artifacts": dict(rep.artifacts)}
@@ -297,7 +305,7 @@ class Pipeline:
         stage = "post_train" if "post_train" in self.policy_metrics else "ppt"
         if stage not in self.policy_metrics:
             return
-        data = self.cfg.training.evaluate_dataset or self.cfg.training.post_train_dataset or self.paths.dataset
+        data = self.cfg.training.evaluate_dataset or self.cfg.training.post_train_dataset or self.lerobot_dataset()
         policy = self._policy()
         policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
         metrics = policy.evaluate(Path(data), self.cfg.training.eval_episodes)

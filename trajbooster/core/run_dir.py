@@ -9,7 +9,8 @@ Layout::
       workspace_stats.json     fitted workspace-mapping statistics
       retargeted/<id>.npz      target episodes (atomic writes)
       export/shards/<shard>/   LeRobot datasets of a few episodes each (atomic)
-      dataset/                 the aggregated LeRobot v3 dataset of triplets
+      dataset/                 the aggregated LeRobot dataset of triplets (v3, or v2.1 with export.format)
+      export/dataset_v3/       with export.format v2.1: the v3 dataset it was converted from (policy training reads it)
       policy/<stage>/          checkpoints, loss curves
       summary.json             what happened, with counts, reasons, metrics and paths
       logs/run.log             the full log
@@ -74,6 +75,10 @@ class RunPaths:
     @property
     def dataset(self) -> Path:
         return self.root / "dataset"
+
+    @property
+    def dataset_v3(self) -> Path:
+        return self.root / "export" / "dataset_v3"
 
     def policy(self, stage: str) -> Path:
         return self.root / "policy" / stage

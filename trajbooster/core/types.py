@@ -29,6 +29,13 @@ HANDS = ("left", "right")
 """Hand names in per-hand axis order."""
 
 
+ROTATION_SIZES = {"quaternion": 4, "axis_angle": 3, "rotation_6d": 6, "matrix": 9, "euler_angles_rpy": 3,
+                  "euler_angles_ryp": 3, "euler_angles_pry": 3, "euler_angles_pyr": 3, "euler_angles_yrp": 3,
+                  "euler_angles_ypr": 3}
+"""Rotation representations a :class:`Group` may declare (GR00T's names), with their channel counts.
+``quaternion`` is ``(w, x, y, z)``, the framework's order."""
+
+
 @dataclass(frozen=True)
 class Group:
     """A named, ordered block of scalar channels inside a :class:`Layout`.
@@ -36,13 +43,66 @@ class Group:
     Attributes:
         name: Group name, e.g. ``"left_arm"`` or ``"base"``.
         names: Channel names in order, e.g. joint names or ``("vx", "vy", "vyaw", "height")``.
+        absolute: False when the channels are relative (velocities, deltas, commands a controller
+            integrates): a reader pads past an episode's end with zeros instead of the last value.
+        rotation_type: The rotation representation when the whole group is one rotation (a key of
+            :data:`ROTATION_SIZES`), else None.
+        parts: Named contiguous runs of ``names`` with their own ``absolute`` / ``rotation_type``, e.g. the
+            orientation inside a pose; exports list them beside the group (GR00T's ``modality.json``).
     """
 
     name: str
     names: tuple[str, ...]
+    absolute: bool = True
+    rotation_type: str | None = None
+    parts: tuple[Group, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "names", tuple(self.names))
+        object.__setattr__(self, "parts", tuple(self.parts))
+        if self.rotation_type is not None:
+            size = ROTATION_SIZES.get(self.rotation_type)
+            if size is None:
+                raise ValueError(f"group {self.name!r}: unknown rotation_type {self.rotation_type!r}; "
+                                 f"known: {sorted(ROTATION_SIZES)}")
+            if size != len(self.names):
+                raise ValueError(f"group {self.name!r}: a {self.rotation_type} has {size} channels, "
+                                 f"the group has {len(self.names)}")
+        for part in self.parts:
+            self.part_slice(part.name)
+
+    def part_slice(self, name: str) -> slice:
+        """Column slice of part ``name`` inside this group.
+
+        Raises:
+            KeyError: no such part. ValueError: the part's channels are not a contiguous run of the group's.
+        """
+        for part in self.parts:
+            if part.name == name:
+                n = len(part.names)
+                for start in range(len(self.names) - n + 1):
+                    if n and self.names[start:start + n] == part.names:
+                        return slice(start, start + n)
+                raise ValueError(f"group {self.name!r}: part {name!r} channels {list(part.names)} are not a "
+                                 f"contiguous run of {list(self.names)}")
+        raise KeyError(f"group {self.name!r} has no part {name!r}; parts are {[p.name for p in self.parts]}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable form (metadata only when it differs from the defaults)."""
+        out: dict[str, Any] = {"name": self.name, "names": list(self.names)}
+        if not self.absolute:
+            out["absolute"] = False
+        if self.rotation_type is not None:
+            out["rotation_type"] = self.rotation_type
+        if self.parts:
+            out["parts"] = [p.to_dict() for p in self.parts]
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Group:
+        """Inverse of :meth:`to_dict`."""
+        return cls(d["name"], tuple(d["names"]), bool(d.get("absolute", True)), d.get("rotation_type"),
+                   tuple(cls.from_dict(p) for p in d.get("parts", ())))
 
 
 @dataclass(frozen=True)
@@ -110,12 +170,12 @@ class Layout:
 
     def to_dict(self) -> list[dict[str, Any]]:
         """JSON-serialisable form."""
-        return [{"name": g.name, "names": list(g.names)} for g in self.groups]
+        return [g.to_dict() for g in self.groups]
 
     @classmethod
     def from_dict(cls, data: Sequence[Mapping[str, Any]]) -> Layout:
         """Inverse of :meth:`to_dict`."""
-        return cls(tuple(Group(d["name"], tuple(d["names"])) for d in data))
+        return cls(tuple(Group.from_dict(d) for d in data))
 
 
 @dataclass(frozen=True)

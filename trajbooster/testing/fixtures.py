@@ -80,7 +80,7 @@ def toy_layouts(arm_dof: int = 2, hand_dof: int = 1) -> tuple[Layout, Layout]:
         groups.append(Group(f"{side}_arm", tuple(f"{side}_arm_{i}" for i in range(arm_dof))))
     for side in ("left", "right"):
         groups.append(Group(f"{side}_hand", tuple(f"{side}_hand_{i}" for i in range(hand_dof))))
-    action = Layout(tuple(groups) + (Group("base", ("vx", "vy", "vyaw", "height")),))
+    action = Layout(tuple(groups) + (Group("base", ("vx", "vy", "vyaw", "height"), absolute=False),))
     state = Layout(tuple(groups))
     return state, action
 

@@ -184,7 +184,7 @@ def _export(eps, root, **cfg):
         targets.append(type(t)(**{**t.__dict__, "episode_id": ep.episode_id, "timestamps": ep.timestamps,
                                   "fps": ep.fps, "cameras": dict(ep.cameras)}))
     errors = []
-    config = ExportConfig(cameras={"head": "ego_view"}, repo_id="test/beta", **cfg)
+    config = ExportConfig(cameras={"head": "ego_view"}, repo_id="test/beta", robot_type="toy", **cfg)
     out = write_lerobot_dataset(targets, root, config, on_error=errors.append)
     return out, errors
 

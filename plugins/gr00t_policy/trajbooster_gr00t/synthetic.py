@@ -83,5 +83,6 @@ def write_dataset(episodes: Sequence[TargetEpisode], root: Path, camera: str = "
     from trajbooster.core.config import ExportConfig
     from trajbooster.core.exporter import write_lerobot_dataset
 
-    cfg = ExportConfig(repo_id=repo_id, cameras={source_camera: camera}, use_videos=use_videos, image_size=None)
+    cfg = ExportConfig(repo_id=repo_id, cameras={source_camera: camera}, use_videos=use_videos, image_size=None,
+                       robot_type="synthetic", gr00t_video_keys={})
     return write_lerobot_dataset(list(episodes), Path(root), cfg)

@@ -117,6 +117,11 @@ class G1HierarchicalRetarget(RetargetModel):
     def batch_size(self) -> int:
         return int(self.config.num_envs)
 
+    @property
+    def robot_type(self) -> str:
+        """``unitree_g1``, as in the project's G1 demos and Unitree's own LeRobot datasets."""
+        return "unitree_g1"
+
     def contract_episode(self) -> SourceEpisode:
         """A 1.5 s mapped episode the standing G1 reaches: both wrists sway a few cm around a pose in front."""
         return contract_episode(self.config.sim)

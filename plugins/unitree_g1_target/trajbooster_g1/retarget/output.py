@@ -25,8 +25,15 @@ def layouts(waist: bool = False) -> tuple[Layout, Layout]:
     joints = (Group("left_arm", names.LEFT_ARM), Group("right_arm", names.RIGHT_ARM),
               Group("left_hand", names.LEFT_HAND), Group("right_hand", names.RIGHT_HAND))
     waist = (Group("waist", names.WAIST_JOINTS),) if waist else ()
-    state = Layout(joints + (Group("legs", names.LEG_JOINTS),) + waist + (Group("base_pose", BASE_POSE_CHANNELS),))
-    action = Layout(joints + waist + (Group("base", BASE_CHANNELS),))
+    pose = Group("base_pose", BASE_POSE_CHANNELS, parts=(
+        Group("base_position", BASE_POSE_CHANNELS[:3]),
+        Group("base_orientation", BASE_POSE_CHANNELS[3:], rotation_type="quaternion")))
+    # The base command is relative as a whole (a reader pads it with zeros: the robot stops), but its height is
+    # a set-point: the parts say so channel by channel for readers that use them.
+    base = Group("base", BASE_CHANNELS, absolute=False, parts=(
+        Group("base_velocity", BASE_CHANNELS[:3], absolute=False), Group("base_height", BASE_CHANNELS[3:])))
+    state = Layout(joints + (Group("legs", names.LEG_JOINTS),) + waist + (pose,))
+    action = Layout(joints + waist + (base,))
     return state, action
 
 
