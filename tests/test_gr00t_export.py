@@ -171,3 +171,40 @@ def test_aggregate_datasets_merges_the_export_with_the_g1_demos(tmp_path):
     other = write_lerobot_dataset(episodes[:1], tmp_path / "other", cfg.model_copy(update={"robot_type": "g1_x"}))
     with pytest.raises(ValueError, match="robot_type"):
         aggregate_datasets(repo_ids=["a", "b"], aggr_repo_id="c", roots=[other, DEMOS], aggr_root=tmp_path / "bad")
+
+
+def test_pipeline_with_format_v21_writes_the_gr00t_layout_and_trains_from_v3(tmp_path, toy_registry):
+    from trajbooster.core.config import parse_run_config
+    from trajbooster.core.pipeline import Pipeline
+
+    from .test_pipeline import load_dataset, toy_config
+
+    cfg = parse_run_config(toy_config(tmp_path / "run", export={"image_size": [32, 32], "shard_size": 2,
+                                                                "repo_id": "test/toy", "format": "v2.1"}),
+                           toy_registry)
+    pipeline = Pipeline(cfg, toy_registry)
+    pipeline.run(["retarget", "export"])
+    root = tmp_path / "run" / "dataset"
+    info = json.loads((root / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v2.1" and info["total_episodes"] == 4
+    assert info["robot_type"] == "toy_tracker"  # not set in the config: the retarget model's (default) name
+    ds = N15Dataset(root, {"state": ["state.left_wrist"], "action": ["action.base"], "video": ["video.rs_view"],
+                           "language": ["annotation.human.task_description"]}, DELTAS)
+    step = ds.step(3, 0)
+    assert step["state.left_wrist"].shape == (1, 3) and step["action.base"].shape == (HORIZON, 4)
+    assert step["video.rs_view"].shape == (1, 32, 32, 3)
+    v3 = load_dataset(tmp_path / "run" / "export" / "dataset_v3")
+    assert v3.num_episodes == 4 and pipeline.lerobot_dataset() == tmp_path / "run" / "export" / "dataset_v3"
+    np.testing.assert_array_equal(np.stack(ds.trajectory(3)["action"].to_numpy()),
+                                  np.stack([v3[i]["action"].numpy() for i in range(len(v3) - 30, len(v3))]))
+    before = (root / "meta/info.json").stat().st_mtime_ns
+    Pipeline(cfg, toy_registry).run(["retarget", "export"])  # resumed: nothing to redo
+    assert (root / "meta/info.json").stat().st_mtime_ns == before
+
+
+def test_a_video_key_alias_must_name_an_exported_camera():
+    from pydantic import ValidationError
+
+    with pytest.raises(ValidationError, match="gr00t_video_keys: 'rs_view' names camera 'ego_view', which is not"):
+        ExportConfig(cameras={"head": "front"})
+    assert ExportConfig(cameras={"head": "front"}, gr00t_video_keys={"rs_view": "front"}).gr00t_video_keys
