@@ -89,6 +89,12 @@ class DuplicateHandNames(Follower):
         return (HANDS[0], HANDS[0])
 
 
+class NoRobotType(Follower):
+    @property
+    def robot_type(self):
+        return None
+
+
 class Float64State(Follower):
     def _one(self, ep, hands, rng):
         out = super()._one(ep, hands, rng)
@@ -194,6 +200,7 @@ def REFERENCE() -> Follower:
 
 BROKEN = [
     Broken("check_retarget_layouts", "duplicate hand joint names", lambda: DuplicateHandNames(_cfg())),
+    Broken("check_retarget_layouts", "no robot_type", lambda: NoRobotType(_cfg())),
     Broken("check_retarget_output", "float64 state", lambda: Float64State(_cfg())),
     Broken("check_retarget_output", "one frame short", lambda: DropsLastFrame(_cfg())),
     Broken("check_retarget_output", "timestamps not the source's", lambda: ResampledTime(_cfg())),

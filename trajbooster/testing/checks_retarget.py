@@ -54,7 +54,8 @@ def same_episode(a: TargetEpisode, b: TargetEpisode, what: str, atol: float = 0.
 
 @check("retarget")
 def check_retarget_layouts(model) -> None:
-    """``state_layout`` and ``action_layout`` are Layouts of unique names; ``hand_joint_names`` are valid."""
+    """``state_layout`` and ``action_layout`` are Layouts of unique names; ``hand_joint_names`` are valid;
+    ``robot_type`` is a name."""
     for name in ("state_layout", "action_layout"):
         lay = getattr(model, name)
         ensure(isinstance(lay, Layout), f"{name} is a {type(lay).__name__}, expected a Layout")
@@ -63,6 +64,9 @@ def check_retarget_layouts(model) -> None:
     ensure_joint_names(model.hand_joint_names, "hand_joint_names")
     ensure(isinstance(model.batch_size, int) and model.batch_size >= 1,
            f"batch_size is {model.batch_size!r}, expected a positive int")
+    robot = model.robot_type
+    ensure(isinstance(robot, str) and robot.strip() == robot and robot != "",
+           f"robot_type is {robot!r}, expected a robot name (LeRobot's info.json robot_type)")
 
 
 @check("retarget")
