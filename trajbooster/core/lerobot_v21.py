@@ -18,6 +18,7 @@ carried over from v3 with the same six keys.
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 import shutil
@@ -93,6 +94,7 @@ def _cut_video(path: Path, cuts: list[tuple[int, float, float, int, Path]], fps:
     import av
 
     half = 0.5 / fps
+    starts = [c[1] for c in cuts]
     with av.open(str(path)) as src:
         stream = src.streams.video[0]
         tb = stream.time_base
@@ -113,8 +115,8 @@ def _cut_video(path: Path, cuts: list[tuple[int, float, float, int, Path]], fps:
                 if packet.dts is None or packet.pts is None:
                     continue
                 t = float(packet.pts * tb)
-                j = next((n for n, c in enumerate(cuts) if c[1] - half <= t < c[2] - half), None)
-                if j is None:
+                j = bisect.bisect_right(starts, t + half) - 1
+                if j < 0 or t >= cuts[j][2] - half:
                     continue
                 if j != k:
                     close()
@@ -206,7 +208,7 @@ def convert_v3_to_v21(src: Path, dst: Path) -> Path:
         for _, ep in episodes.iterrows()])
     _write_jsonl(dst / "meta" / "tasks.jsonl", [
         {"task_index": int(idx), "task": str(task)} for task, idx in sorted(
-            zip(tasks.index, tasks["task_index"]), key=lambda r: int(r[1]))])
+            zip(tasks.index, tasks["task_index"], strict=True), key=lambda r: int(r[1]))])
     stat_cols = [c for c in episodes.columns if c.startswith("stats/")]
     rows = []
     for _, ep in episodes.iterrows():

@@ -48,7 +48,8 @@ def test_cli_short_episode_exports_and_loads(tmp_path, monkeypatch):
     assert tuple(img.shape) == (3, 32, 32) and float(img.std()) > 0.02
     assert item["observation.state"].shape == (47,) and item["action"].shape == (32,)
     assert json.loads((out / "meta/modality.json").read_text())["video"] == {
-        "ego_view": {"original_key": "observation.images.ego_view"}}
+        "ego_view": {"original_key": "observation.images.ego_view"},
+        "rs_view": {"original_key": "observation.images.ego_view"}}
     assert list(load_scenes(out)) == ["table_76_000"]
 
 
