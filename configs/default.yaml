@@ -33,6 +33,7 @@ retarget:
 
 export:
   repo_id: trajbooster/agibot_to_g1
+  format: v3            # v2.1: the layout Isaac-GR00T N1.5's loader reads (README: Using the exported dataset)
   cameras: {head: ego_view}
   image_size: [128, 128]
   shard_size: 4
