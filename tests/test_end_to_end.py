@@ -52,7 +52,12 @@ def test_default_config_exports_loadable_triplets(exported):
     assert ds.num_episodes == 4
     assert ds.meta.features["action"]["shape"] == (32,)
     modality = json.loads((exported / "dataset" / "meta" / "modality.json").read_text())
-    assert list(modality["action"]) == ["left_arm", "right_arm", "left_hand", "right_hand", "base"]
+    assert list(modality["action"]) == ["left_arm", "right_arm", "left_hand", "right_hand", "base", "base_velocity",
+                                        "base_height"]
+    assert modality["action"]["base"]["absolute"] is False and modality["action"]["base_height"]["absolute"] is True
+    assert modality["state"]["base_orientation"]["rotation_type"] == "quaternion"
+    assert modality["video"]["rs_view"] == {"original_key": "observation.images.ego_view"}
+    assert ds.meta.robot_type == "unitree_g1"  # from the retarget model; default.yaml does not set it
     item = ds[0]
     assert tuple(item["observation.images.ego_view"].shape) == (3, 64, 64)
     assert item["task"]

@@ -200,11 +200,19 @@ def test_pipeline_with_format_v21_writes_the_gr00t_layout_and_trains_from_v3(tmp
     before = (root / "meta/info.json").stat().st_mtime_ns
     Pipeline(cfg, toy_registry).run(["retarget", "export"])  # resumed: nothing to redo
     assert (root / "meta/info.json").stat().st_mtime_ns == before
+    back = parse_run_config(toy_config(tmp_path / "run", export={"image_size": [32, 32], "shard_size": 2,
+                                                                 "repo_id": "test/toy"}), toy_registry)
+    Pipeline(back, toy_registry).run(["retarget", "export"])  # back to v3: dataset/ is v3, the copy is gone
+    assert load_dataset(root).num_episodes == 4 and not (tmp_path / "run" / "export" / "dataset_v3").exists()
 
 
 def test_a_video_key_alias_must_name_an_exported_camera():
     from pydantic import ValidationError
 
     with pytest.raises(ValidationError, match="gr00t_video_keys: 'rs_view' names camera 'ego_view', which is not"):
-        ExportConfig(cameras={"head": "front"})
-    assert ExportConfig(cameras={"head": "front"}, gr00t_video_keys={"rs_view": "front"}).gr00t_video_keys
+        ExportConfig(cameras={"head": "front"}, gr00t_video_keys={"rs_view": "ego_view"})
+    with pytest.raises(ValidationError, match="'wrist' is already the name of camera 'wrist'"):
+        ExportConfig(cameras={"head": "front", "hand": "wrist"}, gr00t_video_keys={"wrist": "front"})
+    assert ExportConfig(cameras={"head": "front", "hand": "wrist"}).video_aliases() == {"rs_view": "front"}
+    assert ExportConfig(cameras={"head": "rs_view"}).video_aliases() == {}
+    assert ExportConfig(gr00t_video_keys={}).video_aliases() == {}

@@ -79,10 +79,10 @@ class ExportConfig(_Strict):
     cameras: dict[str, str] = Field(
         default_factory=lambda: {"head": "ego_view"},
         description="source camera name -> feature name suffix (observation.images.<suffix>)")
-    gr00t_video_keys: dict[str, str] = Field(
-        default_factory=lambda: {"rs_view": "ego_view"},
-        description=("further names modality.json gives a camera: GR00T video key -> feature suffix. Each camera "
-                     "is also listed under its suffix; rs_view is what GR00T's unitree_g1 data configs read"))
+    gr00t_video_keys: dict[str, str] | None = Field(
+        None, description=("further names modality.json gives a camera: GR00T video key -> feature suffix (each "
+                           "camera is also listed under its suffix). None: the first camera is also rs_view, the "
+                           "key GR00T's unitree_g1 data configs read"))
     image_size: tuple[int, int] | None = Field(
         (224, 224), description="(H, W) frames are resized to; None keeps the source size")
     use_videos: bool = True
@@ -93,10 +93,17 @@ class ExportConfig(_Strict):
     min_valid_fraction: float = Field(
         1.0, ge=0.0, le=1.0, description="episodes with fewer valid frames are not exported")
 
+    def video_aliases(self) -> dict[str, str]:
+        """``gr00t_video_keys`` with its default resolved."""
+        if self.gr00t_video_keys is not None:
+            return dict(self.gr00t_video_keys)
+        first = next(iter(self.cameras.values()), None)
+        return {"rs_view": first} if first not in (None, "rs_view") else {}
+
     @model_validator(mode="after")
     def _video_keys_name_cameras(self) -> ExportConfig:
         suffixes = set(self.cameras.values())
-        for key, suffix in self.gr00t_video_keys.items():
+        for key, suffix in self.video_aliases().items():
             if suffix not in suffixes:
                 raise ValueError(f"gr00t_video_keys: {key!r} names camera {suffix!r}, which is not exported "
                                  f"(cameras give {sorted(suffixes)}); name one of those or drop the entry")

@@ -323,7 +323,7 @@ def _write_sidecars(root: Path, manifest: list[dict[str, Any]], layouts: tuple[L
                     config: ExportConfig) -> None:
     (root / MANIFEST).write_text(json.dumps(manifest, indent=1))
     if layouts is not None:
-        modality = modality_json(*layouts, list(config.cameras.values()), config.gr00t_video_keys)
+        modality = modality_json(*layouts, list(config.cameras.values()), config.video_aliases())
         (root / "meta/modality.json").write_text(json.dumps(modality, indent=1))
         (root / "meta/trajbooster_layouts.json").write_text(json.dumps(
             {"state": layouts[0].to_dict(), "action": layouts[1].to_dict()}, indent=1))

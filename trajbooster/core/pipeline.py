@@ -273,6 +273,10 @@ class Pipeline:
         v3_missing = v3_root is not None and not (v3_root / exporter.MANIFEST).is_file()
         if in_dataset != in_shards or self.force or self._reexport or v3_missing:
             exporter.aggregate(shards, self.paths.dataset, export_cfg, v3_root=v3_root)
+        if v3_root is None and self.paths.dataset_v3.exists():  # left by an earlier v2.1 export
+            import shutil
+
+            shutil.rmtree(self.paths.dataset_v3)
 
     def lerobot_dataset(self) -> Path:
         """The exported dataset as LeRobot 0.4.4 reads it (v3): ``dataset/``, or its v3 copy with format v2.1."""
