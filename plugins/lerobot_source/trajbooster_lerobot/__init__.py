@@ -1,0 +1,1 @@
+"""TrajBooster source plugin ``lerobot``: any LeRobot v3 dataset as source episodes."""

@@ -1,0 +1,69 @@
+"""Robot descriptions by name from the ``example-robot-data`` package, or a user's URDF file.
+
+``example-robot-data`` installs (through cmeel) ``<site-packages>/cmeel.prefix/share/example-robot-data/robots/
+<name>_description/urdf/*.urdf`` with meshes beside them; it ships no Python loader in this version, so the
+lookup by name is written here: ``so_arm`` -> ``so_arm_description``, and the URDF file is the only one in its
+``urdf/`` folder or the one named by ``urdf_file`` (the error lists them).
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+import sysconfig
+from pathlib import Path
+
+SHARE = Path("cmeel.prefix/share/example-robot-data")
+PACKAGE_URI = "package://example-robot-data/"
+
+
+@functools.cache
+def share_dir() -> Path:
+    """The installed ``example-robot-data`` share folder (holds ``robots/``).
+
+    Raises:
+        FileNotFoundError: the package is not installed in this environment.
+    """
+    roots = [Path(sysconfig.get_paths()[k]) for k in ("purelib", "platlib")] + [Path(p) for p in sys.path if p]
+    for root in roots:
+        if (root / SHARE / "robots").is_dir():
+            return root / SHARE
+    raise FileNotFoundError(f"{SHARE}/robots not found in site-packages; install the 'example-robot-data' package")
+
+
+def robot_names() -> list[str]:
+    """Names accepted by :func:`robot_urdf` (the ``<name>_description`` folders holding URDF files)."""
+    robots = share_dir() / "robots"
+    return sorted(p.name.removesuffix("_description") for p in robots.glob("*_description")
+                  if any((p / "urdf").glob("*.urdf")))
+
+
+def robot_urdf(name: str, urdf_file: str | None = None) -> Path:
+    """The URDF of example-robot-data robot ``name`` (e.g. ``"so_arm"``, ``"panda"``, ``"ur"``).
+
+    Args:
+        name: Robot name, the description folder without ``_description``.
+        urdf_file: File name inside its ``urdf/`` folder; needed when the folder holds several.
+
+    Raises:
+        ValueError: unknown robot or ambiguous / unknown file; the message lists the valid choices.
+    """
+    folder = share_dir() / "robots" / f"{name}_description" / "urdf"
+    if not folder.is_dir():
+        raise ValueError(f"unknown example-robot-data robot {name!r}; robots are {robot_names()}")
+    files = sorted(p.name for p in folder.glob("*.urdf"))
+    if urdf_file is None:
+        if len(files) != 1:
+            raise ValueError(f"robot {name!r} has several URDF files, set urdf_file to one of {files}")
+        urdf_file = files[0]
+    if urdf_file not in files:
+        raise ValueError(f"robot {name!r} has no URDF {urdf_file!r}; files are {files}")
+    return folder / urdf_file
+
+
+def resolved_urdf_text(path: Path) -> str:
+    """URDF text with ``package://example-robot-data/`` mesh URIs turned into absolute paths."""
+    text = Path(path).read_text()
+    if PACKAGE_URI in text:
+        text = text.replace(PACKAGE_URI, str(share_dir()) + "/")
+    return text

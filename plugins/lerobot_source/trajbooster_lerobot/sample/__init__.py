@@ -1,0 +1,1 @@
+"""The bundled sample: a pair of SO-101 arms simulated in MuJoCo, written as a LeRobot v3 dataset."""
