@@ -7,11 +7,13 @@ from trajbooster.core.hookspecs import hookimpl
 
 @hookimpl
 def trajbooster_register(registry) -> None:
-    """Register the ``lerobot`` source."""
+    """Register the ``lerobot`` source and the pass-through workspace mapper ``identity``."""
     from trajbooster_lerobot.config import LeRobotSourceConfig
+    from trajbooster_lerobot.identity import IdentityMapper, IdentityMapperConfig
     from trajbooster_lerobot.source import LeRobotSource
 
     registry.add_source("lerobot", LeRobotSource, LeRobotSourceConfig)
+    registry.add_workspace_mapper("identity", IdentityMapper, IdentityMapperConfig)
 
 
 @hookimpl
