@@ -181,7 +181,21 @@ class SourceEpisode:
         instruction: The language instruction for the whole episode.
         frame: Name of the frame positions are expressed in, e.g. ``"agibot_base"`` (source robot base)
             or ``"target_workspace"`` (target ground frame: origin on the floor below the target's
-            pelvis at the start, x forward, z up).
+            pelvis at the start, x forward, z up). Rules for a source's frame:
+
+            * It is one fixed frame for the whole episode (an inertial frame: the robot base at the first
+              frame, a table, the world), never one that moves with the robot during the episode.
+            * A source whose robot moves its base (walks, drives, lifts its torso) reports the hands in that
+              fixed frame, so the base motion shows in the hand trajectories; the target then walks to follow
+              (e.g. ``g1_hierarchical`` with a walking worker). Base poses may go in ``meta``.
+            * Both hands are in the same frame; a source with two separately mounted arms places both bases
+              in one frame first (the ``lerobot`` source's per-arm ``base``).
+            * A source may emit ``"target_workspace"`` directly when it already knows where the target should
+              put the hands; map it with the pass-through mapper ``identity``. Otherwise a
+              :class:`~trajbooster.core.interfaces.WorkspaceMapper` for the source's frame name maps it; mappers
+              refuse frames they do not know with an :class:`~trajbooster.core.errors.EpisodeError`.
+            * The name is a plain string agreed between a source and its mapper; use ``<robot>_base`` for a
+              robot's base frame.
         fps: Nominal frame rate in Hz.
         end_effector: ``"gripper"`` or ``"dexterous"``: what the source robot had.
         subtasks: Frame-level annotations.

@@ -177,6 +177,13 @@ def test_converted_agibot_dataset_reads_by_configuration_alone(tmp_path):
     np.testing.assert_allclose(ep.ee_pos, pos.astype(np.float32) + 0.143 * z_axis, atol=1e-6)
     np.testing.assert_allclose(ep.closure, (120.0 - qg[..., 4].astype(np.float32)) / 85.0, atol=1e-6)
     assert ep.frame == "agibot_base" and ep.instruction == "pick up the cup"
+    # the same channels picked w first and read as wxyz give the same rotations
+    cfg = agibot_config(root)
+    for h, side in enumerate(("left", "right")):
+        cfg[side]["pose"]["rotation_format"] = "quat_wxyz"
+        cfg[side]["pose"]["rotation"]["channels"] = [4 * h + 3, 4 * h, 4 * h + 1, 4 * h + 2]
+    wxyz = LeRobotSource(LeRobotSourceConfig(**cfg)).load("episode_000000")
+    np.testing.assert_allclose(wxyz.ee_quat, ep.ee_quat, atol=1e-12)
 
 
 def test_a_nan_or_a_bad_quaternion_fails_that_episode_alone(tmp_path):
