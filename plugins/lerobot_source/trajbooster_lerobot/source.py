@@ -22,7 +22,7 @@ from trajbooster.core.errors import EpisodeError
 from trajbooster.core.interfaces import SourceDataset
 from trajbooster.core.types import SourceEpisode
 from trajbooster_lerobot.channels import resolve
-from trajbooster_lerobot.config import Arm, ColumnPose, FkPose, LeRobotSourceConfig
+from trajbooster_lerobot.config import Arm, ColumnPose, LeRobotSourceConfig
 from trajbooster_lerobot.kinematics import ArmKinematics, urdf_of
 from trajbooster_lerobot.video import LeRobotVideo
 
