@@ -119,6 +119,11 @@ def test_config_errors_name_what_is_wrong(tmp_path):
     assert LeRobotSource.check_config(LeRobotSourceConfig(**sample_source_config("fk"))) == []
     bad_root = LeRobotSourceConfig(**sample_source_config("fk", root=tmp_path))
     assert "no meta/info.json" in dict(LeRobotSource.check_config(bad_root))["root"]
+    wrong = LeRobotSourceConfig(**sample_source_config("fk", episodes=[1, 7]))
+    assert dict(LeRobotSource.check_config(wrong))["episodes"] == "episode indices [7] not in the dataset (0..1)"
+    (tmp_path / "meta").mkdir()
+    (tmp_path / "meta" / "info.json").write_text(json.dumps({"codebase_version": "v2.1", "features": {}}))
+    assert "convert_dataset_v21_to_v30" in dict(LeRobotSource.check_config(bad_root))["root"]
 
 
 # an Agibot-World dataset converted to LeRobot (observation.states.* columns; quaternions xyzw; gripper mm) --------

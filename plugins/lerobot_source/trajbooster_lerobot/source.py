@@ -91,6 +91,10 @@ class LeRobotSource(SourceDataset):
                              "python -m lerobot.datasets.v30.convert_dataset_v21_to_v30")]
         features = info.get("features", {})
         problems = []
+        total = int(info.get("total_episodes", 0))
+        missing = [i for i in config.episodes or [] if not 0 <= i < total]
+        if missing:
+            problems.append(("episodes", f"episode indices {missing[:5]} not in the dataset (0..{total - 1})"))
         for side in ("left", "right"):
             arm = getattr(config, side)
             if arm is None:
@@ -108,7 +112,7 @@ class LeRobotSource(SourceDataset):
     def episode_ids(self) -> list[str]:
         total = self.meta.total_episodes
         chosen = range(total) if self.config.episodes is None else self.config.episodes
-        return [ID_FORMAT.format(i) for i in chosen if 0 <= i < total]
+        return [ID_FORMAT.format(i) for i in chosen if 0 <= i < total]  # others: check_config names them
 
     # data -------------------------------------------------------------------------------------------------
     def _dataset(self):
