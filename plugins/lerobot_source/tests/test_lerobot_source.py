@@ -229,3 +229,28 @@ def test_sample_is_small_and_regenerable():
     assert info["codebase_version"].startswith("v3") and info["total_episodes"] == 2
     again = simulate(episode_script(1, 3.0), 20, render=False)
     np.testing.assert_array_equal(again["state"], raw("observation.state", 1)[:20].astype(np.float32))
+
+
+def test_a_video_path_template_leaving_the_dataset_is_refused(tmp_path):
+    import shutil
+
+    root = shutil.copytree(SAMPLE_DIR, tmp_path / "sample")
+    info = json.loads((root / "meta" / "info.json").read_text())
+    info["video_path"] = "../../outside/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+    (root / "meta" / "info.json").write_text(json.dumps(info))
+    with pytest.raises(EpisodeError, match="outside the dataset folder") as err:
+        LeRobotSource(LeRobotSourceConfig(**sample_source_config(root=root))).load("episode_000000")
+    assert err.value.field == "video_path"
+
+
+def test_unreadable_data_files_fail_each_episode_with_a_reason(tmp_path):
+    import shutil
+
+    root = shutil.copytree(SAMPLE_DIR, tmp_path / "sample")
+    data = root / "data" / "chunk-000" / "file-000.parquet"
+    data.write_bytes(data.read_bytes()[: data.stat().st_size // 2])
+    src = LeRobotSource(LeRobotSourceConfig(**sample_source_config(root=root, cameras={})))
+    assert src.episode_ids() == ["episode_000000", "episode_000001"]
+    with pytest.raises(EpisodeError, match="cannot open") as err:
+        src.load("episode_000001")
+    assert err.value.episode == "episode_000001" and err.value.field == "data"

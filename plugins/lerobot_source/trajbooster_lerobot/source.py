@@ -115,13 +115,27 @@ class LeRobotSource(SourceDataset):
         return [ID_FORMAT.format(i) for i in chosen if 0 <= i < total]  # others: check_config names them
 
     # data -------------------------------------------------------------------------------------------------
-    def _dataset(self):
+    def _dataset(self, episode_id: str):
         if self._data is None:
             from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-            ds = LeRobotDataset(self.repo_id, root=self.config.root, video_backend=self.config.video_backend)
+            try:
+                ds = LeRobotDataset(self.repo_id, root=self.config.root, video_backend=self.config.video_backend)
+            except Exception as exc:  # a truncated or foreign parquet file: bad input, not a bug here
+                raise EpisodeError(f"LeRobot cannot open the dataset's data files ({type(exc).__name__}: {exc})",
+                                   episode=episode_id, file=str(Path(self.config.root) / "data"),
+                                   field="data") from exc
             self._data = ds.hf_dataset.with_format("numpy")
         return self._data
+
+    def _inside(self, rel: Path, episode_id: str, what: str) -> Path:
+        """``root / rel``, refused when the dataset's path template leads outside the dataset folder."""
+        root = Path(self.config.root).resolve()
+        path = (root / rel).resolve()
+        if not path.is_relative_to(root):
+            raise EpisodeError(f"{what} path {rel} leads outside the dataset folder {root}", episode=episode_id,
+                               file=str(root / "meta" / "info.json"), field=what)
+        return path
 
     def _readers(self) -> dict[str, _ArmReader]:
         return {side: _ArmReader(getattr(self.config, side), self.meta.features, self._kin)
@@ -136,14 +150,14 @@ class LeRobotSource(SourceDataset):
         index = int(m.group(1))
         meta = self.meta
         ep = meta.episodes[index]
-        data_file = str(Path(self.config.root) / meta.get_data_file_path(index))
+        data_file = str(self._inside(meta.get_data_file_path(index), episode_id, "data_path"))
         try:
             readers = self._readers()
         except ValueError as exc:
             raise EpisodeError(str(exc), episode=episode_id, file=str(Path(self.config.root) / "meta/info.json"),
                                field="features") from exc
         start, stop = int(ep["dataset_from_index"]), int(ep["dataset_to_index"])
-        rows = self._dataset()[start:stop]
+        rows = self._dataset(episode_id)[start:stop]
         if not np.array_equal(np.asarray(rows["episode_index"]).reshape(-1), np.full(stop - start, index)):
             raise EpisodeError(f"rows {start}..{stop} of the data do not all belong to episode {index}",
                                episode=episode_id, file=data_file, field="episode_index")
@@ -184,7 +198,7 @@ class LeRobotSource(SourceDataset):
             if key not in meta.video_keys:
                 raise EpisodeError(f"no video feature {key!r}; video features are {meta.video_keys}",
                                    episode=episode_id, file=str(self.config.root), field=f"cameras.{name}")
-            cameras[name] = LeRobotVideo(Path(self.config.root) / meta.get_video_file_path(index, key),
+            cameras[name] = LeRobotVideo(self._inside(meta.get_video_file_path(index, key), episode_id, "video_path"),
                                          float(ep[f"videos/{key}/from_timestamp"]), T, meta.fps,
                                          backend=self.config.video_backend)
         tasks = list(ep["tasks"]) if ep.get("tasks") is not None else []
