@@ -33,7 +33,7 @@ def test_no_plugin_imports_another_plugin():
     packages = _plugin_packages()
     assert len(packages) >= 4
     offences = []
-    for folder, own in packages.items():
+    for folder in packages:
         others = set().union(*(p for f, p in packages.items() if f != folder))
         for py in folder.rglob("*.py"):
             for node in ast.walk(ast.parse(py.read_text(), str(py))):
