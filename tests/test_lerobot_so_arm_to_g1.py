@@ -28,9 +28,11 @@ def test_sample_retargets_onto_the_g1_and_exports(tmp_path):
     records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     retargeted = {r["episode_id"]: r for r in records if r["stage"] == "retarget"}
     assert sorted(retargeted) == ["episode_000000", "episode_000001"]
-    for r in retargeted.values():  # measured: 2.2 / 1.7 cm, 6.5 / 6.2 deg, every frame valid
+    # measured: 0.89 / 0.83 cm, 1.69 / 1.53 deg, every frame valid; without the config's ee_rotation (the G1 then
+    # turns its hands 140 deg to the SO-101 gripper axes) 2.2 / 1.7 cm, 6.5 / 6.2 deg
+    for r in retargeted.values():
         assert r["status"] == "ok" and r["valid_fraction"] == 1.0, r
-        assert r["pos_err_mean_cm"] < 5.0 and r["rot_err_mean_deg"] < 15.0, r
+        assert r["pos_err_mean_cm"] < 2.0 and r["rot_err_mean_deg"] < 4.0, r
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     ds = LeRobotDataset("trajbooster/lerobot_so_arm_to_g1", root=out / "dataset", video_backend="pyav")
