@@ -52,24 +52,30 @@ class ArmKinematics:
             raise ValueError(f"{urdf.name}: no frame {ee_frame!r}; frames are {frames}")
         self.frame_id = model.getFrameId(ee_frame)
         names = list(model.names)[1:]
-        self.q_index = []
+        self.q_index, self.unbounded = [], []
         for j in joints:
             if j not in names:
                 raise ValueError(f"{urdf.name}: no joint {j!r}; joints are {names}")
             jm = model.joints[model.getJointId(j)]
-            if jm.nq != 1:
-                raise ValueError(f"{urdf.name}: joint {j!r} has {jm.nq} coordinates; only 1-DoF joints are mapped")
+            if jm.nv != 1 or jm.nq not in (1, 2):
+                raise ValueError(f"{urdf.name}: joint {j!r} has {jm.nv} degrees of freedom; only 1-DoF joints "
+                                 "are mapped")
             self.q_index.append(jm.idx_q)
+            self.unbounded.append(jm.nq == 2)  # a continuous joint: Pinocchio stores (cos, sin) of its angle
         self.q_index = np.asarray(self.q_index, dtype=np.int64)
+        self.unbounded = np.asarray(self.unbounded, dtype=bool)
 
     def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(T, J)`` joint positions (rad or m, in the order given) -> ``(T, 3)`` positions and ``(T, 3, 3)``
-        rotation matrices of the end-effector frame in the URDF root frame."""
+        """``(T, J)`` joint positions (rad or m, in the order given; continuous joints as an angle too) ->
+        ``(T, 3)`` positions and ``(T, 3, 3)`` rotation matrices of the end-effector frame in the URDF root frame."""
         import pinocchio as pin
 
         data = self.model.createData()
-        full = np.zeros((q.shape[0], self.model.nq))
-        full[:, self.q_index] = q
+        full = np.tile(pin.neutral(self.model), (q.shape[0], 1))  # unlisted joints at 0 rad
+        b, u = ~self.unbounded, self.unbounded
+        full[:, self.q_index[b]] = q[:, b]
+        full[:, self.q_index[u]] = np.cos(q[:, u])
+        full[:, self.q_index[u] + 1] = np.sin(q[:, u])
         pos = np.empty((q.shape[0], 3))
         rot = np.empty((q.shape[0], 3, 3))
         for t in range(q.shape[0]):

@@ -1,9 +1,10 @@
 """Robot descriptions by name from the ``example-robot-data`` package, or a user's URDF file.
 
 ``example-robot-data`` installs (through cmeel) ``<site-packages>/cmeel.prefix/share/example-robot-data/robots/
-<name>_description/urdf/*.urdf`` with meshes beside them; it ships no Python loader in this version, so the
-lookup by name is written here: ``so_arm`` -> ``so_arm_description``, and the URDF file is the only one in its
-``urdf/`` folder or the one named by ``urdf_file`` (the error lists them).
+<name>_description/`` (``urdf/*.urdf``, or ``robots/*.urdf`` for kinova, tiago, solo, ...; ``talos_data`` for
+Talos) with meshes beside them; it ships no Python loader in this version, so the lookup by name is written here:
+``so_arm`` -> ``so_arm_description``, and the URDF file is the only one in that folder or the one named by
+``urdf_file`` (the error lists them).
 """
 
 from __future__ import annotations
@@ -31,34 +32,46 @@ def share_dir() -> Path:
     raise FileNotFoundError(f"{SHARE}/robots not found in site-packages; install the 'example-robot-data' package")
 
 
-def robot_names() -> list[str]:
-    """Names accepted by :func:`robot_urdf` (the ``<name>_description`` folders holding URDF files)."""
+def _folder(name: str) -> Path | None:
     robots = share_dir() / "robots"
-    return sorted(p.name.removesuffix("_description") for p in robots.glob("*_description")
-                  if any((p / "urdf").glob("*.urdf")))
+    for suffix in ("_description", "_data"):
+        if (robots / f"{name}{suffix}").is_dir():
+            return robots / f"{name}{suffix}"
+    return None
+
+
+def _urdfs(folder: Path) -> dict[str, Path]:
+    return {p.name: p for p in sorted(folder.rglob("*.urdf"))}
+
+
+def robot_names() -> list[str]:
+    """Names accepted by :func:`robot_urdf` (the ``<name>_description`` / ``<name>_data`` folders with URDFs)."""
+    robots = share_dir() / "robots"
+    return sorted(p.name.removesuffix("_description").removesuffix("_data") for p in robots.iterdir()
+                  if p.is_dir() and _urdfs(p))
 
 
 def robot_urdf(name: str, urdf_file: str | None = None) -> Path:
-    """The URDF of example-robot-data robot ``name`` (e.g. ``"so_arm"``, ``"panda"``, ``"ur"``).
+    """The URDF of example-robot-data robot ``name`` (e.g. ``"so_arm"``, ``"panda"``, ``"ur"``, ``"kinova"``).
 
     Args:
         name: Robot name, the description folder without ``_description``.
-        urdf_file: File name inside its ``urdf/`` folder; needed when the folder holds several.
+        urdf_file: File name of the URDF; needed when the folder holds several (``so101.urdf``, ``ur5_robot.urdf``).
 
     Raises:
         ValueError: unknown robot or ambiguous / unknown file; the message lists the valid choices.
     """
-    folder = share_dir() / "robots" / f"{name}_description" / "urdf"
-    if not folder.is_dir():
+    folder = _folder(name)
+    if folder is None:
         raise ValueError(f"unknown example-robot-data robot {name!r}; robots are {robot_names()}")
-    files = sorted(p.name for p in folder.glob("*.urdf"))
+    files = _urdfs(folder)
     if urdf_file is None:
         if len(files) != 1:
-            raise ValueError(f"robot {name!r} has several URDF files, set urdf_file to one of {files}")
-        urdf_file = files[0]
+            raise ValueError(f"robot {name!r} has several URDF files, set urdf_file to one of {sorted(files)}")
+        urdf_file = next(iter(files))
     if urdf_file not in files:
-        raise ValueError(f"robot {name!r} has no URDF {urdf_file!r}; files are {files}")
-    return folder / urdf_file
+        raise ValueError(f"robot {name!r} has no URDF {urdf_file!r}; files are {sorted(files)}")
+    return files[urdf_file]
 
 
 def resolved_urdf_text(path: Path) -> str:
