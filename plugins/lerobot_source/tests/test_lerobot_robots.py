@@ -26,6 +26,10 @@ def test_arm_by_name_turns_about_its_first_joint(robot, urdf_file, frame, joint)
     angle = np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1))
     assert angle == pytest.approx(0.3, abs=1e-9)
     assert np.linalg.norm(pos[1] - pos[0]) > 1e-3
+    # the joint at 0 rad is the URDF's zero: the same pose as with the joint left out (held at 0)
+    rest_pos, rest_rot = ArmKinematics(robot_urdf(robot, urdf_file), frame, ()).poses(np.zeros((1, 0)))
+    np.testing.assert_allclose(pos[0], rest_pos[0], atol=1e-12)
+    np.testing.assert_allclose(rot[0], rest_rot[0], atol=1e-12)
 
 
 def test_unknown_names_list_the_choices():
