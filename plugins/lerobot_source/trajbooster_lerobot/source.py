@@ -156,6 +156,12 @@ class LeRobotSource(SourceDataset):
         except ValueError as exc:
             raise EpisodeError(str(exc), episode=episode_id, file=str(Path(self.config.root) / "meta/info.json"),
                                field="features") from exc
+        video_files = {}  # checked before LeRobot opens the dataset (it would look for missing videos on the hub)
+        for name, key in self.config.cameras.items():
+            if key not in meta.video_keys:
+                raise EpisodeError(f"no video feature {key!r}; video features are {meta.video_keys}",
+                                   episode=episode_id, file=str(self.config.root), field=f"cameras.{name}")
+            video_files[name] = self._inside(meta.get_video_file_path(index, key), episode_id, "video_path")
         start, stop = int(ep["dataset_from_index"]), int(ep["dataset_to_index"])
         rows = self._dataset(episode_id)[start:stop]
         if not np.array_equal(np.asarray(rows["episode_index"]).reshape(-1), np.full(stop - start, index)):
@@ -193,14 +199,9 @@ class LeRobotSource(SourceDataset):
             p, q, c, warn = readers[side].read(column, episode_id, data_file, side)
             pos[:, h], quat[:, h], closure[:, h] = p, q, c
             warnings += warn
-        cameras = {}
-        for name, key in self.config.cameras.items():
-            if key not in meta.video_keys:
-                raise EpisodeError(f"no video feature {key!r}; video features are {meta.video_keys}",
-                                   episode=episode_id, file=str(self.config.root), field=f"cameras.{name}")
-            cameras[name] = LeRobotVideo(self._inside(meta.get_video_file_path(index, key), episode_id, "video_path"),
-                                         float(ep[f"videos/{key}/from_timestamp"]), T, meta.fps,
-                                         backend=self.config.video_backend)
+        cameras = {name: LeRobotVideo(video_files[name], float(ep[f"videos/{key}/from_timestamp"]), T, meta.fps,
+                                      backend=self.config.video_backend)
+                   for name, key in self.config.cameras.items()}
         tasks = list(ep["tasks"]) if ep.get("tasks") is not None else []
         if not tasks:
             raise EpisodeError("episode has no task (language instruction)", episode=episode_id,
