@@ -70,6 +70,8 @@ class HierarchicalEnv:
             velocity (walking): by default waist roll and pitch, whose lean shifts the CoM sideways and forwards
             while on one foot (measured on the mobile set: 8 of 8 environments fell with the waist free, 4 of 8
             with it locked).
+        sim_model: A task-scene model for the simulation (see :class:`~trajbooster_g1.sim.VecSim`); None
+            builds the bare G1 from ``sim_config``.
 
     Attributes:
         k: ``(N,)`` current reference step of each environment.
@@ -88,11 +90,11 @@ class HierarchicalEnv:
     def __init__(self, num_envs: int, sim_config: SimConfig, arm_ik: ArmIKBase, worker: WorkerBase,
                  gravity_compensation: bool = True, terminate_distance: float = 0.9,
                  walking_hold: Sequence[str] = ("waist_roll_joint", "waist_pitch_joint"),
-                 velocity_feedforward: float = 0.5, velocity_filter: float = 0.5):
+                 velocity_feedforward: float = 0.5, velocity_filter: float = 0.5, sim_model=None):
         if velocity_feedforward < 0 or not 0 < velocity_filter <= 1:
             raise ValueError(f"velocity_feedforward must be >= 0 and velocity_filter in (0, 1], got "
                              f"{velocity_feedforward} and {velocity_filter}")
-        self.sim = VecSim(num_envs, sim_config)
+        self.sim = VecSim(num_envs, sim_config, model=sim_model)
         self.velocity_feedforward, self.velocity_filter = velocity_feedforward, velocity_filter
         self.arm_ik, self.worker = arm_ik, worker
         needs = worker.needs
@@ -155,14 +157,18 @@ class HierarchicalEnv:
         """Control period (s)."""
         return self.sim.dt
 
-    def reset(self, env_ids: Sequence[int], seeds: Sequence[int]) -> Observation:
+    def reset(self, env_ids: Sequence[int], seeds: Sequence[int], joints: dict[str, float] | None = None
+              ) -> Observation:
         """Reset environments (standing, at rest); call :meth:`begin` with their references next.
+
+        Args:
+            joints: Joint values by name replacing the default standing pose (e.g. a task's start pose).
 
         Returns:
             The observation of all environments; the reset ones' wrist poses start their references.
         """
         ids = list(env_ids)
-        obs = self.sim.reset(seeds=list(seeds), env_ids=ids)
+        obs = self.sim.reset(seeds=list(seeds), env_ids=ids, joints=joints)
         self.k[ids] = 0
         self.done[ids] = False
         self.fell[ids] = False

@@ -141,14 +141,15 @@ class G1HierarchicalRetarget(RetargetModel):
                 "base_pos": pose[:, :3], "base_quat": pose[:, 3:]}
         return np.stack(render_trajectory(traj, width=width, height=height))
 
-    def make_env(self, num_envs: int) -> HierarchicalEnv:
-        """A fresh environment set with new arm IK and worker components."""
+    def make_env(self, num_envs: int, sim_model=None) -> HierarchicalEnv:
+        """A fresh environment set with new arm IK and worker components (``sim_model``: a task-scene model,
+        see :class:`~trajbooster_g1.sim.VecSim`)."""
         c = self.config
         return HierarchicalEnv(num_envs, c.sim, self.registry.create("g1.arm_ik", c.arm_ik),
                                self.registry.create("g1.worker", c.worker),
                                gravity_compensation=c.gravity_compensation, terminate_distance=c.terminate_distance,
                                walking_hold=c.walking_hold, velocity_feedforward=c.velocity_feedforward,
-                               velocity_filter=c.velocity_filter)
+                               velocity_filter=c.velocity_filter, sim_model=sim_model)
 
     def _environment(self, n: int) -> HierarchicalEnv:
         if self._env is None or self._env.num_envs != n:
@@ -248,8 +249,11 @@ def apply_worker_needs(config: G1HierarchicalConfig, registry) -> tuple[G1Hierar
     return (config.model_copy(update=upd) if upd else config), applied
 
 
-def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) -> list[Trace]:
+def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs, on_step=None) -> list[Trace]:
     """Run freshly reset and begun environments (all of them) to the end of their references.
+
+    Args:
+        on_step: Called as ``on_step(env)`` after every control step (e.g. to record a scene's objects).
 
     Returns:
         One :class:`Trace` per environment, cut where its episode ended.
@@ -270,6 +274,8 @@ def run_episodes(env: HierarchicalEnv, manager, refs: Sequence[Reference], obs) 
         rec_obs.append(_snap(obs))
         s += 1
         end_step[(end_step < 0) & env.done] = s
+        if on_step is not None:
+            on_step(env)
     seen = {k: np.stack([o[k] for o in rec_obs], axis=1) for k in rec_obs[0]}    # (N, S+1, ...) each
     sent = [np.stack([x[j] for x in issued], axis=1) for j in range(4)]          # (N, S, ...) each
     traces = []

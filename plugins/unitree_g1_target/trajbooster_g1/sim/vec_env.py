@@ -56,6 +56,9 @@ class VecSim:
     Args:
         num_envs: Number of environments ``N``.
         config: Simulation settings.
+        model: A compiled model to use instead of the one ``config.model`` builds: the G1 with extra bodies
+            after it (a task scene: supports, objects), its joints named as :data:`names.ALL_JOINTS`, the
+            pelvis free joint first in ``qpos``. Extra bodies are left to the caller on reset.
 
     Attributes:
         model: The shared, read-only MjModel.
@@ -64,12 +67,12 @@ class VecSim:
         kp, kd: ``(J,)`` PD gains per joint, read from the model.
     """
 
-    def __init__(self, num_envs: int, config: SimConfig | None = None):
+    def __init__(self, num_envs: int, config: SimConfig | None = None, model: mujoco.MjModel | None = None):
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
         self.config = config or SimConfig()
         self.substeps = self.config.substeps
-        self.model = compiled_model(self.config.model)
+        self.model = compiled_model(self.config.model) if model is None else model
         self.datas = [mujoco.MjData(self.model) for _ in range(num_envs)]
         m = self.model
         self.joint_names = names.ALL_JOINTS

@@ -1,0 +1,108 @@
+"""The physics scene of the task suite: the G1 with colliding Dex-3 hands, a support box and a free object.
+
+One model serves every layout: the support is a shelf board (a mocap box 4 cm thick) moved to the layout's
+height, so the hands can pass below it, the object is a free body placed on reset, and the goal
+is a visual disc (mocap) the head camera sees. What collides with what (MuJoCo contype / conaffinity bits):
+
+* floor (bit 1) with the feet, torso and pelvis (as in the bare G1 model) and with the object;
+* object (bits 1 and 4) with the floor, the support and the hand links (palm, fingers, wrist);
+* support (bit 4) with the object and the hands (a hand pressing into a table is stopped by it);
+* hand links do not collide with each other or with the rest of the robot.
+
+Friction 1.2 on the object and fingers (rubber on painted metal is about 1), elliptic cones and condim 4
+(torsional friction), so a two-finger-and-thumb grasp holds the 0.12 kg can against gravity and rotation.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import mujoco
+import numpy as np
+
+from trajbooster_g1.demos.scene import D435_POS, HEAD_CAMERA, HEAD_FOVY, MESH_CELL, _light_mesh, head_camera_quat
+from trajbooster_g1.robot.mj_model import COLLISION_GROUP, MjModelOptions, build_spec
+from trajbooster_g1.tasksuite.layout import OBJECT_HALF, OBJECT_MASS, TaskLayout
+
+SUPPORT_HALF = (0.225, 0.5, 0.02)
+"""Shelf board half sizes (m): 45 cm deep, 1 m wide, 4 cm thick."""
+SUPPORT_X = 0.465
+"""Support centre ahead of the pelvis (m): its front edge 24 cm ahead, clear of the knees in a squat."""
+GOAL_RADIUS = 0.05
+"""Radius of the goal disc (m); also the success radius of a placement."""
+FRICTION = 1.2
+"""Sliding friction of the object and the hand links."""
+HAND_BIT, FLOOR_BIT = 4, 1
+START_JOINTS = {f"{side}_{j}_joint": v for side in ("left", "right")
+                for j, v in (("shoulder_pitch", 0.3), ("elbow", 0.9))}
+"""Start pose of every task episode (rad, others as the G1 default): forearms lowered, so the hands start
+clear of any shelf (the default pose holds the fingers forward at 0.85-0.9 m, inside a shelf at that height)."""
+
+
+@functools.lru_cache(maxsize=4)
+def task_model(image_size: tuple[int, int] = (128, 128), mesh_cell: float | None = MESH_CELL) -> mujoco.MjModel:
+    """The compiled task-scene model, cached per process (treat it as read-only).
+
+    Args:
+        image_size: Largest ``(H, W)`` offscreen frame it must render.
+        mesh_cell: Simplify the robot meshes on this grid (m) for faster software rendering; None keeps them.
+    """
+    spec = build_spec(MjModelOptions())
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    if mesh_cell is not None:
+        for mesh in spec.meshes:
+            if mesh.file:
+                vert, face = _light_mesh(mesh.file, float(mesh_cell))
+                mesh.file = ""
+                mesh.uservert, mesh.userface = list(vert), list(face)
+    for g in spec.geoms:
+        body = g.parent.name
+        if g.group == COLLISION_GROUP and ("_hand_" in body or "_wrist_" in body):
+            g.contype, g.conaffinity = HAND_BIT, 0
+            g.friction = [FRICTION, 0.02, 0.001]
+            g.condim = 4
+    spec.visual.global_.offheight = max(int(image_size[0]), 960)
+    spec.visual.global_.offwidth = max(int(image_size[1]), 1280)
+    spec.body("torso_link").add_camera(name=HEAD_CAMERA, pos=list(D435_POS), quat=list(head_camera_quat()),
+                                       fovy=HEAD_FOVY)
+    support = spec.worldbody.add_body(name="support", mocap=True, pos=[SUPPORT_X, 0.0, 0.5 - SUPPORT_HALF[2]])
+    support.add_geom(name="support", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(SUPPORT_HALF),
+                     rgba=[0.55, 0.4, 0.28, 1.0], contype=HAND_BIT, conaffinity=HAND_BIT, friction=[0.8, 0.01, 0.001])
+    goal = spec.worldbody.add_body(name="goal", mocap=True, pos=[0.4, 0.0, 0.5])
+    goal.add_geom(name="goal", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[GOAL_RADIUS, 0.001, 0.0],
+                  rgba=[0.15, 0.35, 0.95, 1.0], contype=0, conaffinity=0)
+    obj = spec.worldbody.add_body(name="object", pos=[0.4, -0.2, 0.6])
+    obj.add_freejoint(name="object_free")
+    obj.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[OBJECT_HALF[0], OBJECT_HALF[2], 0.0],
+                 mass=OBJECT_MASS, rgba=[0.85, 0.15, 0.15, 1.0], contype=FLOOR_BIT | HAND_BIT,
+                 conaffinity=FLOOR_BIT | HAND_BIT, friction=[FRICTION, 0.02, 0.001], condim=4)
+    return spec.compile()
+
+
+class SceneState:
+    """Addresses of the scene's bodies in a :func:`task_model` model."""
+
+    def __init__(self, model: mujoco.MjModel):
+        """Find the scene's bodies in ``model`` (a :func:`task_model`)."""
+        self.model = model
+        self.obj_q = int(model.joint("object_free").qposadr[0])
+        self.obj_v = int(model.joint("object_free").dofadr[0])
+        self.support_mocap = int(model.body("support").mocapid[0])
+        self.goal_mocap = int(model.body("goal").mocapid[0])
+
+    def place(self, data: mujoco.MjData, layout: TaskLayout) -> None:
+        """Put the support, the goal disc and the object (at rest) where ``layout`` says; then forward."""
+        self.place_static(data, layout)
+        data.qpos[self.obj_q:self.obj_q + 3] = layout.obj
+        data.qpos[self.obj_q + 3:self.obj_q + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.qvel[self.obj_v:self.obj_v + 6] = 0.0
+        mujoco.mj_forward(self.model, data)
+
+    def place_static(self, data: mujoco.MjData, layout: TaskLayout) -> None:
+        """Put the support and the goal disc (mocap bodies) where ``layout`` says."""
+        data.mocap_pos[self.support_mocap] = (SUPPORT_X, 0.0, layout.surface - SUPPORT_HALF[2])
+        data.mocap_pos[self.goal_mocap] = (layout.goal[0], layout.goal[1], layout.surface + 0.001)
+
+    def object_pose(self, data: mujoco.MjData) -> np.ndarray:
+        """``(7,)`` object position (m) and wxyz orientation."""
+        return data.qpos[self.obj_q:self.obj_q + 7].copy()
