@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.broken import common, hands, mappers, policies, retarget, sources
+from tests.broken import common, hands, mappers, policies, retarget, sources, suites
 from trajbooster.testing import CATALOGUE, CheckFailure, check_component, iter_checks
 
 REFERENCES = {
@@ -15,10 +15,11 @@ REFERENCES = {
     "kinematics": hands.KIN_REFERENCE,
     "retarget": retarget.REFERENCE,
     "policy": policies.REFERENCE,
+    "task_suite": suites.REFERENCE,
 }
 CORRECT = list(REFERENCES.values()) + mappers.ALSO_CORRECT
 BROKEN = (sources.BROKEN + mappers.BROKEN + hands.BROKEN + hands.KIN_BROKEN + retarget.BROKEN + policies.BROKEN
-          + common.BROKEN)
+          + suites.BROKEN + common.BROKEN)
 
 
 def failing_checks(make) -> dict[str, str]:

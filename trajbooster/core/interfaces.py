@@ -19,7 +19,7 @@ import numpy as np
 
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.errors import EpisodeError
-from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TrainReport
+from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TaskOutcome, TrainReport
 
 
 class Component(ABC):  # noqa: B024 - abstract by convention; subclasses add abstract methods
@@ -284,8 +284,44 @@ class Kinematics(Component):
         """
 
 
+class TaskSuite(Component):
+    """Physics tasks on which a trained policy is scored in closed loop (provided by a target plugin).
+
+    An *actor* is a callable taking a batch observation (the :class:`PolicyBackend` keys, plus
+    ``"frame_index"`` ``(B,)`` int, the frame number since the episode's start) and returning ``(B, H, A)``
+    action chunks in the layout of the suite's demonstration dataset; the suite executes each chunk through
+    the robot's own low-level control (no inverse kinematics in the loop) and judges success from the physics
+    state. Besides actors, :meth:`rollout` accepts the names in :attr:`reference_actors` (e.g. the scripted
+    demonstrator the demonstrations came from).
+
+    Capabilities: ``"video"`` (rollouts can return camera frames).
+    """
+
+    kind: ClassVar[str] = "task_suite"
+    reference_actors: ClassVar[tuple[str, ...]] = ()
+
+    @abstractmethod
+    def tasks(self) -> dict[str, str]:
+        """Task name -> language instruction."""
+
+    @abstractmethod
+    def buckets(self) -> tuple[str, ...]:
+        """Condition labels results are split by (e.g. support height ranges), in report order."""
+
+    @abstractmethod
+    def layouts(self, task: str, count: int, seed: int) -> list[Any]:
+        """``count`` evaluation layouts of ``task``, never used for demonstrations, spread over :meth:`buckets`.
+        Each has ``bucket`` (a label of :meth:`buckets`) and ``seed`` attributes."""
+
+    @abstractmethod
+    def rollout(self, actor: Any, task: str, layouts: Sequence[Any], video: int = 0) -> list[TaskOutcome]:
+        """Run ``actor`` (a callable or a name in :attr:`reference_actors`) on ``layouts``; the first ``video``
+        outcomes carry head-camera frames."""
+
+
 INTERFACES: dict[str, type[Component]] = {
     c.kind: c
-    for c in (SourceDataset, WorkspaceMapper, EndEffectorMapper, RetargetModel, PolicyBackend, Kinematics)
+    for c in (SourceDataset, WorkspaceMapper, EndEffectorMapper, RetargetModel, PolicyBackend, Kinematics,
+              TaskSuite)
 }
 """The core kinds and their base classes."""

@@ -299,3 +299,30 @@ class TrainReport:
     final_loss: float
     metrics: Mapping[str, float] = field(default_factory=dict)
     artifacts: Mapping[str, str] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class TaskOutcome:
+    """One closed-loop episode of a :class:`~trajbooster.core.interfaces.TaskSuite`.
+
+    Attributes:
+        task: Task name.
+        layout_id: Identifies the layout (its seed), so runs can be compared episode by episode.
+        bucket: Condition label (one of the suite's buckets).
+        success: Judged from the physics state.
+        fell: The robot fell.
+        time_to_success: Time (s) from the episode's start to lasting success; None when it failed.
+        duration: Simulated length of the episode (s).
+        info: Further per-episode numbers (e.g. final distance to the goal, m).
+        frames: ``(T, H, W, 3)`` uint8 head-camera frames when requested, else None.
+    """
+
+    task: str
+    layout_id: str
+    bucket: str
+    success: bool
+    fell: bool
+    time_to_success: float | None
+    duration: float
+    info: Mapping[str, float] = field(default_factory=dict)
+    frames: np.ndarray | None = None

@@ -16,6 +16,7 @@ from trajbooster.testing import (  # noqa: F401
     checks_common,
     checks_ee,
     checks_kinematics,
+    checks_task_suite,
     checks_policy,
     checks_retarget,
     checks_semantic_hands,

@@ -25,6 +25,9 @@ def trajbooster_register(registry) -> None:
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
     registry.add("g1.worker", "model_based", ModelBasedWorker, ModelBasedConfig)
     # hierarchical retargeting (branch g1-retarget)
+    from trajbooster_g1.tasksuite.suite import G1Tasks, G1TasksConfig
+
+    registry.add("task_suite", "g1_tasks", G1Tasks, G1TasksConfig)
     registry.add_kind("g1.manager", ManagerBase, "G1 manager: wrist references + body state -> (vx, vy, vyaw, h)")
     registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
     registry.add("g1.manager", "learned", LearnedManager, LearnedManagerConfig)

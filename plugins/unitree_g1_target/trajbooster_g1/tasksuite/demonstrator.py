@@ -23,11 +23,11 @@ from trajbooster_g1.retarget.output import to_target_episode
 from trajbooster_g1.retarget.reference import build_reference, check_episode
 from trajbooster_g1.robot import names
 from trajbooster_g1.tasksuite.layout import TaskLayout
-from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, task_model
+from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, render_view, task_model
 from trajbooster_g1.tasksuite.script import script_episode
 from trajbooster_g1.tasksuite.success import Judgement, judge
 
-RETARGET = {"type": "g1_hierarchical", "arm_ik": {"type": "dls", "iterations_per_step": 1, "waist": "locked"},
+RETARGET = {"type": "g1_hierarchical", "arm_ik": {"type": "dls", "iterations_per_step": 3, "waist": "locked"},
             "manager": {"type": "planner"}, "hold_s": 0.5, "blend_s": 0.0}
 """The retarget model the demonstrator uses (waist locked: the state and action then hold every moving joint)."""
 
@@ -123,7 +123,7 @@ def _run_batch(layouts: list[TaskLayout], model: Any, hands: Any, fps: float, ho
         t0 = float(ref.source_times[0])
         first = int(round(t0 / env.dt))
         fell = bool(env.fell[i])
-        print(q.shape, first, tr.end_reason); out.append(DemoResult(lay, target, judge(track[first:], lay, env.dt, fell), q, env.dt, t0))
+        out.append(DemoResult(lay, target, judge(track[first:], lay, env.dt, fell), q, env.dt, t0))
     return out
 
 
@@ -138,6 +138,5 @@ def render_frames(result: DemoResult, renderer: mujoco.Renderer, camera: str, ti
         d.qpos[:] = result.qpos[k]
         scene.place_static(d, result.layout)
         mujoco.mj_forward(model, d)
-        renderer.update_scene(d, camera=camera)
-        frames.append(renderer.render().copy())
+        frames.append(render_view(renderer, d, camera))
     return np.stack(frames)

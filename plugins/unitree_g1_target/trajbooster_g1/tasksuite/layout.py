@@ -2,9 +2,10 @@
 
 Frames are the target workspace frame (= MuJoCo world): origin on the floor below the pelvis at the start,
 x forward, y left, z up. Every task is a pick and place on one support box whose top height is drawn
-continuously over :data:`HEIGHT_RANGE`; the object and the goal are drawn within +-10 cm sideways and +-5 cm
-forwards of their nominal spots (the G1's forearm reach does not allow more forwards). The side (and so
-the hand) is drawn too, so a policy has to look to know which hand to use.
+continuously over :data:`HEIGHT_RANGE`; the object and the goal are drawn uniformly over sideways bands
+18 and 10 cm wide (:data:`PICK_Y`, :data:`PLACE_Y`) and +-5 cm forwards (the G1's forearm reach does not
+allow more forwards). The side (and so the hand) is drawn too, so a policy has to look to know which hand
+to use.
 
 Tasks:
     ``pick_place``: pick the object with the hand on its side and put it on the goal disc on the same side.
@@ -25,16 +26,21 @@ HEIGHT_RANGE = (0.35, 1.10)
 HEIGHT_BUCKETS = ((0.35, 0.55), (0.55, 0.75), (0.75, 0.95), (0.95, 1.10))
 """Height buckets (m, lower edge inclusive) the closed-loop results are reported in."""
 OBJECT_HALF = (0.03, 0.03, 0.06)
-"""Object half sizes (m): a can of radius 3 cm, 12 cm tall."""
+"""Object half sizes (m): a carton 6 x 6 x 12 cm."""
 OBJECT_MASS = 0.12
 """Object mass (kg)."""
-PICK_XY = (0.36, 0.19)
-"""Nominal object start ``(x, |y|)`` (m) on the active side."""
-PLACE_XY = {"pick_place": (0.38, 0.04), "handover": (0.36, 0.19)}
-"""Nominal goal ``(x, |y|)`` (m): pick_place on the active side near the middle, handover on the other side."""
-JITTER = (0.05, 0.10)
-"""Half ranges ``(x, y)`` (m) of the uniform object and goal jitter."""
-TASKS = {"pick_place": "Put the can on the blue disc", "handover": "Hand the can over to the other hand"}
+PICK_X = 0.36
+"""Nominal object start ahead of the pelvis (m)."""
+PICK_Y = (0.12, 0.30)
+"""Range of the object's distance from the midline (m), on the picking hand's side."""
+PLACE_X = {"pick_place": 0.38, "handover": 0.36}
+"""Nominal goal ahead of the pelvis (m)."""
+PLACE_Y = {"pick_place": (0.0, 0.10), "handover": (0.12, 0.30)}
+"""Range of the goal's distance from the midline (m): pick_place on the picking side, nearer the middle;
+handover on the other side."""
+JITTER_X = 0.05
+"""Half range of the uniform forward jitter of object and goal (m)."""
+TASKS = {"pick_place": "Put the carton on the blue disc", "handover": "Hand the carton over to the other hand"}
 """Task name -> language instruction."""
 
 
@@ -89,12 +95,10 @@ def draw_layout(task: str, seed: int, surface: float | None = None) -> TaskLayou
     top = float(rng.uniform(*HEIGHT_RANGE)) if surface is None else float(surface)
     hand = int(rng.integers(2))
     side = 1.0 if hand == 0 else -1.0           # the left hand works on +y
-    jx, jy = JITTER
     z = top + OBJECT_HALF[2]
-    ox, oy = PICK_XY[0] + rng.uniform(-jx, jx), side * (PICK_XY[1] + rng.uniform(-jy, jy) / 2)
-    px, py = PLACE_XY[task]
+    ox, oy = PICK_X + rng.uniform(-JITTER_X, JITTER_X), side * rng.uniform(*PICK_Y)
     goal_side = side if task == "pick_place" else -side
-    gx, gy = px + rng.uniform(-jx, jx), goal_side * (py + rng.uniform(-jy, jy) / 2)
+    gx, gy = PLACE_X[task] + rng.uniform(-JITTER_X, JITTER_X), goal_side * rng.uniform(*PLACE_Y[task])
     return TaskLayout(task, int(seed), top, hand, (float(ox), float(oy), z), (float(gx), float(gy), z))
 
 

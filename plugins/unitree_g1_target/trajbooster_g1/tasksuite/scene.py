@@ -9,8 +9,10 @@ is a visual disc (mocap) the head camera sees. What collides with what (MuJoCo c
 * support (bit 4) with the object and the hands (a hand pressing into a table is stopped by it);
 * hand links do not collide with each other or with the rest of the robot.
 
-Friction 1.2 on the object and fingers (rubber on painted metal is about 1), elliptic cones and condim 4
-(torsional friction), so a two-finger-and-thumb grasp holds the 0.12 kg can against gravity and rotation.
+The object is a box (a carton): a cylinder standing on a box gets one contact point in MuJoCo and topples
+by itself. Friction 1.2 on the object and fingers (rubber on painted metal is about 1), elliptic cones,
+condim 4 (torsional friction) and MuJoCo's multi-point convex contacts (on by default since 3.x), so a two-finger-and-thumb grasp holds the
+0.12 kg carton against gravity and rotation.
 """
 
 from __future__ import annotations
@@ -73,10 +75,22 @@ def task_model(image_size: tuple[int, int] = (128, 128), mesh_cell: float | None
                   rgba=[0.15, 0.35, 0.95, 1.0], contype=0, conaffinity=0)
     obj = spec.worldbody.add_body(name="object", pos=[0.4, -0.2, 0.6])
     obj.add_freejoint(name="object_free")
-    obj.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[OBJECT_HALF[0], OBJECT_HALF[2], 0.0],
+    obj.add_geom(name="object", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(OBJECT_HALF),
                  mass=OBJECT_MASS, rgba=[0.85, 0.15, 0.15, 1.0], contype=FLOOR_BIT | HAND_BIT,
                  conaffinity=FLOOR_BIT | HAND_BIT, friction=[FRICTION, 0.02, 0.001], condim=4)
     return spec.compile()
+
+
+def render_view(renderer: mujoco.Renderer, data: mujoco.MjData, camera: str) -> np.ndarray:
+    """``(H, W, 3)`` uint8 frame of ``camera`` with visual geoms only and no shadows, reflections or skybox:
+    under software EGL (llvmpipe) shadows cost 15x the rest (0.30 s against 0.019 s per 128 px frame)."""
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = 0
+    opt.geomgroup[0] = opt.geomgroup[1] = 1
+    renderer.update_scene(data, camera=camera, scene_option=opt)
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SKYBOX):
+        renderer.scene.flags[flag] = 0
+    return renderer.render().copy()
 
 
 class SceneState:

@@ -24,10 +24,10 @@ PLACE_CLEARANCE = 0.01
 """The object is released this far above its resting height (m)."""
 BACK = np.array([-0.08, 0.0, 0.05])
 """Retreat offset from the release pose (m): behind and above."""
-SIDE = 0.07
+SIDE = 0.12
 """Pre-grasp offset (m) outwards (away from the palm, which faces the midline): the palm then closes in on the
 object sideways, which passes between the thumb and the fingers instead of being pushed by the fingertips."""
-PHASES = (("raise", 0.9), ("reach", 1.0), ("approach", 0.8), ("close", 0.5), ("lift", 0.7), ("carry", 1.2), ("lower", 0.7),
+PHASES = (("raise", 0.9), ("reach", 1.0), ("approach", 1.2), ("settle", 0.6), ("close", 0.6), ("lift", 1.0), ("carry", 1.2), ("lower", 0.7),
           ("open", 0.4), ("retreat", 0.6), ("home", 1.0))
 """Pick-and-place segments and their durations (s), 7.8 s in all."""
 VIA_X = 0.10
@@ -65,7 +65,7 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
     hq = [tuple(map(float, q)) for q in home_quat]
     act: list[Key] = [Key(0.0, home[h], hq[h], 0.0)]
     idle: list[Key] = [Key(0.0, home[o], hq[o], 0.0)]
-    subtasks = [(0.0, "Reach for the can", "Reach")]
+    subtasks = [(0.0, "Reach for the carton", "Reach")]
     t = 0.0
 
     def add(name_dur: float, p_act, c_act, p_idle=None, q_act=q_work, q_idle=None, c_idle=0.0):
@@ -80,7 +80,8 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
     add(d["raise"], (VIA_X, pre[1], pre[2] + 0.06), 0.0)
     add(d["reach"], pre, 0.0)
     add(d["approach"], grasp, 0.0)
-    subtasks.append((t, "Grasp the can", "Pick"))
+    subtasks.append((t, "Grasp the carton", "Pick"))
+    add(d["settle"], grasp, 0.0)
     add(d["close"], grasp, 1.0)
     add(d["lift"], grasp + lift, 1.0)
     if layout.task == "handover":
@@ -89,7 +90,7 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         q_give = wrist_quat(0.0, 0.0)
         give = _wrist_for(meet, q_give, h)
         take = _wrist_for(meet + [0.0, 0.0, 0.0], q_give, o)
-        subtasks.append((t, "Pass the can to the other hand", "Handover"))
+        subtasks.append((t, "Pass the carton to the other hand", "Handover"))
         add(d["carry"], give, 1.0, p_idle=take + [-0.06, 0.0, 0.0], q_act=q_give, q_idle=q_give)
         add(0.7, give, 1.0, p_idle=take, q_act=q_give, q_idle=q_give)
         add(0.5, give, 1.0, p_idle=take, q_act=q_give, q_idle=q_give, c_idle=1.0)
@@ -100,13 +101,13 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         act, idle = idle, act
         h, o = o, h
         release = _wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
-        subtasks.append((t, "Put the can down", "Place"))
+        subtasks.append((t, "Put the carton down", "Place"))
         add(d["carry"], release + lift, 1.0, p_idle=home[o])
         add(d["lower"], release, 1.0, p_idle=home[o])
         add(d["open"], release, 0.0, p_idle=home[o])
     else:
         release = _wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
-        subtasks.append((t, "Put the can down", "Place"))
+        subtasks.append((t, "Put the carton down", "Place"))
         add(d["carry"], release + lift, 1.0)
         add(d["lower"], release, 1.0)
         add(d["open"], release, 0.0)

@@ -1,0 +1,136 @@
+"""Closed-loop rollouts: an actor's action chunks executed by the G1's own servos and worker in physics.
+
+No inverse kinematics in the loop: each action row (the retargeted-dataset layout: 14 arm and 14 hand joint
+targets, then the base command ``vx, vy, vyaw, height``) is sent as it is. Arm and hand targets go to the
+joints' PD servos with the same gravity and velocity feed-forward the demonstrator's controller used; the base
+command goes through the same worker (and the same command clipping) as in the demonstrations. The
+environment starts like a demonstration: the start pose, held for the demonstrator's hold time, then frame 0.
+
+The actor is queried at the dataset's frame rate every ``execute`` frames with the head-camera image and the
+state (dataset layout) and its chunk's first ``execute`` rows are played, one row per frame, each held for the
+control steps inside that frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from trajbooster.core.types import TaskOutcome
+from trajbooster_g1.demos.scene import HEAD_CAMERA
+from trajbooster_g1.retarget.output import layouts as retarget_layouts
+from trajbooster_g1.robot import names
+from trajbooster_g1.tasksuite.layout import TaskLayout
+from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, render_view, task_model
+from trajbooster_g1.tasksuite.success import judge
+
+STATE_LAYOUT, ACTION_LAYOUT = retarget_layouts(waist=False)
+
+
+def state_vector(obs: Any) -> np.ndarray:
+    """``(N, S)`` float32 state rows in :data:`STATE_LAYOUT` order from a simulation observation."""
+    cols = []
+    for g in STATE_LAYOUT.groups:
+        if g.name == "base_pose":
+            cols += [obs.base_pos, obs.base_quat]
+        else:
+            cols.append(obs.q(list(g.names)))
+    return np.concatenate(cols, 1).astype(np.float32)
+
+
+class Rollout:
+    """Runs actors in ``N`` task-scene environments built from a ``g1_hierarchical`` retarget model.
+
+    Args:
+        model: The retarget model whose worker, simulation and feed-forward settings are used.
+        image_size: Head-camera frame size (px, square), as in the demonstration dataset.
+        camera_key: The observation key's camera name (``observation.images.<camera_key>``).
+        execute: Chunk rows played before the actor is asked again.
+        fps: Frame rate of the actions (Hz), the demonstration dataset's.
+    """
+
+    def __init__(self, model: Any, image_size: int = 128, camera_key: str = "ego_view", execute: int = 8,
+                 fps: float = 30.0):
+        self.model, self.image_size, self.camera_key = model, int(image_size), camera_key
+        self.execute, self.fps = int(execute), float(fps)
+        self.hold_s = float(model.config.hold_s)
+
+    def run(self, actor: Any, layouts: Sequence[TaskLayout], duration: float, video: int = 0) -> list[TaskOutcome]:
+        """Run ``actor`` on every layout (all side by side) for ``duration`` seconds after the hold."""
+        n = len(layouts)
+        env = self.model.make_env(n, sim_model=task_model((self.image_size, self.image_size)))
+        sim = env.sim
+        scene = SceneState(sim.model)
+        obs = env.reset(list(range(n)), [lay.seed for lay in layouts], joints=START_JOINTS)
+        for d, lay in zip(sim.datas, layouts, strict=True):
+            scene.place(d, lay)
+        renderer = mujoco.Renderer(sim.model, self.image_size, self.image_size)
+        upper = tuple(j for g in ACTION_LAYOUT.groups if g.name != "base" for j in g.names)
+        up_idx = np.array([ACTION_LAYOUT.index(j) for j in upper])
+        cols = sim.joint_index(upper)
+        dofs = np.array([sim.model.joint(j).dofadr[0] for j in upper])
+        ff_kd = np.where(np.isin(upper, names.HAND_JOINTS), 0.0, sim.kd[cols])
+        speed = np.zeros((n, len(upper)))
+        base = ACTION_LAYOUT.slice("base")
+        hold = obs.q(list(upper)).copy()
+        command = np.tile(env.command[0], (n, 1))
+        instructions = [lay.instruction for lay in layouts]
+        steps_hold = int(round(self.hold_s / env.dt))
+        steps = steps_hold + int(round(duration / env.dt))
+        tracks = np.zeros((n, steps + 1, 7))
+        tracks[:, 0] = [scene.object_pose(d) for d in sim.datas]
+        frames: list[list[np.ndarray]] = [[] for _ in range(min(video, n))]
+        done = np.zeros(n, bool)
+        fell = np.zeros(n, bool)
+        chunk, chunk_frame = None, -10 ** 9
+        last_frame = -1
+        for s in range(steps):
+            target, cmd = hold, command
+            if s >= steps_hold:
+                f = int(((s - steps_hold) * env.dt + 1e-9) * self.fps)
+                if f != last_frame:
+                    last_frame = f
+                    for i in range(len(frames)):
+                        frames[i].append(self._render(renderer, sim.datas[i]))
+                if chunk is None or f - chunk_frame >= self.execute:
+                    ob = {"observation.state": state_vector(obs), "task": instructions,
+                          "frame_index": np.full(n, f, np.int64),
+                          f"observation.images.{self.camera_key}": np.stack(
+                              [self._render(renderer, d) for d in sim.datas])}
+                    chunk = np.asarray(actor(ob), float)
+                    if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != ACTION_LAYOUT.dim:
+                        raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {ACTION_LAYOUT.dim})")
+                    chunk_frame = f
+                row = chunk[:, min(f - chunk_frame, chunk.shape[1] - 1)]
+                target = row[:, up_idx]
+                cmd = row[:, base]
+            env.worker_command = env.executable(cmd)
+            out = env.worker.act(obs, env.worker_command, env.dt)
+            sim.set_targets(out.q_target, joint_names=env.worker.joint_names, tau_ff=out.tau_ff)
+            tau = np.stack([d.qfrc_bias for d in sim.datas])[:, dofs]
+            if env.velocity_feedforward > 0:
+                a = env.velocity_filter
+                speed = a * (target - sim.q_target[:, cols]) / env.dt + (1 - a) * speed
+                tau = tau + env.velocity_feedforward * ff_kd * speed
+            sim.set_targets(np.clip(target, sim.lower[cols], sim.upper[cols]), joint_names=upper, tau_ff=tau)
+            obs = sim.step(skip=done)
+            env.obs = obs
+            fallen, _ = sim.fallen(obs)
+            fell |= fallen & ~done
+            done |= fallen
+            tracks[:, s + 1] = [scene.object_pose(d) for d in sim.datas]
+        renderer.close()
+        out = []
+        for i, lay in enumerate(layouts):
+            j = judge(tracks[i, steps_hold:], lay, env.dt, bool(fell[i]))
+            out.append(TaskOutcome(task=lay.task, layout_id=str(lay.seed), bucket=lay.bucket, success=j.success,
+                                   fell=j.fell, time_to_success=j.time_to_success, duration=duration,
+                                   info={"goal_dist_m": j.goal_dist, "lifted": float(j.lifted)},
+                                   frames=np.stack(frames[i]) if i < len(frames) else None))
+        return out
+
+    def _render(self, renderer: mujoco.Renderer, data: mujoco.MjData) -> np.ndarray:
+        return render_view(renderer, data, HEAD_CAMERA)

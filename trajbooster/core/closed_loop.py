@@ -1,0 +1,192 @@
+"""Closed-loop evaluation: run actors (trained policies, reference actors) in a task suite and tabulate success.
+
+For every task the suite draws ``episodes_per_cell x len(buckets)`` unseen layouts from a fixed seed, so
+every actor meets the very same layouts. Results per task and bucket: success rate with its 95 % Wilson
+interval, falls, mean time to success; plus a video grid of the first episodes of each actor.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trajbooster.core import progress
+from trajbooster.core.interfaces import PolicyBackend, TaskSuite
+from trajbooster.core.types import TaskOutcome
+
+log = logging.getLogger(__name__)
+
+
+def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of a success rate (``z`` = 1.96); ``(0, 1)`` when ``n`` is 0.
+
+    Chosen over the normal approximation because it stays inside [0, 1] and is honest at 0 % and 100 %,
+    where small evaluation budgets put most results."""
+    if n == 0:
+        return 0.0, 1.0
+    p = successes / n
+    den = 1.0 + z * z / n
+    mid = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+class PolicyActor:
+    """A :class:`~trajbooster.core.interfaces.PolicyBackend` as an actor (``predict`` with a fixed seed)."""
+
+    def __init__(self, policy: PolicyBackend, seed: int = 0):
+        self.policy, self.seed, self.calls = policy, int(seed), 0
+
+    def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
+        self.calls += 1
+        return self.policy.predict(observation, seed=self.seed + self.calls)
+
+
+class MeanTrajectoryActor:
+    """The blind baseline: replays the mean demonstration action trajectory of the instruction's task,
+    ignoring images and state (frame ``t`` of the chunk is the mean over demonstrations of their frame ``t``;
+    past the shortest demonstration the mean covers those still running, past the longest the last row holds).
+
+    Args:
+        trajectories: instruction -> ``(T, A)`` mean action trajectory.
+        horizon: Chunk length returned per call.
+    """
+
+    def __init__(self, trajectories: Mapping[str, np.ndarray], horizon: int):
+        self.trajectories, self.horizon = dict(trajectories), int(horizon)
+
+    @classmethod
+    def from_dataset(cls, root: Path, horizon: int, episodes: Sequence[int] | None = None) -> MeanTrajectoryActor:
+        """Mean action trajectories per task of a LeRobot v3 dataset (``episodes``: only these, e.g. the
+        training episodes)."""
+        import pandas as pd
+
+        root = Path(root)
+        files = sorted((root / "data").rglob("*.parquet"))
+        if not files:
+            raise FileNotFoundError(f"{root}: no data/*.parquet files (not a LeRobot v3 dataset)")
+        df = pd.concat([pd.read_parquet(f, columns=["action", "episode_index", "frame_index", "task_index"])
+                        for f in files])
+        tasks = pd.read_parquet(root / "meta" / "tasks.parquet")
+        text = {int(i): str(t) for t, i in zip(tasks.index, tasks["task_index"], strict=True)}
+        if episodes is not None:
+            df = df[df["episode_index"].isin(list(episodes))]
+        out: dict[str, np.ndarray] = {}
+        for ti, g in df.groupby("task_index"):
+            eps = [np.stack(e.sort_values("frame_index")["action"].to_numpy()) for _, e in g.groupby("episode_index")]
+            length = max(len(e) for e in eps)
+            total = np.zeros((length, eps[0].shape[1]))
+            count = np.zeros((length, 1))
+            for e in eps:
+                total[: len(e)] += e
+                count[: len(e)] += 1
+            out[text[int(ti)]] = (total / count).astype(np.float32)
+        return cls(out, horizon)
+
+    def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
+        chunks = []
+        for task, k in zip(observation["task"], np.asarray(observation["frame_index"]), strict=True):
+            if task not in self.trajectories:
+                raise KeyError(f"blind baseline: no demonstrations of task {task!r}; tasks: {sorted(self.trajectories)}")
+            traj = self.trajectories[task]
+            idx = np.minimum(int(k) + np.arange(self.horizon), len(traj) - 1)
+            chunks.append(traj[idx])
+        return np.stack(chunks).astype(np.float32)
+
+
+def summarize(outcomes: Sequence[TaskOutcome], buckets: Sequence[str]) -> dict[str, Any]:
+    """Success per task and bucket (rate, 95 % interval, n), falls and mean time to success."""
+    def cell(items: list[TaskOutcome]) -> dict[str, Any]:
+        n, k = len(items), sum(o.success for o in items)
+        lo, hi = wilson(k, n)
+        times = [o.time_to_success for o in items if o.success and o.time_to_success is not None]
+        return {"n": n, "successes": k, "success_rate": k / n if n else 0.0, "ci95": [lo, hi],
+                "falls": sum(o.fell for o in items), "time_to_success_s": float(np.mean(times)) if times else None}
+
+    out: dict[str, Any] = {}
+    for task in sorted({o.task for o in outcomes}):
+        mine = [o for o in outcomes if o.task == task]
+        out[task] = {"all": cell(mine), **{b: cell([o for o in mine if o.bucket == b]) for b in buckets}}
+    return out
+
+
+def video_grid(clips: Sequence[np.ndarray], columns: int = 4) -> np.ndarray:
+    """Tile equally sized ``(T_i, H, W, 3)`` clips into one ``(max T, rows H, columns W, 3)`` clip; a clip that
+    ended holds its last frame."""
+    if not clips:
+        raise ValueError("video_grid needs at least one clip")
+    t = max(len(c) for c in clips)
+    h, w = clips[0].shape[1:3]
+    cols = min(columns, len(clips))
+    rows = math.ceil(len(clips) / cols)
+    grid = np.zeros((t, rows * h, cols * w, 3), np.uint8)
+    for i, c in enumerate(clips):
+        r, q = divmod(i, cols)
+        idx = np.minimum(np.arange(t), len(c) - 1)
+        grid[:, r * h:(r + 1) * h, q * w:(q + 1) * w] = c[idx]
+    return grid
+
+
+def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int, seed: int = 0,
+             out_dir: Path | None = None, video_per_task: int = 0, fps: float = 30.0,
+             tasks: Sequence[str] | None = None) -> dict[str, Any]:
+    """Run every actor on the same unseen layouts of every task and summarise.
+
+    Args:
+        suite: The task suite.
+        actors: Name -> actor (a callable, or a name in ``suite.reference_actors``).
+        episodes_per_cell: Episodes per task and bucket.
+        seed: Layout seed (the same seed gives the same layouts for every actor).
+        out_dir: Where ``closed_loop.json`` and ``<actor>_grid.mp4`` go (None: nothing written).
+        video_per_task: Episodes per task with camera frames in the grid.
+        fps: Frame rate of the grid video (Hz).
+        tasks: Only these tasks (default: all of the suite's).
+
+    Returns:
+        ``{"settings": ..., "actors": {name: {task: {bucket: cell}}}, "videos": {name: path}}``.
+    """
+    names = list(tasks or suite.tasks())
+    buckets = suite.buckets()
+    layouts = {t: suite.layouts(t, episodes_per_cell * len(buckets), seed) for t in names}
+    result: dict[str, Any] = {"settings": {"episodes_per_cell": episodes_per_cell, "seed": seed, "tasks": names,
+                                           "buckets": list(buckets), "suite": suite.config.type},
+                              "actors": {}, "episodes": {}, "videos": {}}
+    for name, actor in actors.items():
+        outcomes: list[TaskOutcome] = []
+        with progress.task(f"closed loop: {name}", total=sum(len(v) for v in layouts.values())) as bar:
+            for t in names:
+                got = suite.rollout(actor, t, layouts[t], video=video_per_task)
+                outcomes.extend(got)
+                bar.advance(len(got))
+        result["actors"][name] = summarize(outcomes, buckets)
+        result["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
+                                     "fell": o.fell, "time_to_success_s": o.time_to_success, **dict(o.info)}
+                                    for o in outcomes]
+        clips = [o.frames for o in outcomes if o.frames is not None]
+        if out_dir is not None and clips:
+            from trajbooster.core.video import write_mp4
+
+            path = write_mp4(Path(out_dir) / f"{name}_grid.mp4", video_grid(clips), fps)
+            result["videos"][name] = str(path)
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+        (Path(out_dir) / "closed_loop.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
+def format_table(result: Mapping[str, Any]) -> str:
+    """Plain-text table: one row per actor and task, success % [95 % interval] per bucket."""
+    buckets = ["all", *result["settings"]["buckets"]]
+    lines = [f"{'actor':<18} {'task':<12} " + " ".join(f"{b:>17}" for b in buckets) + "  falls"]
+    for name, per_task in result["actors"].items():
+        for task, cells in per_task.items():
+            row = [f"{100 * cells[b]['success_rate']:3.0f}% [{100 * cells[b]['ci95'][0]:3.0f},"
+                   f"{100 * cells[b]['ci95'][1]:3.0f}] n{cells[b]['n']:<3d}" for b in buckets]
+            lines.append(f"{name:<18} {task:<12} " + " ".join(f"{r:>17}" for r in row) + f"  {cells['all']['falls']}")
+    return "\n".join(lines)
