@@ -51,3 +51,7 @@ training:
 
 execution:
   backend: local
+
+# physics tasks for `trajbooster closed-loop` (and the evaluate stage when training.closed_loop.episodes_per_cell > 0)
+task_suite:
+  type: g1_tasks

@@ -184,6 +184,58 @@ def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool,
     render_summary(summary)
 
 
+@cli.command("closed-loop")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--checkpoint", type=click.Path(exists=True, file_okay=False), multiple=True,
+              help="Policy checkpoint to score (repeatable; the name shown is the folder's name).")
+@click.option("--reference", multiple=True, help="A reference actor of the task suite (e.g. scripted).")
+@click.option("--blind", "blind", type=click.Path(exists=True, file_okay=False), default=None,
+              help="Also score the blind baseline: the mean action trajectory of this LeRobot dataset's tasks.")
+@click.option("--episodes", type=int, default=None, help="Episodes per task and bucket (default: the config's).")
+@click.option("--out", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default: <output_dir>/closed_loop).")
+@click.option("--set", "sets", multiple=True, help="Override a key: --set task_suite.batch=4")
+@click.pass_context
+def closed_loop_cmd(ctx: click.Context, config: str, checkpoint: tuple[str, ...], reference: tuple[str, ...],
+                    blind: str | None, episodes: int | None, out: str | None, sets: tuple[str, ...]) -> None:
+    """Score policies (and reference actors) in the config's task suite, in physics, on unseen layouts."""
+    from trajbooster.core.closed_loop import MeanTrajectoryActor, PolicyActor, evaluate, format_table
+
+    cfg, registry = _validated_config(config, sets)
+    if cfg.task_suite is None:
+        _error(ValueError(f"{config}: no task_suite section; add one from the target plugin "
+                          "(see `trajbooster plugins`)"))
+        sys.exit(2)
+    if checkpoint and cfg.policy is None:
+        _error(ValueError(f"{config}: --checkpoint needs a policy section"))
+        sys.exit(2)
+    _setup_logging(ctx.obj["verbose"])
+    suite = registry.create("task_suite", cfg.task_suite)
+    actors: dict[str, Any] = {name: name for name in reference}
+    for path in checkpoint:
+        policy = registry.create("policy", cfg.policy)
+        policy.load(Path(path))
+        actors[Path(path).name] = PolicyActor(policy, cfg.seed)
+    cl = cfg.training.closed_loop
+    if blind is not None:
+        mean = MeanTrajectoryActor.from_dataset(Path(blind), horizon=16)
+        wanted = {t: text for t, text in suite.tasks().items() if cl.tasks is None or t in cl.tasks}
+        missing = sorted(text for text in wanted.values() if text not in mean.trajectories)
+        if missing:
+            _error(ValueError(f"--blind {blind}: no demonstrations of {missing}; it has {sorted(mean.trajectories)}"))
+            sys.exit(2)
+        actors["blind"] = mean
+    if not actors:
+        _error(ValueError("nothing to score: give --checkpoint, --reference or --blind"))
+        sys.exit(2)
+    out_dir = Path(out) if out else Path(cfg.output_dir) / "closed_loop"
+    with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
+        res = evaluate(suite, actors, episodes or max(cl.episodes_per_cell, 1), cl.seed, out_dir=out_dir,
+                       video_per_task=cl.video_per_task, tasks=cl.tasks)
+    click.echo(format_table(res))
+    click.echo(f"results: {out_dir / 'closed_loop.json'}")
+
+
 def render_summary(summary: dict[str, Any]) -> None:
     """Print a run summary as tables."""
     out = Console()

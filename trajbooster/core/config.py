@@ -84,6 +84,16 @@ class ExportConfig(_Strict):
         1.0, ge=0.0, le=1.0, description="episodes with fewer valid frames are not exported")
 
 
+class ClosedLoopConfig(_Strict):
+    """Closed-loop evaluation of the trained policy in the ``task_suite`` (off while ``episodes_per_cell`` is 0)."""
+
+    episodes_per_cell: int = Field(0, ge=0, description="episodes per task and bucket (0: no closed-loop "
+                                                        "evaluation; 40 gives +-15 % intervals)")
+    seed: int = Field(0, description="layout seed: the same seed gives every policy the same unseen layouts")
+    video_per_task: int = Field(4, ge=0, description="episodes per task shown in the video grid")
+    tasks: list[str] | None = Field(None, description="only these tasks (default: all of the suite's)")
+
+
 class TrainingConfig(_Strict):
     """Which policy stages to run."""
 
@@ -92,6 +102,7 @@ class TrainingConfig(_Strict):
     evaluate_dataset: Path | None = Field(
         None, description="dataset for offline evaluation (default: the post-training dataset)")
     eval_episodes: list[int] | None = Field(None, description="held-out episode indices for evaluation")
+    closed_loop: ClosedLoopConfig = Field(default_factory=ClosedLoopConfig)
 
 
 class ExecutionConfig(_Strict):
@@ -115,6 +126,8 @@ class RunConfig(_Strict):
     retarget: component("retarget")
     export: ExportConfig = Field(default_factory=ExportConfig)
     policy: component("policy") | None = None
+    task_suite: component("task_suite") | None = Field(None, description="physics tasks for closed-loop "
+                                                                         "evaluation (from the target plugin)")
     training: TrainingConfig = Field(default_factory=TrainingConfig)
     execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
 

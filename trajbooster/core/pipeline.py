@@ -303,6 +303,16 @@ class Pipeline:
         metrics = policy.evaluate(Path(data), self.cfg.training.eval_episodes)
         self.policy_metrics["evaluation"] = {"dataset": str(data), "checkpoint_stage": stage, **metrics}
         write_json(self.paths.root / "evaluation.json", self.policy_metrics["evaluation"])
+        cl = self.cfg.training.closed_loop
+        if self.cfg.task_suite is not None and cl.episodes_per_cell > 0:
+            from trajbooster.core.closed_loop import PolicyActor, evaluate, format_table
+
+            suite = self.registry.create("task_suite", self.cfg.task_suite)
+            res = evaluate(suite, {stage: PolicyActor(policy, self.cfg.seed)}, cl.episodes_per_cell, cl.seed,
+                           out_dir=self.paths.root / "closed_loop", video_per_task=cl.video_per_task, tasks=cl.tasks)
+            log.info("closed-loop success:\n%s", format_table(res))
+            self.policy_metrics["closed_loop"] = {"actors": res["actors"], "videos": res["videos"],
+                                                  "settings": res["settings"]}
 
     # ------------------------------------------------------------------------------------------
     def summary(self, ids: Sequence[str]) -> dict[str, Any]:
