@@ -83,3 +83,16 @@ def test_evaluate_runs_every_actor_on_the_same_layouts(tmp_path):
     assert [e["layout"] for e in on_disk["episodes"]["oracle"]] == [e["layout"] for e in on_disk["episodes"]["centre"]]
     table = format_table(res)
     assert "oracle" in table and "100%" in table and "near" in table
+
+
+def test_cli_refuses_a_blind_baseline_without_the_suites_tasks():
+    """The old replay demos hold other tasks than the physics suite's: refused before any rollout, naming them."""
+    from click.testing import CliRunner
+
+    from trajbooster.core.cli import build_cli
+
+    res = CliRunner().invoke(build_cli(), ["closed-loop", "configs/default.yaml", "--blind", G1_DEMOS])
+    assert res.exit_code == 2, res.output
+    assert "no demonstrations of" in res.output and "Put the carton on the blue disc" in res.output
+    res = CliRunner().invoke(build_cli(), ["closed-loop", "configs/default.yaml"])
+    assert res.exit_code == 2 and "nothing to score" in res.output

@@ -43,3 +43,6 @@ def trajbooster_cli(cli) -> None:
     cli.add_command(g1_render)
     cli.add_command(g1_make_demos)
     cli.add_command(g1_calibrate_worker)
+    from trajbooster_g1.tasksuite.cli import g1_make_task_demos
+
+    cli.add_command(g1_make_task_demos)

@@ -1,0 +1,66 @@
+"""Closed-loop success in the G1 task suite: policies, the scripted demonstrator and the blind baseline.
+
+Every actor meets the same unseen evaluation layouts (layout seed fixed), ``--episodes-per-cell`` per task and
+support-height bucket. Writes ``benchmarks/results/closed_loop.json`` (success with 95 % Wilson intervals,
+falls, time to success, per-episode rows) and a video grid per actor under ``benchmarks/results/closed_loop/``.
+
+    python benchmarks/closed_loop.py --episodes-per-cell 40 \\
+        --policy ppt_post=runs/study/seed0/arm_ppt/last --policy post_only=runs/study/seed0/arm_no_ppt/last \\
+        --blind path/to/g1_task_demos
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _results import write_json  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--episodes-per-cell", type=int, default=40, help="episodes per task and height bucket")
+    ap.add_argument("--seed", type=int, default=0, help="evaluation layout seed")
+    ap.add_argument("--task", action="append", help="only these tasks (repeatable)")
+    ap.add_argument("--policy", action="append", default=[], metavar="NAME=CHECKPOINT",
+                    help="a gr00t_flow checkpoint to score (repeatable)")
+    ap.add_argument("--blind", type=Path, help="LeRobot dataset whose mean action trajectory is the blind baseline")
+    ap.add_argument("--no-scripted", action="store_true", help="leave out the scripted demonstrator")
+    ap.add_argument("--video-per-task", type=int, default=8)
+    ap.add_argument("--out", type=Path, default=RESULTS / "closed_loop.json")
+    args = ap.parse_args()
+
+    from trajbooster.core.closed_loop import MeanTrajectoryActor, PolicyActor, evaluate, format_table
+    from trajbooster.core.plugins import get_registry
+
+    reg = get_registry()
+    suite = reg.create("task_suite", {"type": "g1_tasks"})
+    actors: dict[str, object] = {} if args.no_scripted else {"scripted": "scripted"}
+    for spec in args.policy:
+        name, _, path = spec.partition("=")
+        policy = reg.create("policy", {"type": "gr00t_flow"})
+        policy.load(Path(path))
+        actors[name] = PolicyActor(policy, args.seed)
+    if args.blind is not None:
+        actors["blind"] = MeanTrajectoryActor.from_dataset(args.blind, horizon=16)
+    t0 = time.perf_counter()
+    res = evaluate(suite, actors, args.episodes_per_cell, args.seed, out_dir=args.out.parent / "closed_loop",
+                   video_per_task=args.video_per_task, tasks=args.task)
+    res["settings"]["wall_s"] = time.perf_counter() - t0
+    res["settings"]["command"] = " ".join(["python", "benchmarks/closed_loop.py", *sys.argv[1:]])
+    print(format_table(res))
+    write_json(res, args.out)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,36 @@
+"""``trajbooster g1-make-task-demos``: physics demonstrations of the G1 task suite as a LeRobot dataset."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+
+@click.command("g1-make-task-demos")
+@click.argument("out", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--episodes-per-task", type=click.IntRange(min=1), default=100, show_default=True,
+              help="training layouts per task (spread evenly over the four height buckets)")
+@click.option("--seed", type=int, default=0, show_default=True, help="layout seed (same seed, same dataset)")
+@click.option("--task", "tasks", multiple=True, help="only these tasks (pick_place, handover); all by default")
+@click.option("--image-size", type=click.IntRange(min=16), default=128, show_default=True,
+              help="head camera frame size in px (square, even)")
+def g1_make_task_demos(out: Path, episodes_per_task: int, seed: int, tasks: tuple[str, ...], image_size: int) -> None:
+    """Run the scripted demonstrator in physics on training layouts; export the successful episodes."""
+    from trajbooster.core.errors import EpisodeError
+    from trajbooster_g1.tasksuite.dataset import make_task_demos
+    from trajbooster_g1.tasksuite.layout import TASKS
+
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise click.UsageError(f"unknown --task {unknown}; tasks are {sorted(TASKS)}")
+    if image_size % 2:
+        raise click.UsageError("--image-size must be even (H.264)")
+    try:
+        summary = make_task_demos(out, episodes_per_task, seed, list(tasks) or None, image_size)
+    except EpisodeError as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"wrote {out}: kept {summary['kept']} of {summary['episodes']} demonstrations "
+               f"({100 * summary['success_rate']:.0f} % of the script's episodes succeeded)")
+    click.echo(json.dumps(summary["script_success"], indent=1))
