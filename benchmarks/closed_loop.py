@@ -2,7 +2,7 @@
 
 Every actor meets the same unseen evaluation layouts (layout seed fixed), ``--episodes-per-cell`` per task and
 support-height bucket. Writes ``benchmarks/results/closed_loop.json`` (success with 95 % Wilson intervals,
-falls, time to success, per-episode rows) and a video grid per actor under ``benchmarks/results/closed_loop/``.
+falls, time to success, per-episode rows) and a video grid per actor under ``runs/closed_loop/``.
 
     python benchmarks/closed_loop.py --episodes-per-cell 40 \\
         --policy ppt_post=runs/study/seed0/arm_ppt/last --policy post_only=runs/study/seed0/arm_no_ppt/last \\
@@ -37,6 +37,8 @@ def main() -> None:
     ap.add_argument("--no-scripted", action="store_true", help="leave out the scripted demonstrator")
     ap.add_argument("--video-per-task", type=int, default=8)
     ap.add_argument("--out", type=Path, default=RESULTS / "closed_loop.json")
+    ap.add_argument("--video-dir", type=Path, default=Path("runs/closed_loop"),
+                    help="where the video grids (and a copy of the JSON) go; not committed")
     args = ap.parse_args()
 
     from trajbooster.core.closed_loop import MeanTrajectoryActor, PolicyActor, evaluate, format_table
@@ -53,7 +55,7 @@ def main() -> None:
     if args.blind is not None:
         actors["blind"] = MeanTrajectoryActor.from_dataset(args.blind, horizon=16)
     t0 = time.perf_counter()
-    res = evaluate(suite, actors, args.episodes_per_cell, args.seed, out_dir=args.out.parent / "closed_loop",
+    res = evaluate(suite, actors, args.episodes_per_cell, args.seed, out_dir=args.video_dir,
                    video_per_task=args.video_per_task, tasks=args.task)
     res["settings"]["wall_s"] = time.perf_counter() - t0
     res["settings"]["command"] = " ".join(["python", "benchmarks/closed_loop.py", *sys.argv[1:]])

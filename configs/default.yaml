@@ -48,6 +48,7 @@ training:
   ppt: true
   post_train_dataset: plugins/unitree_g1_target/trajbooster_g1/demos/data/g1_sim_demos
   eval_episodes: [2, 5, 8, 11]   # one held-out demonstration per task variant
+  closed_loop: {episodes_per_cell: 1, video_per_task: 4}   # the policy in the physics task suite (task_suite)
 
 execution:
   backend: local

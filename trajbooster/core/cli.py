@@ -263,6 +263,12 @@ def render_summary(summary: dict[str, Any]) -> None:
             if isinstance(v, int | float):
                 m.add_row(f"policy.{stage}.{k}", f"{v:.4g}" if isinstance(v, float) else str(v))
     out.print(m)
+    cl = summary.get("policy", {}).get("closed_loop")
+    if cl:
+        from trajbooster.core.closed_loop import format_table
+
+        out.print("[bold]closed-loop success (physics task suite, unseen layouts, 95 % intervals)[/bold]")
+        out.print(format_table(cl), markup=False, highlight=False)
     for k, v in summary["paths"].items():
         if v:
             out.print(f"[bold]{k}[/bold]: {v}")

@@ -83,15 +83,47 @@ def write_report(paths: RunPaths, comps: Components, ids: Sequence[str], summary
         if base:
             figures.append((f"Commanded height and base velocity ({best})", base))
         video = _video(comps, paths, best, out)
+    closed = _closed_loop_video(summary, out)
     for stage, metrics in summary.get("policy", {}).items():
         for name, p in dict(metrics.get("artifacts", {})).items():
             if str(p).endswith(".png") and Path(p).is_file():
                 dst = out / f"policy_{stage}_{Path(p).name}"
                 shutil.copyfile(p, dst)
                 figures.append((f"Policy {stage}: {name}", dst))
-    _write_html(out / "index.html", summary, figures, video)
-    _write_md(out / "report.md", summary, figures, video)
+    _write_html(out / "index.html", summary, figures, video, closed)
+    _write_md(out / "report.md", summary, figures, video, closed)
     return out / "index.html"
+
+
+def _closed_loop_video(summary: dict[str, Any], out: Path) -> Path | None:
+    """Copy the first closed-loop video grid into the report folder."""
+    videos = (summary.get("policy", {}).get("closed_loop") or {}).get("videos") or {}
+    for path in videos.values():
+        if Path(path).is_file():
+            dst = out / f"closed_loop_{Path(path).name}"
+            shutil.copyfile(path, dst)
+            return dst
+    return None
+
+
+def _closed_loop_rows(summary: dict[str, Any]) -> list[list[str]]:
+    """Header and rows ``actor, task, bucket..., falls`` of the closed-loop results (empty when there are none)."""
+    cl = summary.get("policy", {}).get("closed_loop")
+    if not cl:
+        return []
+    buckets = ["all", *cl["settings"]["buckets"]]
+    rows = [["actor", "task", *buckets, "falls"]]
+    for actor, per_task in cl["actors"].items():
+        for task, cells in per_task.items():
+            rows.append([actor, task, *(f"{100 * cells[b]['success_rate']:.0f} % [{100 * cells[b]['ci95'][0]:.0f}-"
+                                        f"{100 * cells[b]['ci95'][1]:.0f}] of {cells[b]['n']}" for b in buckets),
+                         str(cells["all"]["falls"])])
+    return rows
+
+
+CLOSED_LOOP_NOTE = ("Success judged from the physics state (object lifted at least 5 cm, then resting upright on the "
+                    "goal disc, robot upright), on layouts never used for training; brackets: 95 % interval. Columns: "
+                    "support height buckets (m).")
 
 
 def _table(rows: dict[str, Any]) -> str:
@@ -113,7 +145,8 @@ def _fit_rows(summary: dict[str, Any]) -> dict[str, Any]:
     return rows
 
 
-def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path]], video: Path | None) -> None:
+def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path]], video: Path | None,
+                closed: Path | None = None) -> None:
     parts = [f"<html><head><meta charset='utf-8'><title>TrajBooster run {html.escape(summary['name'])}</title>",
              "<style>body{font-family:sans-serif;max-width:1100px;margin:auto}img,video{max-width:100%}"
              "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 8px;text-align:left}</style>",
@@ -129,8 +162,20 @@ def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Pa
                                           for k in ("episode_id", "status", "stage", "reason")) + "</tr>")
         parts.append("</table>")
     for stage, metrics in summary.get("policy", {}).items():
+        if stage == "closed_loop":
+            continue
         parts += [f"<h2>Policy: {html.escape(stage)}</h2>",
                   _table({k: v for k, v in metrics.items() if isinstance(v, int | float | str)})]
+    rows = _closed_loop_rows(summary)
+    if rows:
+        parts += ["<h2>Closed-loop success of the policy in the physics task suite</h2>",
+                  f"<p>{html.escape(CLOSED_LOOP_NOTE)}</p><table>",
+                  "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in rows[0]) + "</tr>"]
+        parts += ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in rows[1:]]
+        parts.append("</table>")
+    if closed:
+        parts.append("<h3>The policy acting (head camera, first episodes of each task)</h3>"
+                     f"<video controls loop muted src='{closed.name}'></video>")
     if video:
         parts.append(f"<h2>Source head camera beside the retargeted G1</h2><video controls loop src='{video.name}'></video>")
     for title, fig in figures:
@@ -139,7 +184,8 @@ def _write_html(path: Path, summary: dict[str, Any], figures: list[tuple[str, Pa
     path.write_text("\n".join(parts))
 
 
-def _write_md(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path]], video: Path | None) -> None:
+def _write_md(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path]], video: Path | None,
+              closed: Path | None = None) -> None:
     lines = [f"# TrajBooster run: {summary['name']}", "", "## Episodes", ""]
     lines += [f"- {k}: {_fmt(v)}" for k, v in summary["episodes"].items()]
     lines += ["", "## Tracking and throughput", ""]
@@ -149,6 +195,13 @@ def _write_md(path: Path, summary: dict[str, Any], figures: list[tuple[str, Path
     if summary["problems"]:
         lines += ["", "## Episodes not OK", "", "| episode | status | stage | reason |", "|---|---|---|---|"]
         lines += [f"| {r['episode_id']} | {r['status']} | {r['stage']} | {r['reason']} |" for r in summary["problems"]]
+    rows = _closed_loop_rows(summary)
+    if rows:
+        lines += ["", "## Closed-loop success of the policy in the physics task suite", "", CLOSED_LOOP_NOTE, "",
+                  "| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
+        lines += ["| " + " | ".join(r) + " |" for r in rows[1:]]
+    if closed:
+        lines += ["", f"Policy video: [{closed.name}]({closed.name})"]
     if video:
         lines += ["", f"Video: [{video.name}]({video.name})"]
     for title, fig in figures:
