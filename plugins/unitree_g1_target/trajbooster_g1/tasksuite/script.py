@@ -3,8 +3,8 @@
 Keyframes joined by minimum-jerk segments (:mod:`trajbooster_g1.demos.trajectory`): from the standing
 robot's own wrist poses, the picking wrist reaches behind and above the object, approaches, closes, lifts
 10 cm, carries it over the goal, lowers it to rest, opens, backs off and returns. The fingers pitch down more
-the lower the support (:func:`pitch_for`), and the idle wrist follows the active one's height so that the
-planner's squat keeps both within reach. Hand-over: after the lift both wrists meet in front of the chest,
+the lower the support (:func:`pitch_for`), and the idle wrist rides 5 cm below the active one, so that the
+planner's pelvis height suits the active wrist. Hand-over: after the lift both wrists meet in front of the chest,
 the receiving hand closes, the giving hand opens and backs off, and the receiver places.
 """
 
@@ -72,7 +72,9 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         nonlocal t
         t += name_dur
         act.append(Key(t, tuple(map(float, p_act)), q_act, c_act))
-        pi = p_idle if p_idle is not None else (home[o][0], home[o][1], min(home[o][2], float(p_act[2]) + 0.08))
+        # the idle wrist rides 5 cm below the active one: the planner chooses the pelvis height from both
+        # wrists, and an idle wrist left at the (low) start pose made it squat under a high shelf
+        pi = p_idle if p_idle is not None else (home[o][0], home[o][1], float(p_act[2]) - 0.05)
         idle.append(Key(t, tuple(map(float, pi)), q_idle or hq[o], c_idle))
 
     d = dict(PHASES)
