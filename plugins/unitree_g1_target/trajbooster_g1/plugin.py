@@ -25,6 +25,9 @@ def trajbooster_register(registry) -> None:
     registry.add("g1.worker", "policy_file", PolicyFileWorker, PolicyFileWorkerConfig)
     registry.add("g1.worker", "model_based", ModelBasedWorker, ModelBasedConfig)
     # hierarchical retargeting (branch g1-retarget)
+    from trajbooster_g1.tasksuite.suite import G1Tasks, G1TasksConfig
+
+    registry.add("task_suite", "g1_tasks", G1Tasks, G1TasksConfig)
     registry.add_kind("g1.manager", ManagerBase, "G1 manager: wrist references + body state -> (vx, vy, vyaw, h)")
     registry.add("g1.manager", "planner", PlannerManager, PlannerManagerConfig)
     registry.add("g1.manager", "learned", LearnedManager, LearnedManagerConfig)
@@ -40,3 +43,6 @@ def trajbooster_cli(cli) -> None:
     cli.add_command(g1_render)
     cli.add_command(g1_make_demos)
     cli.add_command(g1_calibrate_worker)
+    from trajbooster_g1.tasksuite.cli import g1_make_task_demos
+
+    cli.add_command(g1_make_task_demos)
