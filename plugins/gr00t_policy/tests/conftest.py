@@ -31,7 +31,7 @@ def triplet_dataset(tmp_path_factory):
 
 def tiny_config(**overrides):
     """A gr00t_flow config small and quick enough for unit tests."""
-    cfg = {"type": "gr00t_flow", "preset": "tiny", "device": "cpu", "image_size": [32, 32],
+    cfg = {"type": "gr00t_flow", "preset": "tiny", "device": "cpu", "image_size": [32, 32], "threads": 1,
            "ppt": {"steps": 4, "batch_size": 8, "log_every": 2},
            "post_train": {"steps": 3, "batch_size": 8, "log_every": 1}}
     cfg.update(overrides)

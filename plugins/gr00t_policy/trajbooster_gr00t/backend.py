@@ -195,8 +195,10 @@ class Gr00tFlowPolicy(PolicyBackend):
         """Offline metrics on held-out ``episodes``, beside bars from ``train_episodes`` (default: the
         dataset's other episodes); see :mod:`trajbooster_gr00t.evaluation`."""
         from trajbooster_gr00t.evaluation import evaluate
+        from trajbooster_gr00t.threads import torch_threads
 
-        return evaluate(self, Path(dataset_root), episodes, train_episodes)
+        with torch_threads(self.config.threads):
+            return evaluate(self, Path(dataset_root), episodes, train_episodes)
 
 
 def _width_problems(state_dim: int, action_dim: int) -> list[str]:

@@ -35,11 +35,20 @@ class StageConfig(BaseModel):
     grad_clip: float | None = Field(1.0, gt=0, description="max gradient norm; None disables clipping")
     save_every: int = Field(0, ge=0, description="checkpoint every N steps (0: only at the end)")
     log_every: int = Field(10, ge=1, description="loss-curve row every N steps")
-    num_workers: int = Field(0, ge=0, description="DataLoader worker processes")
+    num_workers: int = Field(0, ge=0, description="DataLoader worker processes preparing batches beside the training "
+                             "process. 0 by default: with the frame cache a batch costs ~1 ms, and on 2 cores a "
+                             "worker competes with training (docs/experiments/policy_speed.md)")
     freeze: tuple[str, ...] = Field((), description=f"parts kept fixed; any of {', '.join(FREEZABLE)}")
     augment: bool = Field(True, description="crop 0.95 + resize + colour jitter on training images")
     episodes: tuple[int, ...] | None = Field(None, description="train on these episode indices only")
-    cache: bool = Field(False, description="keep decoded samples in RAM after the first epoch (small datasets)")
+    cache: bool = Field(True, description="decode every episode's video once, before training, and keep the frames "
+                        "(resized to what the crop needs) in RAM; off: decode on every visit")
+    cache_mb: float = Field(2048.0, gt=0, description="RAM budget of the frame cache (MiB); episodes beyond it are "
+                            "decoded on every visit. A 64 x 64 policy stores ~13 KiB per frame and camera, so 2 GiB "
+                            "holds ~150k frames (about 1.4 h at 30 fps)")
+    optimizer: Literal["fused", "foreach", "for_loop"] = Field(
+        "fused", description="AdamW implementation: fused (one kernel for all parameters), foreach (batched "
+        "ops) or for_loop (one parameter at a time, torch's CPU default); same maths")
 
     @field_validator("freeze")
     @classmethod
@@ -68,6 +77,8 @@ class Gr00tFlowConfig(ComponentConfig):
     ppt: StageConfig = Field(default_factory=StageConfig)
     post_train: StageConfig = Field(default_factory=lambda: StageConfig(steps=200, lr=5e-4))
     seed: int = 0
+    threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
+                         "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")
     device: Literal["auto", "cpu", "cuda"] = "auto"
     mixed_precision: Literal["no", "bf16", "fp16"] = Field("no", description="accelerate mixed precision")
     eval_stride: int = Field(1, ge=1, description="evaluate every N-th frame of held-out episodes")

@@ -23,10 +23,11 @@ import torch
 from trajbooster.core import progress
 from trajbooster.core.types import TrainReport
 from trajbooster_gr00t import checkpoint
-from trajbooster_gr00t.augment import ImageTransform
 from trajbooster_gr00t.config import StageConfig
-from trajbooster_gr00t.data import ChunkDataset, DataSpec, open_lerobot, read_spec
+from trajbooster_gr00t.data import DataSpec, open_lerobot, read_spec
 from trajbooster_gr00t.plots import plot_loss
+from trajbooster_gr00t.threads import torch_threads
+from trajbooster_gr00t.train_data import ShuffledBatches, TrainSamples, first
 
 if TYPE_CHECKING:
     from trajbooster_gr00t.backend import Gr00tFlowPolicy
@@ -44,19 +45,25 @@ def lr_factor(step: int, total: int, warmup_ratio: float, min_ratio: float) -> f
     return min_ratio + (1.0 - min_ratio) * 0.5 * (1.0 + math.cos(math.pi * min(1.0, progress_)))
 
 
-def _loader(ds: ChunkDataset, cfg: StageConfig, seed: int) -> torch.utils.data.DataLoader:
-    gen = torch.Generator().manual_seed(seed)
-    return torch.utils.data.DataLoader(ds, batch_size=cfg.batch_size, shuffle=True, drop_last=len(ds) >= cfg.batch_size,
-                                       num_workers=cfg.num_workers, generator=gen,
+def _loader(ds: TrainSamples, cfg: StageConfig, seed: int) -> torch.utils.data.DataLoader:
+    sampler = ShuffledBatches(len(ds), cfg.batch_size, seed, drop_last=len(ds) >= cfg.batch_size)
+    return torch.utils.data.DataLoader(ds, batch_sampler=sampler, collate_fn=first, num_workers=cfg.num_workers,
                                        persistent_workers=cfg.num_workers > 0)
 
 
-def _batches(loader, start_epoch: int):
-    epoch = start_epoch
+def _batches(loader, step: int):
+    """Batches from optimiser step ``step`` on: epoch ``step // len(loader)``, skipping the batches already run."""
+    sampler: ShuffledBatches = loader.batch_sampler
+    epoch, skip = divmod(step, max(1, len(sampler)))
     while True:
-        loader.generator.manual_seed(hash((loader.generator.initial_seed(), epoch)) & 0x7FFFFFFF)
+        sampler.epoch, sampler.skip = epoch, skip
         yield from loader
-        epoch += 1
+        epoch, skip = epoch + 1, 0
+
+
+def _optimizer(params, cfg: StageConfig) -> torch.optim.Optimizer:
+    impl = {"fused": {"fused": True}, "foreach": {"foreach": True}, "for_loop": {"foreach": False}}[cfg.optimizer]
+    return torch.optim.AdamW(params, lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay, **impl)
 
 
 def _save(policy: Gr00tFlowPolicy, model, path: Path) -> None:
@@ -74,6 +81,12 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
         output_dir: Output folder; a ``last/`` state there is resumed.
         init_from: Checkpoint whose weights start the stage (ignored when resuming).
     """
+    with torch_threads(policy.config.threads):
+        return _run_stage(policy, dataset_root, stage, output_dir, init_from)
+
+
+def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_dir: Path,
+               init_from: Path | None) -> TrainReport:
     from accelerate import Accelerator
 
     if stage not in STAGES:
@@ -101,7 +114,7 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
     params = [p for p in model.parameters() if p.requires_grad]
     if not params:
         raise ValueError(f"{stage}.freeze {list(cfg.freeze)} leaves no trainable parameters")
-    opt = torch.optim.AdamW(params, lr=cfg.lr, betas=cfg.betas, weight_decay=cfg.weight_decay)
+    opt = _optimizer(params, cfg)
     sched = torch.optim.lr_scheduler.LambdaLR(
         opt, lambda s: lr_factor(s, cfg.steps, cfg.warmup_ratio, cfg.min_lr_ratio))
     step = 0
@@ -115,7 +128,9 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
 
     acc = Accelerator(cpu=policy.device.type == "cpu", mixed_precision=pc.mixed_precision)
     lr_ds = open_lerobot(dataset_root, pc.action_horizon, spec.fps, cfg.episodes)
-    ds = ChunkDataset(lr_ds, pc.cameras, ImageTransform(pc.image_size, train=cfg.augment), cache=cfg.cache)
+    t_data = time.perf_counter()
+    ds = TrainSamples(lr_ds, pc.cameras, pc.image_size, augment=cfg.augment, cache=cfg.cache, cache_mb=cfg.cache_mb)
+    data_s = time.perf_counter() - t_data
     loader = _loader(ds, cfg, pc.seed + acc.process_index)
     model, opt, sched = acc.prepare(model, opt, sched)
     policy.device = acc.device
@@ -124,8 +139,8 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
     if not resume or not csv_path.exists():
         csv_path.write_text("step,loss,lr\n")
     start_step, window, last_loss = step, [], float("nan")
-    t0, seen = time.perf_counter(), 0
-    batches = _batches(loader, start_epoch=step // max(1, len(loader)))
+    t0, c0, seen = time.perf_counter(), time.process_time(), 0
+    batches = _batches(loader, step)
     with progress.task(f"gr00t {stage}", total=cfg.steps) as bar:
         bar.advance(step)
         while step < cfg.steps:
@@ -159,7 +174,7 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
                 _save(policy, unwrapped, last)
                 checkpoint.write_train_state(last, {"optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                                                     "step": step, "rng": torch.get_rng_state(), "stage": stage})
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     acc.wait_for_everyone()
     policy.model = acc.unwrap_model(model)
     final = output_dir / "checkpoint"
@@ -171,7 +186,9 @@ def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_di
     if math.isnan(last_loss):
         last_loss = _last_logged(csv_path)
     ran = step - start_step
-    metrics = {"samples_per_s": seen / elapsed if ran else 0.0, "seconds": elapsed, "total_steps": float(step)}
+    metrics = {"samples_per_s": seen / elapsed if ran else 0.0, "seconds": elapsed, "total_steps": float(step),
+               "cpu_seconds": cpu, "threads": float(torch.get_num_threads()), "data_setup_seconds": data_s, "cached_frames": float(ds.cached_rows), "training_frames": float(len(ds)),
+               "cache_mib": ds.cache_bytes / 2**20}
     return TrainReport(checkpoint=str(final), steps=ran, final_loss=last_loss, metrics=metrics,
                        artifacts={"loss_csv": str(csv_path), "loss_png": str(png_path), "resume_state": str(last)})
 
