@@ -107,3 +107,15 @@ def test_capabilities_must_match_limits():
     with pytest.raises(ValueError, match="need capability 'squat'"):
         WorkerBase.check_capabilities(CommandLimits(height=(0.3, 0.78)), frozenset({"walk"}))
     WorkerBase.check_capabilities(CommandLimits(), frozenset())
+
+
+def test_inference_threads_are_set_explicitly(tmp_path, monkeypatch):
+    """onnxruntime gets the configured thread count, and for 0 the cores this process may use (here
+    OMP_NUM_THREADS, as Ray sets it for a worker), never its own count of the machine's cores."""
+    from trajbooster_g1.workers.runtime import PolicyRunner
+
+    path = _export_onnx(_net(), tmp_path / "w.onnx")
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    for threads, want in ((1, 1), (2, 2), (0, 3)):
+        opts = PolicyRunner(path, threads=threads)._sess.get_session_options()
+        assert (opts.intra_op_num_threads, opts.inter_op_num_threads) == (want, 1)

@@ -46,8 +46,9 @@ class PolicyFileWorkerConfig(ComponentConfig):
     layout_from_metadata: bool = Field(True, description="take joint names, default angles and action scale from "
                                                          "the ONNX metadata when the file has them")
     history_init: Literal["zeros", "repeat"] | None = Field(None, description="override of the layout's")
-    threads: int = Field(1, ge=0, description="intra-op inference threads (0: one per core). 1 by default: the "
-                                              "simulation uses the other cores; on 2 cores onnxruntime's default "
+    threads: int = Field(1, ge=0, description="intra-op inference threads (0: the cores this process may use). "
+                                              "1 by default: the simulation uses the other cores; on 2 cores "
+                                              "onnxruntime's default "
                                               "made the retarget stage 1.8x slower with identical results "
                                               "(benchmarks/policy_file_threads.py)")
     state_names: Literal["auto"] | tuple[str, ...] = Field(

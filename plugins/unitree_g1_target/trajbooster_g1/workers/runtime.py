@@ -24,17 +24,20 @@ from pathlib import Path
 
 import numpy as np
 
+from trajbooster.threads import resolve_threads
+
 MODULE_STATE_NAMES = ("hidden_state", "cell_state", "hidden", "memory", "h", "c")
 """Tensor attributes of a TorchScript module taken as its recurrent memory when ``state_names`` is "auto"."""
 
 
 @contextlib.contextmanager
 def torch_threads(n: int) -> Iterator[None]:
-    """Run torch on ``n`` intra-op threads inside the block (0: leave it), restoring the setting after (it is
-    process-wide, and training later in the same process wants all cores)."""
+    """Run torch on ``n`` intra-op threads inside the block (0: the available cores), restoring the setting
+    after (it is process-wide, and training later in the same process wants all cores)."""
     import torch
 
-    if n <= 0 or torch.get_num_threads() == n:
+    n = resolve_threads(n)
+    if torch.get_num_threads() == n:
         yield
         return
     prev = torch.get_num_threads()
@@ -51,7 +54,8 @@ class PolicyRunner:
     Args:
         path: ONNX (``.onnx``) or TorchScript file.
         fmt: ``auto`` (by suffix), ``onnx`` or ``torchscript``.
-        threads: Intra-op threads (0: the library's default, one per core).
+        threads: Intra-op threads (0: the cores this process may use, from ``OMP_NUM_THREADS`` or the CPU
+            affinity mask: :func:`trajbooster.threads.available_cores`).
         state_names: TorchScript module attributes holding recurrent memory: ``"auto"`` (those of
             :data:`MODULE_STATE_NAMES` the module has) or an explicit list (empty: not recurrent).
 
@@ -81,9 +85,8 @@ class PolicyRunner:
         import onnxruntime as ort
 
         opts = ort.SessionOptions()
-        if self.threads > 0:
-            opts.intra_op_num_threads = self.threads
-            opts.inter_op_num_threads = 1
+        opts.intra_op_num_threads = resolve_threads(self.threads)  # never onnxruntime's guess of the machine's cores
+        opts.inter_op_num_threads = 1
         opts.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
         sess = ort.InferenceSession(str(self.path), sess_options=opts, providers=["CPUExecutionProvider"])
         self.metadata = dict(sess.get_modelmeta().custom_metadata_map)
