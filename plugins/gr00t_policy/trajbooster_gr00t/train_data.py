@@ -21,6 +21,7 @@ import math
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+import numpy as np
 import torch
 from torchvision.transforms.v2 import functional as F  # noqa: N812
 
@@ -60,11 +61,11 @@ class TrainSamples(torch.utils.data.Dataset):
                  cache: bool = True, cache_mb: float = 2048.0):
         self.ds, self.cameras, self.image_size, self.augment = lerobot_ds, tuple(cameras), tuple(image_size), augment
         self.root = str(lerobot_ds.root)
-        hf = lerobot_ds.hf_dataset
-        cols = {k: torch.stack(list(hf[k])) for k in (STATE_KEY, ACTION_KEY)}
-        ints = {k: torch.as_tensor([int(v) for v in hf[k]]) for k in ("index", "episode_index", "frame_index",
-                                                                       "task_index")}
-        self.timestamp = torch.as_tensor([float(v) for v in hf["timestamp"]], dtype=torch.float64)
+        hf = lerobot_ds.hf_dataset.with_format("numpy")  # whole columns at once (row-wise access: ~1000x slower)
+        cols = {k: torch.from_numpy(np.asarray(hf[k][:])) for k in (STATE_KEY, ACTION_KEY)}
+        ints = {k: torch.from_numpy(np.asarray(hf[k][:])).long() for k in ("index", "episode_index", "frame_index",
+                                                                           "task_index")}
+        self.timestamp = torch.from_numpy(np.asarray(hf["timestamp"][:])).double()
         horizon = len(lerobot_ds.delta_indices[ACTION_KEY])
         rel = torch.full((int(ints["index"].max()) + 1,), -1, dtype=torch.long)
         rel[ints["index"]] = torch.arange(len(ints["index"]))
