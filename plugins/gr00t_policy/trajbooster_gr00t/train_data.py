@@ -107,8 +107,8 @@ class TrainSamples(torch.utils.data.Dataset):
     def _source_size(self) -> tuple[int, int]:
         if not self.cameras:
             return self.image_size
-        shape = self.ds.meta.features[image_key(self.cameras[0])]["shape"]  # (H, W, 3)
-        return int(shape[0]), int(shape[1])
+        shape = [int(v) for v in self.ds.meta.features[image_key(self.cameras[0])]["shape"]]
+        return (shape[1], shape[2]) if shape[0] == 3 and shape[-1] != 3 else (shape[0], shape[1])  # CHW or HWC
 
     def _episode_frames(self, ep: int, rows: torch.Tensor) -> torch.Tensor:
         """``(n, K, 3, h, w)`` uint8 frames of ``rows`` (all of episode ``ep``), decoded in order."""
