@@ -11,8 +11,9 @@ import os
 
 WAIT_POLICY = "PASSIVE"
 """Default OpenMP wait policy. Idle OpenMP threads sleep instead of spinning for ~300k iterations: beside
-another CPU-bound process, spinning threads take the cores the working thread needs, and training the tiny
-policy on 2 shared cores ran 16x slower (``benchmarks/policy_train.py`` measures both). Set
+another CPU-bound process, spinning threads take the cores the working thread needs: training the tiny
+policy on 2 shared cores ran at 0.20x of its idle rate beside a busy loop, 1.12x passive, with 7x less CPU
+per sample (``benchmarks/policy_train.py``, docs/experiments/policy_speed.md). Set
 ``OMP_WAIT_POLICY=ACTIVE`` in the environment to keep spinning."""
 
 

@@ -36,8 +36,8 @@ class StageConfig(BaseModel):
     save_every: int = Field(0, ge=0, description="checkpoint every N steps (0: only at the end)")
     log_every: int = Field(10, ge=1, description="loss-curve row every N steps")
     num_workers: int = Field(0, ge=0, description="DataLoader worker processes preparing batches beside the training "
-                             "process. 0 by default: with the frame cache a batch costs ~1 ms, and on 2 cores a "
-                             "worker competes with training (docs/experiments/policy_speed.md)")
+                             "process. 0 by default: with the frame cache a batch is a gather, a crop and one jitter "
+                             "call, and on 2 cores a worker competes with training; the weights do not depend on it")
     freeze: tuple[str, ...] = Field((), description=f"parts kept fixed; any of {', '.join(FREEZABLE)}")
     augment: bool = Field(True, description="crop 0.95 + resize + colour jitter on training images")
     episodes: tuple[int, ...] | None = Field(None, description="train on these episode indices only")
