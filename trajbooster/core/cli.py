@@ -268,7 +268,7 @@ def render_summary(summary: dict[str, Any]) -> None:
         from trajbooster.core.closed_loop import format_table
 
         out.print("[bold]closed-loop success (physics task suite, unseen layouts, 95 % intervals)[/bold]")
-        out.print(format_table(cl), markup=False, highlight=False)
+        out.print(format_table(cl), markup=False, highlight=False, soft_wrap=True)
     for k, v in summary["paths"].items():
         if v:
             out.print(f"[bold]{k}[/bold]: {v}")
