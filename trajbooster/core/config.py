@@ -13,6 +13,9 @@ time and keeps pydantic's error locations.
 
 from __future__ import annotations
 
+import difflib
+import typing
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -27,6 +30,7 @@ from pydantic import (
     ValidationInfo,
 )
 
+from trajbooster.core import default_registry
 from trajbooster.core.errors import ConfigError
 
 
@@ -41,9 +45,7 @@ def _dispatch(kind: str):
     def validate(value: Any, info: ValidationInfo) -> Any:
         registry = (info.context or {}).get("registry")
         if registry is None:
-            from trajbooster.core.plugins import get_registry
-
-            registry = get_registry()
+            registry = default_registry.get()
         return registry.parse_config(kind, value)
 
     return validate
@@ -59,7 +61,14 @@ def component(kind: str) -> Any:
             worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"},
                                                    validate_default=True)
     """
-    return Annotated[SerializeAsAny[ComponentConfig], BeforeValidator(_dispatch(kind))]
+    return Annotated[SerializeAsAny[ComponentConfig], BeforeValidator(_dispatch(kind)), ComponentKind(kind)]
+
+
+@dataclass(frozen=True)
+class ComponentKind:
+    """Marker in a :func:`component` field's metadata: the kind its ``type`` is looked up in."""
+
+    kind: str
 
 
 class _Strict(BaseModel):
@@ -182,7 +191,64 @@ def load_run_config(path: str | Path, registry: Any = None,
             if not isinstance(node, dict):
                 raise ConfigError([(key, f"cannot override inside non-mapping {p!r}")], str(path))
         node[parts[-1]] = value
-    return parse_run_config(data, registry, str(path))
+    try:
+        return parse_run_config(data, registry, str(path))
+    except ConfigError as exc:
+        hints = {}
+        for key in overrides or {}:
+            found = suggest_key(key, data, registry)
+            if found is not None:
+                hints[found[0]] = f"unknown key (from --set {key}); {found[1]}"
+        if not hints:
+            raise
+        problems = [(p, hints.pop(p) if p in hints and "Extra inputs" in m else m) for p, m in exc.problems]
+        raise ConfigError(problems + list(hints.items()), exc.source) from None
+
+
+def _field_model(field_info: Any, value: Any, registry: Any) -> type[BaseModel] | None:
+    """The model class a field's value is validated by: a nested model, or the registered config class of
+    a component field whose value names its ``type``."""
+    metadata = list(field_info.metadata)  # an optional component (``component(k) | None``) keeps it in the union
+    for arg in typing.get_args(field_info.annotation):
+        metadata += getattr(arg, "__metadata__", ())
+    for meta in metadata:
+        if isinstance(meta, ComponentKind):
+            if registry is None or not isinstance(value, dict) or "type" not in value:
+                return None
+            try:
+                return registry.get(meta.kind, value["type"]).config_cls
+            except Exception:  # an unknown type has its own error
+                return None
+    candidates = [field_info.annotation, *typing.get_args(field_info.annotation)]
+    for ann in candidates:
+        if isinstance(ann, type) and issubclass(ann, BaseModel):
+            return ann
+    return None
+
+
+def suggest_key(key: str, data: dict[str, Any], registry: Any = None) -> tuple[str, str] | None:
+    """For a dotted override ``key`` that names a field no model has: ``(unknown prefix, "did you mean ...")``
+    with the closest existing keys at that level (``difflib``); None when every part exists or nothing is close.
+
+    ``data`` is the run mapping (overrides applied): it gives the ``type`` of component fields on the way.
+    """
+    model: type[BaseModel] | None = RunConfig
+    node: Any = data
+    parts = key.split(".")
+    for i, part in enumerate(parts):
+        if model is None:
+            return None
+        fields = model.model_fields
+        if part not in fields:
+            close = difflib.get_close_matches(part, list(fields), n=3, cutoff=0.6)
+            if not close:
+                return None
+            prefix = ".".join(parts[:i])
+            options = [".".join(filter(None, [prefix, c, *parts[i + 1:]])) for c in close]
+            return ".".join(parts[: i + 1]), "did you mean " + " or ".join(options) + "?"
+        node = node.get(part) if isinstance(node, dict) else None
+        model = _field_model(fields[part], node, registry)
+    return None
 
 
 def dump_config(cfg: BaseModel) -> str:

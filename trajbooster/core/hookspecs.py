@@ -33,6 +33,11 @@ def trajbooster_register(registry: Registry) -> None:
     distribution. Call ``registry.add(kind, name, cls, config_cls)`` (or ``add_source`` and friends)
     for each component, and ``registry.add_kind(name, base)`` first for any plugin-specific kind.
     The registry refuses duplicate names and classes that do not implement the kind's interface.
+
+    Keep this hook light: ``trajbooster plugins`` and ``validate`` run it. Give ``cls`` (and ``base``) as
+    ``"module:Class"`` so the implementation is imported only when built, import config classes from
+    modules that do not import torch, and pass ``checks="module:Class"`` when the class-level checks
+    (``check_config`` and friends) live in a light class the implementation subclasses.
     """
 
 

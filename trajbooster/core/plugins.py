@@ -15,12 +15,14 @@ import sys
 import types
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import pluggy
 
-from trajbooster.core import hookspecs
-from trajbooster.core.interfaces import INTERFACES
-from trajbooster.core.registry import Registry
+from trajbooster.core import default_registry, hookspecs
+
+if TYPE_CHECKING:
+    from trajbooster.core.registry import Registry
 
 log = logging.getLogger(__name__)
 BLOCK_ENV = "TRAJBOOSTER_BLOCK_PLUGINS"
@@ -41,11 +43,12 @@ def _blocked_names() -> tuple[str, ...]:
     return tuple(n.strip() for n in raw.split(",") if n.strip())
 
 
-def load_plugins(extra: list[object] | None = None) -> LoadedPlugins:
-    """Create a plugin manager, load entry points and let every plugin register its components.
+def load_manager(extra: list[object] | None = None) -> tuple[pluggy.PluginManager, tuple[str, ...]]:
+    """A plugin manager with the entry points (and ``extra``) loaded, before any registration: enough for
+    the command line's ``trajbooster_cli`` hooks. Imports each plugin's entry-point module only.
 
-    Args:
-        extra: Plugin objects to add besides the entry points (used by tests).
+    Returns:
+        The manager and the blocked entry-point names.
     """
     pm = pluggy.PluginManager(hookspecs.PROJECT)
     pm.add_hookspecs(hookspecs)
@@ -65,6 +68,22 @@ def load_plugins(extra: list[object] | None = None) -> LoadedPlugins:
     pm.load_setuptools_entrypoints(hookspecs.PROJECT)
     for obj in extra or []:  # a module keeps its name (the loader's registration order goes by name)
         pm.register(obj, name=obj.__name__ if isinstance(obj, types.ModuleType) else None)
+    return pm, blocked
+
+
+def load_plugins(extra: list[object] | None = None) -> LoadedPlugins:
+    """Create a plugin manager, load entry points and let every plugin register its components.
+
+    Args:
+        extra: Plugin objects to add besides the entry points (used by tests).
+    """
+    return register_all(*load_manager(extra))
+
+
+def register_all(pm: pluggy.PluginManager, blocked: tuple[str, ...]) -> LoadedPlugins:
+    """Call every plugin's ``trajbooster_register`` on a fresh registry holding the core kinds."""
+    from trajbooster.core.interfaces import INTERFACES
+    from trajbooster.core.registry import Registry
 
     registry = Registry()
     for kind, base in INTERFACES.items():
@@ -85,9 +104,15 @@ def load_plugins(extra: list[object] | None = None) -> LoadedPlugins:
 
 
 @lru_cache(maxsize=1)
+def get_manager() -> tuple[pluggy.PluginManager, tuple[str, ...]]:
+    """The process-wide plugin manager and blocked names (entry points loaded, nothing registered)."""
+    return load_manager()
+
+
+@lru_cache(maxsize=1)
 def get_plugins() -> LoadedPlugins:
-    """The process-wide loaded plugins (loaded on first use)."""
-    return load_plugins()
+    """The process-wide loaded plugins (registered on first use, on the process-wide manager)."""
+    return register_all(*get_manager())
 
 
 def get_registry() -> Registry:
@@ -98,3 +123,7 @@ def get_registry() -> Registry:
 def reset() -> None:
     """Forget the loaded plugins (tests, or after installing a plugin at run time)."""
     get_plugins.cache_clear()
+    get_manager.cache_clear()
+
+
+default_registry.install(lambda: get_registry())  # looked up per call: a test may replace get_registry

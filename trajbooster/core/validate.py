@@ -54,7 +54,7 @@ def component_problems(cfg: RunConfig, registry: Any) -> list[tuple[str, str]]:
         if entry is None:
             continue
         try:
-            found = entry.cls.check_config(sub)
+            found = entry.checks.check_config(sub)
         except Exception as exc:  # a plugin's check itself broke: say so instead of passing
             found = [("", f"check_config of {entry.kind} {entry.name!r} raised {type(exc).__name__}: {exc}")]
         problems += [(f"{path}.{p}" if p else path, m) for p, m in found]
@@ -65,7 +65,7 @@ def camera_problems(cfg: RunConfig, registry: Any) -> list[tuple[str, str]]:
     """Cameras named in ``export.cameras`` that the source does not attach."""
     if not cfg.export.enabled:
         return []
-    cls = registry.get("source", cfg.source.type).cls
+    cls = registry.get("source", cfg.source.type).checks
     attached = cls.camera_names(cfg.source)
     if attached is None:
         return []
@@ -86,7 +86,7 @@ def policy_problems(cfg: RunConfig, registry: Any) -> list[tuple[str, str]]:
         state, action = model.state_layout, model.action_layout
     except Exception as exc:
         return [("retarget", f"cannot be built to read its layouts ({type(exc).__name__}: {exc})")]
-    cls = registry.get("policy", cfg.policy.type).cls
+    cls = registry.get("policy", cfg.policy.type).checks
     return [("policy", f"{cfg.policy.type} cannot train on {cfg.retarget.type} state / action layouts: {p}")
             for p in cls.check_layouts(cfg.policy, state, action)]
 

@@ -6,7 +6,6 @@ import json
 from pathlib import Path
 
 import click
-import numpy as np
 
 
 @click.command("agibot-make-sample")
@@ -62,6 +61,7 @@ def inspect_command(root: Path | None, stats: Path | None, out: Path,
                     decode_videos: bool) -> None:
     """Per-task counts and durations of an Agibot-World ROOT (default: the bundled sample), and the
     Fig. 2 heat maps of hand positions in the Z-X plane before and after workspace mapping."""
+    import numpy as np  # here, not at the top: `trajbooster --help` loads this module
     from rich.console import Console
     from rich.table import Table
 

@@ -9,11 +9,11 @@ from trajbooster.core.hookspecs import hookimpl
 def trajbooster_register(registry) -> None:
     """Register the ``agibot`` source and the ``agibot_to_target`` workspace mapper."""
     from trajbooster_agibot.config import AgibotMapperConfig, AgibotSourceConfig
-    from trajbooster_agibot.mapper import AgibotToTarget
-    from trajbooster_agibot.source import AgibotSource
 
-    registry.add("source", "agibot", AgibotSource, AgibotSourceConfig)
-    registry.add("workspace_mapper", "agibot_to_target", AgibotToTarget, AgibotMapperConfig)
+    # implementations are imported when built (scipy, h5py), configs now
+    registry.add("source", "agibot", "trajbooster_agibot.source:AgibotSource", AgibotSourceConfig)
+    registry.add("workspace_mapper", "agibot_to_target", "trajbooster_agibot.mapper:AgibotToTarget",
+                 AgibotMapperConfig)
 
 
 @hookimpl

@@ -10,11 +10,11 @@ from typing import Any, ClassVar
 import numpy as np
 import torch
 
-from trajbooster.core.interfaces import PolicyBackend
-from trajbooster.core.types import Layout, TrainReport
+from trajbooster.core.types import TrainReport
 from trajbooster_gr00t import checkpoint
 from trajbooster_gr00t.augment import ImageTransform
 from trajbooster_gr00t.backbones.base import Backbone
+from trajbooster_gr00t.checks import Gr00tFlowChecks, width_problems
 from trajbooster_gr00t.config import Gr00tFlowConfig
 from trajbooster_gr00t.data import STATE_KEY, DataSpec, as_numpy, image_key
 from trajbooster_gr00t.model import FlowPolicyModel
@@ -33,7 +33,7 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-class Gr00tFlowPolicy(PolicyBackend):
+class Gr00tFlowPolicy(Gr00tFlowChecks):
     """GR00T N1.5 flow-matching action head (lerobot) over a registered vision-language backbone.
 
     Predicts ``(B, horizon, A)`` chunks in physical units from LeRobot-style observations. States are
@@ -51,19 +51,6 @@ class Gr00tFlowPolicy(PolicyBackend):
         self.device = resolve_device(config.device)
 
     # construction ------------------------------------------------------------------------------
-    @classmethod
-    def check_config(cls, config: Gr00tFlowConfig) -> list[tuple[str, str]]:
-        """The backbone's problems (e.g. eagle weights or flash-attn missing), under ``backbone.``."""
-        from trajbooster.core.plugins import get_registry
-
-        entry = get_registry().get("gr00t.backbone", config.backbone.type)
-        return [(f"backbone.{f}", m) for f, m in entry.cls.check_config(config.backbone)]
-
-    @classmethod
-    def check_layouts(cls, config: Gr00tFlowConfig, state: Layout, action: Layout) -> list[str]:
-        """The head takes at most 64 state and 32 action dimensions."""
-        return _width_problems(state.dim, action.dim)
-
     @property
     def action_horizon(self) -> int:
         """Steps per predicted chunk (16 by default)."""
@@ -90,7 +77,7 @@ class Gr00tFlowPolicy(PolicyBackend):
         Raises:
             ValueError: the state or action is wider than the head's 64 / 32 dimensions.
         """
-        problems = _width_problems(spec.state.dim, spec.action.dim)
+        problems = width_problems(spec.state.dim, spec.action.dim)
         if problems:
             raise ValueError("; ".join(problems))
         self.spec = spec
@@ -197,13 +184,3 @@ class Gr00tFlowPolicy(PolicyBackend):
         from trajbooster_gr00t.evaluation import evaluate
 
         return evaluate(self, Path(dataset_root), episodes, train_episodes)
-
-
-def _width_problems(state_dim: int, action_dim: int) -> list[str]:
-    """What does not fit the head's padded widths."""
-    out = []
-    if state_dim > MAX_STATE_DIM:
-        out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
-    if action_dim > MAX_ACTION_DIM:
-        out.append(f"action has {action_dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
-    return out

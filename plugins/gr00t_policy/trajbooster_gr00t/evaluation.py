@@ -36,7 +36,8 @@ from trajbooster_gr00t.baselines import BARS, Bars, read_frames
 from trajbooster_gr00t.data import ChunkDataset, check_dims, num_episodes, open_lerobot, read_spec
 
 if TYPE_CHECKING:
-    from trajbooster_gr00t.backend import Gr00tFlowPolicy
+    # the structural type of trajbooster_gr00t.backend.Gr00tFlowPolicy: importing the backend would be a circle
+    from trajbooster_gr00t.trainable import TrainablePolicy as Gr00tFlowPolicy
 
 log = logging.getLogger(__name__)
 JOINT_GROUP_WORDS = ("arm", "hand", "leg", "waist", "joint")

@@ -16,7 +16,7 @@ from collections.abc import Iterator
 import torch
 from torch import nn
 
-from trajbooster_gr00t.backbones.base import VLModule
+from trajbooster_gr00t.backbones.vl_module import VLModule
 from trajbooster_gr00t.presets import MAX_ACTION_DIM, MAX_STATE_DIM, HeadPreset, head_config_kwargs
 
 log = logging.getLogger(__name__)

@@ -29,7 +29,8 @@ from trajbooster_gr00t.data import ChunkDataset, DataSpec, open_lerobot, read_sp
 from trajbooster_gr00t.plots import plot_loss
 
 if TYPE_CHECKING:
-    from trajbooster_gr00t.backend import Gr00tFlowPolicy
+    # the structural type of trajbooster_gr00t.backend.Gr00tFlowPolicy: importing the backend would be a circle
+    from trajbooster_gr00t.trainable import TrainablePolicy as Gr00tFlowPolicy
 
 log = logging.getLogger(__name__)
 STAGES = ("ppt", "post_train")

@@ -1,40 +1,25 @@
-"""The ``gr00t.backbone`` kind: components that build the vision-language encoder of the policy."""
+"""The ``gr00t.backbone`` kind: components that build the vision-language encoder of the policy.
+
+Imports no torch (the plugin declares the kind with it); the torch module they build is
+:class:`~trajbooster_gr00t.backbones.vl_module.VLModule`.
+"""
 
 from __future__ import annotations
 
 from abc import abstractmethod
-from typing import ClassVar
-
-import torch
-from torch import nn
+from typing import TYPE_CHECKING, ClassVar
 
 from trajbooster.core.errors import TrajBoosterError
 from trajbooster.core.interfaces import Component
+
+if TYPE_CHECKING:
+    from trajbooster_gr00t.backbones.vl_module import VLModule
 
 KIND = "gr00t.backbone"
 
 
 class BackboneUnavailableError(TrajBoosterError):
     """A backbone cannot be built here (missing weights folder or package); the message says what."""
-
-
-class VLModule(nn.Module):
-    """The torch module a backbone builds.
-
-    ``forward(images, texts)`` takes ``images`` ``(B, K, 3, H, W)`` float in ``[0, 1]`` (one slice per
-    configured camera, already cropped and resized) and ``texts`` (B instructions), and returns
-    ``(tokens, mask)``: ``(B, N, D)`` float tokens and ``(B, N)`` bool mask (True = real token).
-
-    Attributes:
-        vision: Sub-module(s) encoding images (frozen by ``freeze: [backbone.vision]``).
-        text: Sub-module(s) encoding the instruction (frozen by ``freeze: [backbone.text]``).
-    """
-
-    vision: nn.Module
-    text: nn.Module
-
-    def forward(self, images: torch.Tensor, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
-        raise NotImplementedError
 
 
 class Backbone(Component):

@@ -15,66 +15,17 @@ message naming the folder or the package.
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import io
-from pathlib import Path
-from typing import Literal
 
 import torch
-from pydantic import Field
 
-from trajbooster.core.config import ComponentConfig
-from trajbooster_gr00t.backbones.base import Backbone, BackboneUnavailableError, VLModule
+from trajbooster_gr00t.backbones.base import BackboneUnavailableError
+from trajbooster_gr00t.backbones.configs import EagleBackboneConfig
+from trajbooster_gr00t.backbones.eagle_checks import EagleChecks, missing_requirements
+from trajbooster_gr00t.backbones.vl_module import VLModule
 
 EAGLE_DIM = 2048
 """Width of the Eagle 2.5 LLM hidden states used as VL tokens."""
-PROCESSOR_FILES = ("config.json", "vocab.json", "merges.txt", "tokenizer_config.json", "processor_config.json",
-                   "preprocessor_config.json")
-PACKAGES = {"flash_attn": "flash-attn", "tree": "dm-tree"}
-EAGLE_ASSETS_REPO = "lerobot/eagle2hg-processor-groot-n1p5"
-INSTALL_HINT = "pip install 'trajbooster-gr00t[eagle]' (flash-attn needs --no-build-isolation and CUDA)"
-
-
-class EagleBackboneConfig(ComponentConfig):
-    """Config of the ``eagle`` backbone."""
-
-    type: Literal["eagle"] = "eagle"
-    weights_dir: Path = Field(Path("models/GR00T-N1.5-3B"),
-                              description="local folder with the GR00T N1.5 checkpoint (config.json, *.safetensors)")
-    tune_llm: bool = False
-    tune_visual: bool = False
-    select_layer: int = Field(12, description="LLM layer whose hidden states are the VL tokens")
-
-    @property
-    def resolved_processor_dir(self) -> Path:
-        """Where lerobot's Eagle backbone reads the processor assets (set by ``HF_LEROBOT_HOME``)."""
-        from lerobot.utils.constants import HF_LEROBOT_HOME
-
-        return HF_LEROBOT_HOME / EAGLE_ASSETS_REPO
-
-
-def missing_requirements(cfg: EagleBackboneConfig) -> list[tuple[str, str]]:
-    """``(config field, what is missing)`` for every unmet requirement; empty when all are met."""
-    problems = []
-    wdir = cfg.weights_dir
-    if not wdir.is_dir():
-        problems.append(("weights_dir", f"GR00T N1.5 weights folder {wdir} does not exist; put a local copy of "
-                                        "the checkpoint (config.json and *.safetensors) there (nothing is "
-                                        "downloaded)"))
-    else:
-        if not (wdir / "config.json").is_file():
-            problems.append(("weights_dir", f"{wdir / 'config.json'} is missing"))
-        if not any(wdir.glob("*.safetensors")):
-            problems.append(("weights_dir", f"no *.safetensors weights in {wdir}"))
-    pdir = cfg.resolved_processor_dir
-    absent = [f for f in PROCESSOR_FILES if not (pdir / f).is_file()]
-    if absent:
-        problems.append(("(processor assets)", f"Eagle processor folder {pdir} lacks {', '.join(absent)} (copy the "
-                                          f"files of {EAGLE_ASSETS_REPO} there; nothing is downloaded)"))
-    for module, dist in PACKAGES.items():
-        if importlib.util.find_spec(module) is None:
-            problems.append(("(packages)", f"package {dist!r} (module {module}) is not installed: {INSTALL_HINT}"))
-    return problems
 
 
 class EagleVLModule(VLModule):
@@ -117,17 +68,12 @@ class EagleVLModule(VLModule):
         return self.proj(out["backbone_features"]), out["backbone_attention_mask"].bool()
 
 
-class EagleBackbone(Backbone):
+class EagleBackbone(EagleChecks):
     """GR00T N1.5's Eagle 2.5 backbone from a local checkpoint (needs flash-attn and the weights)."""
 
     def __init__(self, config: EagleBackboneConfig):
         super().__init__(config)
         self.config: EagleBackboneConfig = config
-
-    @classmethod
-    def check_config(cls, config: EagleBackboneConfig) -> list[tuple[str, str]]:
-        """The unmet requirements (weights folder, processor files, packages)."""
-        return missing_requirements(config)
 
     def build(self, out_dim: int, cameras: tuple[str, ...], image_size: tuple[int, int]) -> VLModule:
         """See :meth:`Backbone.build`.

@@ -9,27 +9,14 @@ of tokens with no padding.
 
 from __future__ import annotations
 
-from typing import Literal
-
 import torch
-from pydantic import Field
 from torch import nn
 
-from trajbooster.core.config import ComponentConfig
-from trajbooster_gr00t.backbones.base import Backbone, VLModule
+from trajbooster_gr00t.backbones.base import Backbone
+from trajbooster_gr00t.backbones.configs import SmallBackboneConfig
+from trajbooster_gr00t.backbones.vl_module import VLModule
 
 PAD_BYTE = 256
-
-
-class SmallBackboneConfig(ComponentConfig):
-    """Config of the ``small`` backbone."""
-
-    type: Literal["small"] = "small"
-    channels: tuple[int, int, int] = Field((16, 32, 64), description="CNN widths (three stride-2 layers)")
-    grid: int = Field(4, ge=1, le=16, description="image tokens per camera = grid * grid")
-    text_dim: int = Field(64, ge=8, description="byte embedding width")
-    text_tokens: int = Field(4, ge=1, description="tokens for the instruction")
-    max_text_bytes: int = Field(128, ge=8, description="instructions are cut to this many UTF-8 bytes")
 
 
 def encode_bytes(texts: list[str], max_len: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -5,12 +5,24 @@
 * :mod:`.replay`, :mod:`.render`: kinematic replay of a retargeted episode (waist fitted), head/chase cameras.
 * :mod:`.generate`: script -> ``g1_hierarchical`` retarget -> head video -> LeRobot v3 dataset.
 * ``trajbooster g1-make-demos`` (:mod:`.cli`).
+
+The names below are imported on first use, so the ``g1-make-demos`` command loads without MuJoCo.
 """
 
-from trajbooster_g1.demos.generate import DEFAULT_DATASET, load_scenes, make_demos
-from trajbooster_g1.demos.render import render_episode, render_target_episode
-from trajbooster_g1.demos.scene import Box, DemoScene, SceneObject
-from trajbooster_g1.demos.tasks import VARIANTS, TaskVariant, make_script
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_MODULE_OF = {"DEFAULT_DATASET": "generate", "load_scenes": "generate", "make_demos": "generate",
+              "render_episode": "render", "render_target_episode": "render", "Box": "scene", "DemoScene": "scene",
+              "SceneObject": "scene", "VARIANTS": "tasks", "TaskVariant": "tasks", "make_script": "tasks"}
 
 __all__ = ["DEFAULT_DATASET", "VARIANTS", "Box", "DemoScene", "SceneObject", "TaskVariant", "load_scenes",
            "make_demos", "make_script", "render_episode", "render_target_episode"]
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _MODULE_OF:
+        raise AttributeError(f"module 'trajbooster_g1.demos' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"trajbooster_g1.demos.{_MODULE_OF[name]}"), name)

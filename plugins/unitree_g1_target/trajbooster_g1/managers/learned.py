@@ -16,57 +16,26 @@ worker stepped 86 % of the time and fell in 22-41 % of static episodes (measured
 from __future__ import annotations
 
 import json
-from importlib import resources
 from pathlib import Path
-from typing import Literal, get_args
 
 import numpy as np
 import torch
-from pydantic import Field
 from safetensors.torch import load_file, save_file
 
-from trajbooster_g1.managers.base import ManagerBase, ManagerConfigBase
 from trajbooster_g1.managers.features import feature_dim, manager_features
+from trajbooster_g1.managers.learned_config import (  # noqa: F401  (ARCHITECTURE_FIELDS, PACKAGED_CHECKPOINTS: re-exported)
+    ARCHITECTURE_FIELDS,
+    PACKAGED_CHECKPOINTS,
+    LearnedManagerChecks,
+    LearnedManagerConfig,
+    packaged_checkpoint,
+)
 from trajbooster_g1.sim.observation import Observation
 
 ACTION_CENTER = np.array([0.2, 0.0, 0.0, 0.55])
 """Centre of the label ranges ``vx in [-0.8, 1.2], vy in [-0.5, 0.5], vyaw in [-1, 1], h in [0.3, 0.8]``."""
 ACTION_SCALE = np.array([1.0, 0.5, 1.0, 0.25])
 """Half-widths of those ranges."""
-
-
-ARCHITECTURE_FIELDS = ("hidden", "future_s", "history", "rate_hz", "walk_gate")
-"""Config fields a checkpoint carries and must match: a manager is played with the settings it was trained with."""
-
-
-PackagedCheckpoint = Literal["default", "walking"]
-PACKAGED_CHECKPOINTS: tuple[str, ...] = get_args(PackagedCheckpoint)
-"""Names of the checkpoints committed inside the package (``checkpoints/manager_<name>.safetensors``, see
-its README): ``default`` trained with the squat-only ``model_based`` worker on static references,
-``walking`` with its walking mode on static and mobile references (half and half)."""
-
-
-def packaged_checkpoint(name: str = "default") -> Path:
-    """The committed manager checkpoint ``name`` (one of :data:`PACKAGED_CHECKPOINTS`) inside the package."""
-    if name not in PACKAGED_CHECKPOINTS:
-        raise ValueError(f"no packaged manager checkpoint {name!r}; packaged: {list(PACKAGED_CHECKPOINTS)}")
-    return Path(str(resources.files("trajbooster_g1") / "checkpoints" / f"manager_{name}.safetensors"))
-
-
-class LearnedManagerConfig(ManagerConfigBase):
-    """Settings of the learned manager."""
-
-    type: Literal["learned"] = "learned"
-    checkpoint: PackagedCheckpoint | Path | None = Field(
-        None, description="safetensors weights, or the name of a checkpoint committed in the package ('default', "
-                          "trained with the standing worker; 'walking', with the walking worker); None: 'default'")
-    hidden: tuple[int, ...] = Field((256, 256), min_length=1, description="hidden layer widths (ELU)")
-    future_s: tuple[float, ...] = Field((0.2, 0.4, 0.6, 1.0), description="look-ahead times of the targets (s)")
-    history: int = Field(3, ge=0, description="past commands in the input")
-    init: Literal["checkpoint", "random"] = Field(
-        "checkpoint", description="'random' starts untrained (training); 'checkpoint' loads weights")
-    seed: int = Field(0, description="seed of a random initialisation")
-    walk_gate: bool = Field(False, description="a fifth output decides walk / stand; standing sends zero velocities")
 
 
 class ManagerNet(torch.nn.Module):
@@ -88,7 +57,7 @@ class ManagerNet(torch.nn.Module):
         return self.net((x - self.obs_mean) / self.obs_std)
 
 
-class LearnedManager(ManagerBase):
+class LearnedManager(LearnedManagerChecks):
     """MLP manager trained by harmonized online DAgger (see :mod:`trajbooster_g1.training`)."""
 
     def __init__(self, config: LearnedManagerConfig):
@@ -101,21 +70,6 @@ class LearnedManager(ManagerBase):
             ck = config.checkpoint
             self.load(ck if isinstance(ck, Path) else packaged_checkpoint(ck or "default"))
         self.hist = np.zeros((0, config.history, 4))
-
-    @classmethod
-    def check_config(cls, config: LearnedManagerConfig) -> list[tuple[str, str]]:
-        if config.init != "checkpoint" or not isinstance(config.checkpoint, Path):
-            return []
-        if not config.checkpoint.is_file():
-            return [("checkpoint", f"file not found: {config.checkpoint}")]
-        from safetensors import safe_open
-
-        try:  # the header only: cheap, and a corrupt file is found before any work
-            with safe_open(str(config.checkpoint), "pt") as f:
-                f.metadata()
-        except Exception as exc:
-            return [("checkpoint", f"{config.checkpoint} is not a readable safetensors file ({exc})")]
-        return []
 
     # persistence --------------------------------------------------------------------------------
     def metadata(self) -> dict[str, str]:

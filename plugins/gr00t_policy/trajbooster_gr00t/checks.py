@@ -1,0 +1,35 @@
+"""Class-level checks of the ``gr00t_flow`` policy, importable without torch (``trajbooster validate``)."""
+
+from __future__ import annotations
+
+from trajbooster.core.interfaces import PolicyBackend
+from trajbooster.core.types import Layout
+from trajbooster_gr00t.config import Gr00tFlowConfig
+from trajbooster_gr00t.presets import MAX_ACTION_DIM, MAX_STATE_DIM
+
+
+class Gr00tFlowChecks(PolicyBackend):
+    """What ``trajbooster validate`` asks of ``gr00t_flow`` (the backend subclasses this)."""
+
+    @classmethod
+    def check_config(cls, config: Gr00tFlowConfig) -> list[tuple[str, str]]:
+        """The backbone's problems (e.g. eagle weights or flash-attn missing), under ``backbone.``."""
+        from trajbooster.core.plugins import get_registry
+
+        entry = get_registry().get("gr00t.backbone", config.backbone.type)
+        return [(f"backbone.{f}", m) for f, m in entry.checks.check_config(config.backbone)]
+
+    @classmethod
+    def check_layouts(cls, config: Gr00tFlowConfig, state: Layout, action: Layout) -> list[str]:
+        """The head takes at most 64 state and 32 action dimensions."""
+        return width_problems(state.dim, action.dim)
+
+
+def width_problems(state_dim: int, action_dim: int) -> list[str]:
+    """What does not fit the head's padded widths."""
+    out = []
+    if state_dim > MAX_STATE_DIM:
+        out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
+    if action_dim > MAX_ACTION_DIM:
+        out.append(f"action has {action_dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
+    return out
