@@ -2,22 +2,26 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
+import re
 import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
-import yaml
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
 from trajbooster.core import progress as tb_progress
 from trajbooster.core.errors import ConfigError, TrajBoosterError
 
+if TYPE_CHECKING:
+    from rich.progress import Progress
+
+CONTEXT = {"help_option_names": ["-h", "--help"]}
 console = Console(stderr=True)
 _DEBUG = {"on": False}
 """Set by ``--debug``: show the traceback of every failure, expected ones included."""
@@ -37,6 +41,8 @@ class RichReporter:
         prog = self.prog
 
         class Handle:
+            task_id = tid
+
             def advance(self, n: float = 1, **fields: object) -> None:
                 info = " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in fields.items())
                 prog.update(tid, advance=n, info=info)
@@ -44,7 +50,9 @@ class RichReporter:
         return Handle()
 
     def stop(self, handle: Any) -> None:
-        pass
+        task = next((t for t in self.prog.tasks if t.id == handle.task_id), None)
+        if task is not None and task.total is None:  # a stage without a count: show it as done, not pulsing
+            self.prog.update(handle.task_id, total=1, completed=1)
 
 
 def _error(exc: Exception) -> None:
@@ -53,8 +61,41 @@ def _error(exc: Exception) -> None:
 
 
 def _progress() -> Progress:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
     return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                     TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=console)
+
+
+@contextlib.contextmanager
+def progress_display() -> Iterator[None]:
+    """Rich bars when stderr is a terminal, else plain progress lines at least every 10 s
+    (``TRAJBOOSTER_PROGRESS_SECONDS``): a log file then shows every stage as it runs."""
+    if console.is_terminal:
+        with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
+            yield
+    else:
+        with tb_progress.LineReporter() as lines, tb_progress.use_reporter(lines):
+            yield
+
+
+_ROLE = re.compile(r":[a-z]+(?::[a-z]+)?:`~?([^`<]*?)(?:\s*<[^>]*>)?`")
+_LITERAL = re.compile(r"``(.+?)``")
+_EMPHASIS = re.compile(r"(?<![\w*])\*{1,2}([^*\s][^*]*?)\*{1,2}(?![\w*])")
+
+
+def plain_text(text: str) -> str:
+    """reST inline markup as plain text: ``:mod:`a.b``` -> ``a.b``, ``:class:`~a.B``` -> ``B``, double
+    back-quoted literals and emphasis lose their marks. A few regular expressions: docutils would parse a
+    whole document and render HTML or LaTeX, not the bare words a terminal table wants."""
+    def role(m: re.Match[str]) -> str:
+        target = m.group(1).strip()
+        tilde = m.group(0).split("`", 1)[1].startswith("~")
+        return target.rsplit(".", 1)[-1] if tilde else target
+
+    text = _ROLE.sub(role, text)
+    text = _LITERAL.sub(r"\1", text)
+    return _EMPHASIS.sub(r"\1", text)
 
 
 def _setup_logging(verbose: bool, logfile: Path | None = None) -> None:
@@ -75,6 +116,8 @@ def _setup_logging(verbose: bool, logfile: Path | None = None) -> None:
 
 
 def _parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
+    import yaml
+
     out = {}
     for s in sets:
         if "=" not in s:
@@ -88,7 +131,8 @@ def _parse_sets(sets: tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
-@click.group()
+@click.group(context_settings=CONTEXT)
+@click.version_option(package_name="trajbooster", prog_name="trajbooster", message="%(prog)s %(version)s")
 @click.option("-v", "--verbose", is_flag=True, help="Debug logging.")
 @click.option("--debug", is_flag=True, help="Show the traceback of every failure (expected ones too).")
 @click.pass_context
@@ -96,6 +140,7 @@ def cli(ctx: click.Context, verbose: bool, debug: bool) -> None:
     """TrajBooster: retarget source-robot trajectories to a humanoid and train a policy on them."""
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
     os.environ.setdefault("MUJOCO_GL", "egl")
+    tb_progress.quiet_third_party()
     _DEBUG["on"] = debug
     ctx.obj = {"verbose": verbose, "debug": debug}
     _setup_logging(verbose)
@@ -104,25 +149,41 @@ def cli(ctx: click.Context, verbose: bool, debug: bool) -> None:
 @cli.command("plugins")
 @click.option("--json", "as_json", is_flag=True, help="Machine-readable output.")
 def plugins_cmd(as_json: bool) -> None:
-    """List installed components: kind, name, distribution, version."""
+    """List installed components: kind, name and description, by distribution.
+
+    Nothing is imported but the plugins' configs (descriptions are read from the sources).
+    """
     from trajbooster.core.plugins import get_plugins
 
     loaded = get_plugins()
     entries = loaded.registry.entries()
     if as_json:
         click.echo(json.dumps([{"kind": e.kind, "name": e.name, "distribution": e.distribution,
-                                "version": e.version, "class": f"{e.cls.__module__}.{e.cls.__qualname__}"}
+                                "version": e.version, "class": e.class_path, "description": plain_text(e.summary)}
                                for e in entries], indent=1))
         return
     if not entries:
         click.echo("no components installed")
         return
-    table = Table(title="TrajBooster components")
-    for col in ("kind", "name", "distribution", "version", "description"):
-        table.add_column(col)
+    from rich import box
+    from rich.table import Table
+
+    out = Console()
+    kind_w = max(len(e.kind) for e in entries)
+    name_w = max(len(e.name) for e in entries)
+    by_dist: dict[tuple[str, str], list[Any]] = {}
     for e in entries:
-        table.add_row(e.kind, e.name, e.distribution, e.version, e.summary)
-    Console().print(table)
+        by_dist.setdefault((e.distribution, e.version), []).append(e)
+    for (dist, version), group in sorted(by_dist.items()):
+        # names never wrap or shorten; the description takes the rest of the width and wraps
+        table = Table(title=f"{dist} {version}".strip(), title_justify="left", box=box.SIMPLE_HEAD,
+                      pad_edge=False, expand=False)
+        table.add_column("kind", no_wrap=True, min_width=kind_w)
+        table.add_column("name", no_wrap=True, min_width=name_w)
+        table.add_column("description", overflow="fold", ratio=1)
+        for e in group:
+            table.add_row(e.kind, e.name, plain_text(e.summary))
+        out.print(table)
     if loaded.blocked:
         click.echo(f"blocked plugins: {', '.join(loaded.blocked)}")
 
@@ -176,16 +237,19 @@ def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool,
     """Run the configured pipeline; re-running resumes."""
     from trajbooster.core.pipeline import STAGES, Pipeline
 
-    cfg, registry = _validated_config(config, sets)
-    pipe = Pipeline(cfg, registry, force=force, retry_failed=retry_failed)
-    _setup_logging(ctx.obj["verbose"], pipe.paths.log)
-    with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
+    with progress_display():
+        with tb_progress.task("loading plugins and checking the config"):
+            cfg, registry = _validated_config(config, sets)
+        pipe = Pipeline(cfg, registry, force=force, retry_failed=retry_failed)
+        _setup_logging(ctx.obj["verbose"], pipe.paths.log)
         summary = pipe.run(stages or STAGES)
     render_summary(summary)
 
 
 def render_summary(summary: dict[str, Any]) -> None:
     """Print a run summary as tables."""
+    from rich.table import Table
+
     out = Console()
     ep = summary["episodes"]
     t = Table(title=f"run {summary['name']}: episodes")
@@ -219,11 +283,11 @@ def render_summary(summary: dict[str, Any]) -> None:
 
 
 def build_cli() -> click.Group:
-    """The CLI with plugin commands added."""
-    from trajbooster.core.plugins import get_plugins
+    """The CLI with plugin commands added (entry points are loaded; nothing is registered yet)."""
+    from trajbooster.core.plugins import get_manager
 
     try:
-        get_plugins().manager.hook.trajbooster_cli(cli=cli)
+        get_manager()[0].hook.trajbooster_cli(cli=cli)
     except TrajBoosterError as exc:  # a broken plugin must not hide the core commands
         click.secho(f"plugin error: {exc}", fg="red", err=True)
     return cli

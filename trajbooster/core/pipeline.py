@@ -11,6 +11,7 @@ refused (they would mix old and new outputs), changed export settings re-export 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from collections import Counter
@@ -84,7 +85,8 @@ class Pipeline:
         self.paths.config.write_text(dump_config(self.cfg))
         if self.force and self.paths.records.exists():
             self.paths.records.unlink()
-        comps = build_components(self.cfg, self.registry)
+        with progress.task("building components"):
+            comps = build_components(self.cfg, self.registry)
         if self.cfg.policy is not None and ({"retarget", "export", "train"} & set(stages)):
             self.check_policy_fits(comps)
         ids = comps.source.episode_ids()
@@ -112,7 +114,8 @@ class Pipeline:
         if "report" in stages:
             from trajbooster.core.report import write_report
 
-            summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
+            with progress.task("writing report"):
+                summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
         write_json(self.paths.summary, summary)
         return summary
 
@@ -147,7 +150,8 @@ class Pipeline:
             mapper.load_state_dict(json.loads(self.paths.workspace_stats.read_text()))
         else:
             log.info("fitting workspace mapping on the episodes of %d that read and pass their checks", len(ids))
-            mapper.fit(self._good_episodes(comps, ids))
+            with progress.task("fitting workspace mapping"):
+                mapper.fit(self._good_episodes(comps, ids))
             write_json(self.paths.workspace_stats, mapper.state_dict())
         self.workspace_fit = mapper.fit_summary()
 
@@ -233,7 +237,8 @@ class Pipeline:
             self.records.append({"episode_id": exc.episode or "?", "status": SKIPPED, "stage": "export",
                                  "reason": str(exc), "error": exc.to_dict()})
 
-        with progress.task("exporting", total=len(todo)) as bar:
+        # nothing new (a resumed run): no bar, which would sit at 0/0 while its clock runs
+        with progress.task("exporting", total=len(todo)) if todo else contextlib.nullcontext() as bar:
             for k in range(0, len(todo), size):
                 chunk = todo[k:k + size]
                 shard = self.paths.shards / f"shard-{next_index:05d}-{chunk[0]}"
@@ -268,7 +273,8 @@ class Pipeline:
         in_dataset = [r["episode_id"] for r in exporter.read_manifest(self.paths.dataset)]
         in_shards = [r["episode_id"] for s in shards for r in exporter.read_manifest(s)]
         if in_dataset != in_shards or self.force or self._reexport:
-            exporter.aggregate(shards, self.paths.dataset, self.cfg.export)
+            with progress.task(f"aggregating {len(shards)} shards into the dataset"):
+                exporter.aggregate(shards, self.paths.dataset, self.cfg.export)
 
     # ------------------------------------------------------------------------------------------
     def _policy(self) -> Any:
