@@ -13,16 +13,26 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
-from rich.console import Console
 
 from trajbooster.core import progress as tb_progress
 from trajbooster.core.errors import ConfigError, TrajBoosterError
 
 if TYPE_CHECKING:
+    from rich.console import Console
     from rich.progress import Progress
 
 CONTEXT = {"help_option_names": ["-h", "--help"]}
-console = Console(stderr=True)
+_CONSOLE: list[Console] = []
+
+
+def err_console() -> Console:
+    """The rich console on stderr that bars and log messages share (made on first use: importing rich
+    costs a third of a second, which ``trajbooster --help`` does not need)."""
+    if not _CONSOLE:
+        from rich.console import Console
+
+        _CONSOLE.append(Console(stderr=True))
+    return _CONSOLE[0]
 _DEBUG = {"on": False}
 """Set by ``--debug``: show the traceback of every failure, expected ones included."""
 EXPECTED = (TrajBoosterError, OSError)
@@ -64,14 +74,14 @@ def _progress() -> Progress:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     return Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=console)
+                    TimeElapsedColumn(), TextColumn("{task.fields[info]}"), console=err_console())
 
 
 @contextlib.contextmanager
 def progress_display() -> Iterator[None]:
     """Rich bars when stderr is a terminal, else plain progress lines at least every 10 s
     (``TRAJBOOSTER_PROGRESS_SECONDS``): a log file then shows every stage as it runs."""
-    if console.is_terminal:
+    if err_console().is_terminal:
         with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
             yield
     else:
@@ -105,7 +115,7 @@ def _setup_logging(verbose: bool, logfile: Path | None = None) -> None:
         root.removeHandler(h)
     from rich.logging import RichHandler
 
-    h = RichHandler(console=console, show_path=False, level=logging.DEBUG if verbose else logging.WARNING)
+    h = RichHandler(console=err_console(), show_path=False, level=logging.DEBUG if verbose else logging.WARNING)
     root.addHandler(h)
     if logfile is not None:
         logfile.parent.mkdir(parents=True, exist_ok=True)
@@ -166,6 +176,7 @@ def plugins_cmd(as_json: bool) -> None:
         click.echo("no components installed")
         return
     from rich import box
+    from rich.console import Console
     from rich.table import Table
 
     out = Console()
@@ -248,6 +259,7 @@ def run_cmd(ctx: click.Context, config: str, sets: tuple[str, ...], force: bool,
 
 def render_summary(summary: dict[str, Any]) -> None:
     """Print a run summary as tables."""
+    from rich.console import Console
     from rich.table import Table
 
     out = Console()

@@ -283,7 +283,8 @@ class Pipeline:
     def train(self) -> None:
         """Post-pre-train on the exported triplets, then post-train on target-domain data if given."""
         self.state.record(self.cfg, "train")
-        policy = self._policy()
+        with progress.task("loading the policy"):
+            policy = self._policy()
         init = None
         if self.cfg.training.ppt and self.paths.dataset.is_dir():
             rep = policy.train(self.paths.dataset, stage="ppt", output_dir=self.paths.policy("ppt"))
@@ -304,8 +305,9 @@ class Pipeline:
         if stage not in self.policy_metrics:
             return
         data = self.cfg.training.evaluate_dataset or self.cfg.training.post_train_dataset or self.paths.dataset
-        policy = self._policy()
-        policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
+        with progress.task("loading the policy checkpoint"):
+            policy = self._policy()
+            policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
         metrics = policy.evaluate(Path(data), self.cfg.training.eval_episodes)
         self.policy_metrics["evaluation"] = {"dataset": str(data), "checkpoint_stage": stage, **metrics}
         write_json(self.paths.root / "evaluation.json", self.policy_metrics["evaluation"])

@@ -12,8 +12,6 @@ import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
-import yourdfpy
-
 URDF_NAME = "g1_29dof_with_hand_rev_1_0.urdf"
 PACKAGE_PREFIX = "package://example-robot-data/robots/g1_description/meshes/"
 _REL = Path("cmeel.prefix/share/example-robot-data/robots/g1_description")
@@ -80,6 +78,8 @@ class JointInfo:
 @functools.cache
 def joint_info() -> dict[str, JointInfo]:
     """Metadata of every revolute joint of the URDF, keyed by name."""
+    import yourdfpy  # here: it imports trimesh (seconds), which registering the plugin does not need
+
     urdf = yourdfpy.URDF.load(str(urdf_path()), build_scene_graph=False, load_meshes=False,
                               build_collision_scene_graph=False, load_collision_meshes=False)
     out = {}
