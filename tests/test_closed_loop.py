@@ -9,7 +9,14 @@ import pytest
 from scipy.stats import binomtest
 
 from tests.broken.suites import ToySuite, ToySuiteConfig
-from trajbooster.core.closed_loop import MeanTrajectoryActor, evaluate, format_table, summarize, video_grid, wilson
+from trajbooster.core.closed_loop import (
+    MeanTrajectoryActor,
+    evaluate,
+    format_table,
+    summarize,
+    video_grid,
+    wilson,
+)
 from trajbooster.core.types import TaskOutcome
 
 G1_DEMOS = "plugins/unitree_g1_target/trajbooster_g1/demos/data/g1_sim_demos"

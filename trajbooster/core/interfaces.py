@@ -19,7 +19,14 @@ import numpy as np
 
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.errors import EpisodeError
-from trajbooster.core.types import JointTrajectory, Layout, SourceEpisode, TargetEpisode, TaskOutcome, TrainReport
+from trajbooster.core.types import (
+    JointTrajectory,
+    Layout,
+    SourceEpisode,
+    TargetEpisode,
+    TaskOutcome,
+    TrainReport,
+)
 
 
 class Component(ABC):  # noqa: B024 - abstract by convention; subclasses add abstract methods

@@ -11,6 +11,7 @@ refused (they would mix old and new outputs), changed export settings re-export 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 from collections import Counter
@@ -84,7 +85,8 @@ class Pipeline:
         self.paths.config.write_text(dump_config(self.cfg))
         if self.force and self.paths.records.exists():
             self.paths.records.unlink()
-        comps = build_components(self.cfg, self.registry)
+        with progress.task("building components"):
+            comps = build_components(self.cfg, self.registry)
         if self.cfg.policy is not None and ({"retarget", "export", "train"} & set(stages)):
             self.check_policy_fits(comps)
         ids = comps.source.episode_ids()
@@ -112,7 +114,8 @@ class Pipeline:
         if "report" in stages:
             from trajbooster.core.report import write_report
 
-            summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
+            with progress.task("writing report"):
+                summary["paths"]["report"] = str(write_report(self.paths, comps, ids, summary))
         write_json(self.paths.summary, summary)
         return summary
 
@@ -147,7 +150,8 @@ class Pipeline:
             mapper.load_state_dict(json.loads(self.paths.workspace_stats.read_text()))
         else:
             log.info("fitting workspace mapping on the episodes of %d that read and pass their checks", len(ids))
-            mapper.fit(self._good_episodes(comps, ids))
+            with progress.task("fitting workspace mapping"):
+                mapper.fit(self._good_episodes(comps, ids))
             write_json(self.paths.workspace_stats, mapper.state_dict())
         self.workspace_fit = mapper.fit_summary()
 
@@ -235,7 +239,8 @@ class Pipeline:
             self.records.append({"episode_id": exc.episode or "?", "status": SKIPPED, "stage": "export",
                                  "reason": str(exc), "error": exc.to_dict()})
 
-        with progress.task("exporting", total=len(todo)) as bar:
+        # nothing new (a resumed run): no bar, which would sit at 0/0 while its clock runs
+        with progress.task("exporting", total=len(todo)) if todo else contextlib.nullcontext() as bar:
             for k in range(0, len(todo), size):
                 chunk = todo[k:k + size]
                 shard = self.paths.shards / f"shard-{next_index:05d}-{chunk[0]}"
@@ -272,7 +277,8 @@ class Pipeline:
         v3_root = self.paths.dataset_v3 if export_cfg.format == "v2.1" else None
         v3_missing = v3_root is not None and not (v3_root / exporter.MANIFEST).is_file()
         if in_dataset != in_shards or self.force or self._reexport or v3_missing:
-            exporter.aggregate(shards, self.paths.dataset, export_cfg, v3_root=v3_root)
+            with progress.task(f"aggregating {len(shards)} shards into the dataset"):
+                exporter.aggregate(shards, self.paths.dataset, export_cfg, v3_root=v3_root)
         if v3_root is None and self.paths.dataset_v3.exists():  # left by an earlier v2.1 export
             import shutil
 
@@ -289,7 +295,8 @@ class Pipeline:
     def train(self) -> None:
         """Post-pre-train on the exported triplets, then post-train on target-domain data if given."""
         self.state.record(self.cfg, "train")
-        policy = self._policy()
+        with progress.task("loading the policy"):
+            policy = self._policy()
         init = None
         if self.cfg.training.ppt and self.lerobot_dataset().is_dir():
             rep = policy.train(self.lerobot_dataset(), stage="ppt", output_dir=self.paths.policy("ppt"))
@@ -310,8 +317,9 @@ class Pipeline:
         if stage not in self.policy_metrics:
             return
         data = self.cfg.training.evaluate_dataset or self.cfg.training.post_train_dataset or self.lerobot_dataset()
-        policy = self._policy()
-        policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
+        with progress.task("loading the policy checkpoint"):
+            policy = self._policy()
+            policy.load(Path(self.policy_metrics[stage]["checkpoint"]))
         metrics = policy.evaluate(Path(data), self.cfg.training.eval_episodes)
         self.policy_metrics["evaluation"] = {"dataset": str(data), "checkpoint_stage": stage, **metrics}
         write_json(self.paths.root / "evaluation.json", self.policy_metrics["evaluation"])

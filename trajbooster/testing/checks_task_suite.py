@@ -5,7 +5,6 @@ from __future__ import annotations
 from trajbooster.testing.base import check, ensure
 
 
-
 @check("task_suite")
 def check_task_suite_tasks(suite) -> None:
     """``tasks()`` maps non-empty names to non-empty instructions; ``buckets()`` are unique, non-empty labels."""

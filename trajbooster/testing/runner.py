@@ -16,12 +16,12 @@ from trajbooster.testing import (  # noqa: F401
     checks_common,
     checks_ee,
     checks_kinematics,
-    checks_task_suite,
     checks_policy,
     checks_retarget,
     checks_semantic_hands,
     checks_semantic_values,
     checks_source,
+    checks_task_suite,
     checks_workspace,
 )
 from trajbooster.testing.base import CATALOGUE, Check, CheckFailure, CheckSpec, component_label

@@ -30,7 +30,8 @@ from trajbooster_gr00t.threads import torch_threads
 from trajbooster_gr00t.train_data import ShuffledBatches, TrainSamples, first
 
 if TYPE_CHECKING:
-    from trajbooster_gr00t.backend import Gr00tFlowPolicy
+    # the structural type of trajbooster_gr00t.backend.Gr00tFlowPolicy: importing the backend would be a circle
+    from trajbooster_gr00t.trainable import TrainablePolicy as Gr00tFlowPolicy
 
 log = logging.getLogger(__name__)
 STAGES = ("ppt", "post_train")

@@ -8,10 +8,11 @@ import pytest
 
 from trajbooster.testing import parametrize_with_checks
 from trajbooster_g1.tasksuite import layout as L
+from trajbooster_g1.tasksuite.config import G1TasksConfig
 from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT, STATE_LAYOUT
 from trajbooster_g1.tasksuite.scene import HAND_BIT, SUPPORT_HALF, SceneState, task_model
 from trajbooster_g1.tasksuite.success import LIFT, judge
-from trajbooster_g1.tasksuite.suite import G1Tasks, G1TasksConfig
+from trajbooster_g1.tasksuite.suite import G1Tasks
 
 SUITE_CFG = {"duration_s": 1.0, "batch": 4}
 

@@ -22,7 +22,14 @@ import functools
 import mujoco
 import numpy as np
 
-from trajbooster_g1.demos.scene import D435_POS, HEAD_CAMERA, HEAD_FOVY, MESH_CELL, _light_mesh, head_camera_quat
+from trajbooster_g1.demos.scene import (
+    D435_POS,
+    HEAD_CAMERA,
+    HEAD_FOVY,
+    MESH_CELL,
+    _light_mesh,
+    head_camera_quat,
+)
 from trajbooster_g1.robot.mj_model import COLLISION_GROUP, MjModelOptions, build_spec
 from trajbooster_g1.tasksuite.layout import OBJECT_HALF, OBJECT_MASS, TaskLayout
 

@@ -3,33 +3,13 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Literal
+from typing import Any
 
-from pydantic import Field
-
-from trajbooster.core.config import ComponentConfig
 from trajbooster.core.interfaces import TaskSuite
 from trajbooster.core.types import TaskOutcome
+from trajbooster_g1.tasksuite.config import G1TasksConfig
 from trajbooster_g1.tasksuite.layout import HEIGHT_BUCKETS, TASKS, TaskLayout, bucket_of, draw_layouts
 from trajbooster_g1.tasksuite.script import PHASES
-
-
-class G1TasksConfig(ComponentConfig):
-    """Settings of the G1 task suite."""
-
-    type: Literal["g1_tasks"] = "g1_tasks"
-    image_size: int = Field(128, ge=16, description="head-camera frame size (px, square); the demonstrations' size")
-    camera_key: str = Field("ego_view", description="camera name in the policy's observation keys "
-                                                    "(observation.images.<camera_key>), as the exporter wrote it")
-    execute: int = Field(8, ge=1, description="chunk rows played before the actor is asked again (frames); "
-                                              "half a 16-frame chunk, as GR00T deployments do")
-    extra_time: float = Field(1.5, ge=0, description="seconds an actor gets beyond the scripted episode's length")
-    duration_s: float | None = Field(None, gt=0, description="fixed episode length for actors (s); None: the "
-                                                             "scripted length plus extra_time")
-    batch: int = Field(8, ge=1, description="environments simulated side by side")
-    fps: float = Field(30.0, gt=0, description="frame rate of the actions and the demonstrations (Hz)")
-    retarget: dict[str, Any] = Field(default_factory=dict,
-                                     description="overrides of the demonstrator's g1_hierarchical settings")
 
 
 class G1Tasks(TaskSuite):
