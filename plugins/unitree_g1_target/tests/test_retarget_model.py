@@ -81,6 +81,26 @@ def test_unreachable_target_is_invalid_with_a_reason(model):
     out = model.retarget([ep.replace(ee_pos=far)], [_hands(ep)], [1])[0]
     assert not out.ok and not out.valid[-1] and out.valid[0]
     assert "left wrist" in out.reason and ("target too far" in out.reason or "joint limits" in out.reason)
+    # the reason gives the clip's own time and frame (the first frame out of reach), not the simulation time,
+    # which also counts the 0.5 s hold and blend before the clip
+    first = int(np.argmax(~out.valid))
+    assert first >= 10
+    clip_t = float(ep.timestamps[first] - ep.timestamps[0])
+    assert f"at clip time {clip_t:.2f} s, frame {first} " in out.reason, out.reason
+
+
+def test_fall_reason_gives_clip_and_simulation_time():
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+
+    class Ref:
+        source_times = np.array([0.5, 0.6])
+
+    env = HierarchicalEnv.__new__(HierarchicalEnv)
+    env.sim = type("S", (), {"dt": 0.02})()
+    env.k, env.refs = np.array([40]), [Ref()]
+    assert env.when(0) == "clip time 0.30 s (simulation time 0.80 s)"
+    env.k = np.array([10])
+    assert "during the hold and blend" in env.when(0)
 
 
 @pytest.mark.parametrize("drift", [(0.0, 0.8, 0.0), (0.0, 0.0, 0.8)], ids=["left", "up"])

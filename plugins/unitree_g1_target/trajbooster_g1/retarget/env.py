@@ -244,6 +244,18 @@ class HierarchicalEnv:
         cmd[~walk & (cmd[:, 3] < low_h), :3] = 0.0
         return cmd
 
+    def when(self, i: int) -> str:
+        """Environment ``i``'s current time in words: clip time (from the source's first frame) and the
+        simulation time, which also counts the hold and blend before the clip."""
+        t = float(self.k[i] * self.sim.dt)
+        r = self.refs[i]
+        if r is None or not len(r.source_times):
+            return f"simulation time {t:.2f} s"
+        clip = t - float(r.source_times[0])
+        if clip < 0:
+            return f"simulation time {t:.2f} s, during the hold and blend before the clip"
+        return f"clip time {clip:.2f} s (simulation time {t:.2f} s)"
+
     def step(self, command: np.ndarray) -> Observation:
         """Advance all environments by one control period with the held ``(N, 4)`` manager command
         (:attr:`command`: as meant; :attr:`worker_command`: what the worker got, :meth:`executable`)."""
@@ -287,11 +299,11 @@ class HierarchicalEnv:
             r = self.refs[i]
             if fallen[i]:
                 self.done[i], self.fell[i] = True, True
-                self.end_reason[i] = f"fall at t={self.k[i] * sim.dt:.2f} s: {reasons[i]}"
+                self.end_reason[i] = f"fall at {self.when(i)}: {reasons[i]}"
             elif far[i]:
                 self.done[i] = True
                 self.end_reason[i] = (f"target too far: a wrist is more than {self.terminate_distance} m from "
-                                      f"its target at t={self.k[i] * sim.dt:.2f} s")
+                                      f"its target at {self.when(i)}")
             elif r is not None and self.k[i] >= r.num_steps - 1:
                 self.done[i] = True
         return obs
