@@ -10,6 +10,8 @@ import click
 @click.command("g1-render")
 @click.option("--npz", "npz", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="saved joint trajectory (joint_names, positions, fps[, base_pos, base_quat])")
+@click.option("--episode", "episode", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="a retargeted episode (a run's retargeted/<episode>.npz)")
 @click.option("--demo", is_flag=True, help="render a quick demo motion instead")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="output .mp4")
 @click.option("--seconds", type=float, default=4.0, show_default=True, help="demo length")
@@ -17,8 +19,8 @@ import click
 @click.option("--height", type=int, default=480, show_default=True)
 @click.option("--save-npz", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="also save the demo's joint trajectory")
-def g1_render(npz: Path | None, demo: bool, out: Path, seconds: float, width: int, height: int,
-              save_npz: Path | None) -> None:
+def g1_render(npz: Path | None, episode: Path | None, demo: bool, out: Path, seconds: float, width: int,
+              height: int, save_npz: Path | None) -> None:
     """Render a simulated Unitree G1 episode to mp4 (set MUJOCO_GL=egl on headless machines)."""
     import numpy as np
 
@@ -26,8 +28,8 @@ def g1_render(npz: Path | None, demo: bool, out: Path, seconds: float, width: in
     from trajbooster.core.video import write_mp4
     from trajbooster_g1 import render
 
-    if (npz is None) == (not demo):
-        raise click.UsageError("give exactly one of --npz PATH or --demo")
+    if sum((npz is not None, episode is not None, demo)) != 1:
+        raise click.UsageError("give exactly one of --npz PATH, --episode PATH or --demo")
     if width % 2 or height % 2:
         raise click.UsageError("--width and --height must be even (H.264)")
     if demo:
@@ -37,9 +39,14 @@ def g1_render(npz: Path | None, demo: bool, out: Path, seconds: float, width: in
             np.savez(save_npz, **traj)
     else:
         try:
-            traj = render.load_trajectory(npz)
-        except EpisodeError as exc:
-            raise click.ClickException(str(exc)) from None
+            if episode is not None:
+                from trajbooster.core.episode_io import load_target_episode
+
+                traj = render.episode_trajectory(load_target_episode(episode))
+            else:
+                traj = render.load_trajectory(npz)
+        except (EpisodeError, KeyError) as exc:
+            raise click.ClickException(f"{episode or npz}: {exc}") from None
         fps = float(traj["fps"])
         frames = render.render_trajectory(traj, width, height)
     write_mp4(out, frames, fps)

@@ -118,3 +118,19 @@ def demo_motion(seconds: float = 4.0, fps: float = 25.0, width: int = 640, heigh
             rows.append(obs.joint_pos[0].copy())
     traj = {"joint_names": np.array(sim.joint_names), "positions": np.array(rows), "fps": np.array(fps)}
     return frames, traj
+
+
+def episode_trajectory(episode) -> dict:
+    """The joint trajectory :func:`render_trajectory` takes, from a retargeted G1 TargetEpisode: its state's
+    arm, hand and leg joints, the waist from ``extras`` when recorded, and the pelvis pose."""
+    from trajbooster_g1.robot import names
+
+    lay = episode.state_layout
+    joint_names = [n for g in ("left_arm", "right_arm", "left_hand", "right_hand", "legs") for n in lay.group(g).names]
+    pos = episode.state[:, lay.indices(joint_names)].astype(float)
+    if "waist" in episode.extras:
+        joint_names += list(names.WAIST_JOINTS)
+        pos = np.concatenate([pos, np.asarray(episode.extras["waist"], float)], 1)
+    pose = episode.state[:, lay.slice("base_pose")].astype(float)
+    return {"joint_names": np.array(joint_names), "positions": pos, "fps": episode.fps,
+            "base_pos": pose[:, :3], "base_quat": pose[:, 3:]}

@@ -132,19 +132,9 @@ class G1HierarchicalRetarget(RetargetModel):
         Returns:
             ``(T, height, width, 3)`` uint8 RGB frames.
         """
-        from trajbooster_g1.render import render_trajectory
+        from trajbooster_g1.render import episode_trajectory, render_trajectory
 
-        lay = episode.state_layout
-        joint_names = [n for g in ("left_arm", "right_arm", "left_hand", "right_hand", "legs") for n in lay.group(g).names]
-        cols = lay.indices(joint_names)
-        pos = episode.state[:, cols].astype(float)
-        if "waist" in episode.extras:
-            joint_names += list(names.WAIST_JOINTS)
-            pos = np.concatenate([pos, np.asarray(episode.extras["waist"], float)], 1)
-        pose = episode.state[:, lay.slice("base_pose")].astype(float)
-        traj = {"joint_names": np.array(joint_names), "positions": pos, "fps": episode.fps,
-                "base_pos": pose[:, :3], "base_quat": pose[:, 3:]}
-        return np.stack(render_trajectory(traj, width=width, height=height))
+        return np.stack(render_trajectory(episode_trajectory(episode), width=width, height=height))
 
     def make_env(self, num_envs: int, sim_model=None) -> HierarchicalEnv:
         """A fresh environment set with new arm IK and worker components (``sim_model``: a task-scene model,
