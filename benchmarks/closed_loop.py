@@ -5,7 +5,7 @@ support-height bucket. Writes ``benchmarks/results/closed_loop.json`` (success w
 falls, time to success, per-episode rows) and a video grid per actor under ``runs/closed_loop/``.
 
     python benchmarks/closed_loop.py --episodes-per-cell 40 \\
-        --policy ppt_post=runs/study/seed0/arm_ppt/last --policy post_only=runs/study/seed0/arm_no_ppt/last \\
+        --policy ppt_post=runs/study/seed0/arm_ppt/checkpoint --policy post_only=runs/study/seed0/arm_no_ppt/checkpoint \\
         --blind path/to/g1_task_demos
 """
 
