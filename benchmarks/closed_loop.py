@@ -5,8 +5,11 @@ support-height bucket. Writes ``benchmarks/results/closed_loop.json`` (success w
 falls, time to success, per-episode rows) and a video grid per actor under ``runs/closed_loop/``.
 
     python benchmarks/closed_loop.py --episodes-per-cell 40 \\
-        --policy ppt_post=runs/study/seed0/arm_ppt/checkpoint --policy post_only=runs/study/seed0/arm_no_ppt/checkpoint \\
+        --policy ppt_post=WORK/seed0/arm_ppt/checkpoint --policy post_only=WORK/seed0/arm_no_ppt/checkpoint \\
         --blind path/to/g1_task_demos
+
+(``WORK``: the ``--work`` folder of ``benchmarks/ppt_study.py``; the blind baseline needs demonstrations of
+the suite's tasks, from ``trajbooster g1-make-task-demos``.)
 """
 
 from __future__ import annotations
