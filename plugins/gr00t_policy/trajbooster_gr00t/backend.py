@@ -186,13 +186,3 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
 
         with torch_threads(self.config.threads):
             return evaluate(self, Path(dataset_root), episodes, train_episodes)
-
-
-def _width_problems(state_dim: int, action_dim: int) -> list[str]:
-    """What does not fit the head's padded widths."""
-    out = []
-    if state_dim > MAX_STATE_DIM:
-        out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
-    if action_dim > MAX_ACTION_DIM:
-        out.append(f"action has {action_dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
-    return out
