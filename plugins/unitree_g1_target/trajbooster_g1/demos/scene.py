@@ -136,6 +136,23 @@ def _light_mesh(path: str, cell: float) -> tuple[tuple[float, ...], tuple[int, .
     return tuple(v.ravel().tolist()), tuple(f.ravel().tolist())
 
 
+def camera_spec(image_size: tuple[int, int], mesh_cell: float | None = MESH_CELL) -> mujoco.MjSpec:
+    """The G1 MjSpec (default model options) with the head camera, an offscreen buffer of at least
+    ``image_size`` ``(H, W)`` and, unless ``mesh_cell`` is None, the robot meshes simplified on that grid (m)."""
+    spec = build_spec(MjModelOptions())
+    if mesh_cell is not None:
+        for mesh in spec.meshes:
+            if mesh.file:
+                vert, face = _light_mesh(mesh.file, float(mesh_cell))
+                mesh.file = ""
+                mesh.uservert, mesh.userface = list(vert), list(face)
+    spec.visual.global_.offheight = max(int(image_size[0]), 960)
+    spec.visual.global_.offwidth = max(int(image_size[1]), 1280)
+    spec.body(names.TORSO_BODY).add_camera(name=HEAD_CAMERA, pos=list(D435_POS), quat=list(head_camera_quat()),
+                                           fovy=HEAD_FOVY)
+    return spec
+
+
 def build_scene_model(scene: DemoScene | None, image_size: tuple[int, int] = (480, 640),
                       mesh_cell: float | None = MESH_CELL) -> mujoco.MjModel:
     """Compile the G1 model with the head camera, the scene's boxes and its object (a mocap body).
@@ -149,17 +166,7 @@ def build_scene_model(scene: DemoScene | None, image_size: tuple[int, int] = (48
         A compiled model, for rendering only. Support and object geoms are visual only
         (``contype = conaffinity = 0``).
     """
-    spec = build_spec(MjModelOptions())
-    if mesh_cell is not None:
-        for mesh in spec.meshes:
-            if mesh.file:
-                vert, face = _light_mesh(mesh.file, float(mesh_cell))
-                mesh.file = ""
-                mesh.uservert, mesh.userface = list(vert), list(face)
-    spec.visual.global_.offheight = max(int(image_size[0]), 960)
-    spec.visual.global_.offwidth = max(int(image_size[1]), 1280)
-    spec.body(names.TORSO_BODY).add_camera(name=HEAD_CAMERA, pos=list(D435_POS), quat=list(head_camera_quat()),
-                                           fovy=HEAD_FOVY)
+    spec = camera_spec(image_size, mesh_cell)
     if scene is not None:
         for i, b in enumerate(scene.supports):
             spec.worldbody.add_geom(name=f"support{i}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=list(b.center),

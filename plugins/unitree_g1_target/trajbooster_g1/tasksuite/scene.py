@@ -22,15 +22,8 @@ import functools
 import mujoco
 import numpy as np
 
-from trajbooster_g1.demos.scene import (
-    D435_POS,
-    HEAD_CAMERA,
-    HEAD_FOVY,
-    MESH_CELL,
-    _light_mesh,
-    head_camera_quat,
-)
-from trajbooster_g1.robot.mj_model import COLLISION_GROUP, MjModelOptions, build_spec
+from trajbooster_g1.demos.scene import MESH_CELL, camera_spec
+from trajbooster_g1.robot.mj_model import COLLISION_GROUP
 from trajbooster_g1.tasksuite.layout import OBJECT_HALF, OBJECT_MASS, TaskLayout
 
 SUPPORT_HALF = (0.225, 0.5, 0.02)
@@ -56,24 +49,14 @@ def task_model(image_size: tuple[int, int] = (128, 128), mesh_cell: float | None
         image_size: Largest ``(H, W)`` offscreen frame it must render.
         mesh_cell: Simplify the robot meshes on this grid (m) for faster software rendering; None keeps them.
     """
-    spec = build_spec(MjModelOptions())
+    spec = camera_spec(image_size, mesh_cell)
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
-    if mesh_cell is not None:
-        for mesh in spec.meshes:
-            if mesh.file:
-                vert, face = _light_mesh(mesh.file, float(mesh_cell))
-                mesh.file = ""
-                mesh.uservert, mesh.userface = list(vert), list(face)
     for g in spec.geoms:
         body = g.parent.name
         if g.group == COLLISION_GROUP and ("_hand_" in body or "_wrist_" in body):
             g.contype, g.conaffinity = HAND_BIT, 0
             g.friction = [FRICTION, 0.02, 0.001]
             g.condim = 4
-    spec.visual.global_.offheight = max(int(image_size[0]), 960)
-    spec.visual.global_.offwidth = max(int(image_size[1]), 1280)
-    spec.body("torso_link").add_camera(name=HEAD_CAMERA, pos=list(D435_POS), quat=list(head_camera_quat()),
-                                       fovy=HEAD_FOVY)
     support = spec.worldbody.add_body(name="support", mocap=True, pos=[SUPPORT_X, 0.0, 0.5 - SUPPORT_HALF[2]])
     support.add_geom(name="support", type=mujoco.mjtGeom.mjGEOM_BOX, size=list(SUPPORT_HALF),
                      rgba=[0.55, 0.4, 0.28, 1.0], contype=HAND_BIT, conaffinity=HAND_BIT, friction=[0.8, 0.01, 0.001])
