@@ -42,9 +42,8 @@ class Judgement:
 def placed(track: np.ndarray, layout: TaskLayout, dt: float) -> np.ndarray:
     """``(S,)`` the object rests upright on the goal at each step of ``track`` ``(S, 7)`` (pos, wxyz)."""
     pos = track[:, :3]
-    w, x, y = track[:, 3], track[:, 4], track[:, 5]
+    x, y = track[:, 4], track[:, 5]
     cos_tilt = 1.0 - 2.0 * (x * x + y * y) / np.maximum(np.sum(track[:, 3:] ** 2, 1), 1e-12)  # R[2, 2]
-    del w
     speed = np.r_[0.0, np.linalg.norm(np.diff(pos, axis=0), axis=1) / dt]
     near = np.linalg.norm(pos[:, :2] - np.asarray(layout.goal[:2]), axis=1) <= GOAL_RADIUS
     rest = np.abs(pos[:, 2] - layout.goal[2]) <= REST_TOL
