@@ -256,15 +256,41 @@ class HierarchicalEnv:
             return f"simulation time {t:.2f} s, during the hold and blend before the clip"
         return f"clip time {clip:.2f} s (simulation time {t:.2f} s)"
 
+    @property
+    def upper_joints(self) -> tuple[str, ...]:
+        """Joints :meth:`send_upper` drives, in its column order: the arms, the hands, then the waist joints the
+        arm IK solves."""
+        return self._ff_joints
+
+    def send_command(self, command: np.ndarray) -> None:
+        """Give the worker the held ``(N, 4)`` manager command for the next step and set its leg targets
+        (:attr:`command`: as meant; :attr:`worker_command`: what the worker got, :meth:`executable`)."""
+        self.worker_command = self.executable(np.asarray(command, float))
+        self.command = self.worker_command.copy()
+        self.command[:, 3] += self.height_offset
+        out = self.worker.act(self.obs, self.worker_command, self.sim.dt)
+        self.sim.set_targets(out.q_target, joint_names=self.worker.joint_names, tau_ff=out.tau_ff)
+
+    def send_upper(self, upper: np.ndarray) -> None:
+        """Set ``(N, len(upper_joints))`` targets for :attr:`upper_joints` with the gravity and velocity
+        feed-forward of the class docstring (step 3); used by :meth:`step` and by callers that drive the joints
+        themselves (closed-loop policies)."""
+        sim = self.sim
+        tau = np.zeros_like(upper)
+        if self.gravity_compensation:
+            tau += np.stack([d.qfrc_bias for d in sim.datas])[:, self._ff_dofs]
+        if self.velocity_feedforward > 0:
+            a = self.velocity_filter
+            sent = sim.q_target[:, self._ff_cols]   # the targets of the last step (a reset: the joints)
+            self._upper_speed = a * (upper - sent) / sim.dt + (1 - a) * self._upper_speed
+            tau += self.velocity_feedforward * self._ff_kd * self._upper_speed
+        sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
+
     def step(self, command: np.ndarray) -> Observation:
         """Advance all environments by one control period with the held ``(N, 4)`` manager command
         (:attr:`command`: as meant; :attr:`worker_command`: what the worker got, :meth:`executable`)."""
         obs, sim = self.obs, self.sim
-        self.worker_command = self.executable(np.asarray(command, float))
-        self.command = self.worker_command.copy()
-        self.command[:, 3] += self.height_offset
-        out = self.worker.act(obs, self.worker_command, sim.dt)
-        sim.set_targets(out.q_target, joint_names=self.worker.joint_names, tau_ff=out.tau_ff)
+        self.send_command(command)
         pos, quat, hands = self.targets(self.k + 1)
         rel_pos, rel_quat = world_to_pelvis(pos, quat, obs.base_pos, obs.base_quat)
         fixed = {w: obs.q([w])[:, 0] for w in self._waist_fixed}
@@ -277,16 +303,7 @@ class HierarchicalEnv:
         self.waist_target = obs.q(names.WAIST_JOINTS).copy()
         self.waist_target[:, self._waist_solved_cols] = q_ik[:, self._ik_waist_cols]
         self.hand_target = hands
-        upper = np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1)
-        tau = np.zeros_like(upper)
-        if self.gravity_compensation:
-            tau += np.stack([d.qfrc_bias for d in sim.datas])[:, self._ff_dofs]
-        if self.velocity_feedforward > 0:
-            a = self.velocity_filter
-            sent = sim.q_target[:, self._ff_cols]   # the targets of the last step (a reset: the joints)
-            self._upper_speed = a * (upper - sent) / sim.dt + (1 - a) * self._upper_speed
-            tau += self.velocity_feedforward * self._ff_kd * self._upper_speed
-        sim.set_targets(upper, joint_names=self._ff_joints, tau_ff=tau)
+        self.send_upper(np.concatenate([self.arm_target, hands, q_ik[:, self._ik_waist_cols]], 1))
         # finished environments wait for the batch without physics (a fallen robot kept stepping can blow up)
         obs = sim.step(skip=self.done)
         self.obs = obs

@@ -1,9 +1,10 @@
 """Closed-loop rollouts: an actor's action chunks executed by the G1's own servos and worker in physics.
 
 No inverse kinematics in the loop: each action row (the retargeted-dataset layout: 14 arm and 14 hand joint
-targets, then the base command ``vx, vy, vyaw, height``) is sent as it is. Arm and hand targets go to the
-joints' PD servos with the same gravity and velocity feed-forward the demonstrator's controller used; the base
-command goes through the same worker (and the same command clipping) as in the demonstrations. The
+targets, then the base command ``vx, vy, vyaw, height``) is sent as it is, joint targets clipped to the joint
+limits. The demonstrator's own environment does the sending (:meth:`HierarchicalEnv.send_upper` and
+:meth:`~HierarchicalEnv.send_command`), so the joints get the same gravity and velocity feed-forward and the
+base command the same worker and command clipping as in the demonstrations. The
 environment starts like a demonstration: the start pose, held for the demonstrator's hold time, then frame 0.
 
 The actor is queried at the dataset's frame rate every ``execute`` frames with the head-camera image and the
@@ -22,7 +23,6 @@ import numpy as np
 from trajbooster.core.types import TaskOutcome
 from trajbooster_g1.demos.scene import HEAD_CAMERA
 from trajbooster_g1.retarget.output import layouts as retarget_layouts
-from trajbooster_g1.robot import names
 from trajbooster_g1.tasksuite.layout import TaskLayout
 from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, render_view, task_model
 from trajbooster_g1.tasksuite.success import judge
@@ -68,14 +68,13 @@ class Rollout:
         for d, lay in zip(sim.datas, layouts, strict=True):
             scene.place(d, lay)
         renderer = mujoco.Renderer(sim.model, self.image_size, self.image_size)
-        upper = tuple(j for g in ACTION_LAYOUT.groups if g.name != "base" for j in g.names)
-        up_idx = np.array([ACTION_LAYOUT.index(j) for j in upper])
+        upper = env.upper_joints
         cols = sim.joint_index(upper)
-        dofs = np.array([sim.model.joint(j).dofadr[0] for j in upper])
-        ff_kd = np.where(np.isin(upper, names.HAND_JOINTS), 0.0, sim.kd[cols])
-        speed = np.zeros((n, len(upper)))
+        lower, high = sim.lower[cols], sim.upper[cols]
+        in_action = np.isin(upper, ACTION_LAYOUT.names)
+        act_idx = np.array([ACTION_LAYOUT.index(j) for j in np.asarray(upper)[in_action]])
         base = ACTION_LAYOUT.slice("base")
-        hold = obs.q(list(upper)).copy()
+        hold = obs.q(list(upper)).copy()   # before frame 0, and for IK-solved waist joints the action lacks
         command = np.tile(env.command[0], (n, 1))
         instructions = [lay.instruction for lay in layouts]
         steps_hold = int(round(self.hold_s / env.dt))
@@ -105,17 +104,11 @@ class Rollout:
                         raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {ACTION_LAYOUT.dim})")
                     chunk_frame = f
                 row = chunk[:, min(f - chunk_frame, chunk.shape[1] - 1)]
-                target = row[:, up_idx]
+                target = hold.copy()
+                target[:, in_action] = row[:, act_idx]
                 cmd = row[:, base]
-            env.worker_command = env.executable(cmd)
-            out = env.worker.act(obs, env.worker_command, env.dt)
-            sim.set_targets(out.q_target, joint_names=env.worker.joint_names, tau_ff=out.tau_ff)
-            tau = np.stack([d.qfrc_bias for d in sim.datas])[:, dofs]
-            if env.velocity_feedforward > 0:
-                a = env.velocity_filter
-                speed = a * (target - sim.q_target[:, cols]) / env.dt + (1 - a) * speed
-                tau = tau + env.velocity_feedforward * ff_kd * speed
-            sim.set_targets(np.clip(target, sim.lower[cols], sim.upper[cols]), joint_names=upper, tau_ff=tau)
+            env.send_command(cmd)
+            env.send_upper(np.clip(target, lower, high))
             obs = sim.step(skip=done)
             env.obs = obs
             fallen, _ = sim.fallen(obs)
