@@ -49,7 +49,7 @@ def main() -> None:
         lay = by_seed[layout.seed]
         h, o = lay.hand, 1 - lay.hand
         q = script.wrist_quat(0.0, script.pitch_for(lay.surface))
-        grasp = tuple(float(v) for v in script._wrist_for(np.asarray(lay.obj), q, h))
+        grasp = tuple(float(v) for v in script.wrist_for(np.asarray(lay.obj), q, h))
         home = [tuple(map(float, p)) for p in home_pos]
         hq = [tuple(map(float, x)) for x in home_quat]
         idle = (home[o][0], home[o][1], grasp[2] - 0.05)

@@ -11,10 +11,9 @@ the receiving hand closes, the giving hand opens and backs off, and the receiver
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from trajbooster.core.types import SourceEpisode, Subtask
-from trajbooster_g1.demos.tasks import GRASP_OFFSET, wrist_quat
+from trajbooster_g1.demos.tasks import wrist_for, wrist_quat
 from trajbooster_g1.demos.trajectory import Key, sample
 from trajbooster_g1.tasksuite.layout import TaskLayout
 
@@ -42,11 +41,6 @@ def pitch_for(surface: float) -> float:
     return float(np.interp(surface, [0.35, 0.55, 0.76, 1.10], [0.55, 0.35, 0.15, 0.0]))
 
 
-def _wrist_for(center: np.ndarray, quat, hand: int) -> np.ndarray:
-    r = Rotation.from_quat([quat[1], quat[2], quat[3], quat[0]])
-    return np.asarray(center, float) - r.apply(GRASP_OFFSET[hand])
-
-
 def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
               ) -> tuple[tuple[tuple[Key, ...], tuple[Key, ...]], list[tuple[float, str, str]]]:
     """Wrist keyframes ``(left, right)`` and subtask starts ``(t, text, skill)`` for ``layout``.
@@ -60,7 +54,7 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
     q_work = wrist_quat(0.0, pitch_for(layout.surface))
     obj, goal = np.asarray(layout.obj), np.asarray(layout.goal)
     lift = np.r_[0.0, 0.0, LIFT_HEIGHT]
-    grasp = _wrist_for(obj, q_work, h)
+    grasp = wrist_for(obj, q_work, h)
     home = [tuple(map(float, p)) for p in home_pos]
     hq = [tuple(map(float, q)) for q in home_quat]
     act: list[Key] = [Key(0.0, home[h], hq[h], 0.0)]
@@ -90,8 +84,8 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         hz = max(float(obj[2] + LIFT_HEIGHT), 0.80)
         meet = np.r_[HANDOVER_POINT, hz]
         q_give = wrist_quat(0.0, 0.0)
-        give = _wrist_for(meet, q_give, h)
-        take = _wrist_for(meet + [0.0, 0.0, 0.0], q_give, o)
+        give = wrist_for(meet, q_give, h)
+        take = wrist_for(meet + [0.0, 0.0, 0.0], q_give, o)
         subtasks.append((t, "Pass the carton to the other hand", "Handover"))
         add(d["carry"], give, 1.0, p_idle=take + [-0.06, 0.0, 0.0], q_act=q_give, q_idle=q_give)
         add(0.7, give, 1.0, p_idle=take, q_act=q_give, q_idle=q_give)
@@ -102,13 +96,13 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         # the receiving hand now places; swap roles
         act, idle = idle, act
         h, o = o, h
-        release = _wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
+        release = wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
         subtasks.append((t, "Put the carton down", "Place"))
         add(d["carry"], release + lift, 1.0, p_idle=home[o])
         add(d["lower"], release, 1.0, p_idle=home[o])
         add(d["open"], release, 0.0, p_idle=home[o])
     else:
-        release = _wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
+        release = wrist_for(goal + [0.0, 0.0, PLACE_CLEARANCE], q_work, h)
         subtasks.append((t, "Put the carton down", "Place"))
         add(d["carry"], release + lift, 1.0)
         add(d["lower"], release, 1.0)
