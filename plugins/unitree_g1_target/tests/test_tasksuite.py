@@ -102,6 +102,17 @@ def test_judge_failures(defect):
     assert j.time_to_success is None or defect in ("never lifted", "lifted too little")
 
 
+def test_actors_get_the_scripted_length_plus_extra_time():
+    """Independently of the script's phase table: the scripted episode's own last timestamp."""
+    from trajbooster_g1.tasksuite.script import script_episode
+
+    suite = G1Tasks(G1TasksConfig(extra_time=1.5))
+    for task in L.TASKS:
+        lay = L.draw_layout(task, 7)
+        ep = script_episode(lay, np.zeros((2, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)), 30.0, "x")
+        assert suite.duration(task) == pytest.approx(ep.timestamps[-1] + 1.5, abs=1 / 30)
+
+
 # the physics scene --------------------------------------------------------------------------------
 def test_hands_collide_with_the_object_and_the_rest_does_not():
     m = task_model()

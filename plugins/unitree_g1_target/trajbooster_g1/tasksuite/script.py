@@ -15,7 +15,7 @@ import numpy as np
 from trajbooster.core.types import SourceEpisode, Subtask
 from trajbooster_g1.demos.tasks import wrist_for, wrist_quat
 from trajbooster_g1.demos.trajectory import Key, sample
-from trajbooster_g1.tasksuite.layout import TaskLayout
+from trajbooster_g1.tasksuite.layout import TaskLayout, draw_layout
 
 LIFT_HEIGHT = 0.10
 """How far the object is lifted above its start before carrying (m)."""
@@ -113,6 +113,12 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
     add(d["home"], home[h], 0.0, q_act=hq[h])
     keys = (tuple(act), tuple(idle)) if h == 0 else (tuple(idle), tuple(act))
     return keys, subtasks
+
+
+def nominal_duration(task: str) -> float:
+    """Length (s) of the scripted episode of ``task``; keyframe times do not depend on the layout."""
+    keys, _ = keyframes(draw_layout(task, 0), np.zeros((2, 3)), np.tile([1.0, 0.0, 0.0, 0.0], (2, 1)))
+    return float(keys[0][-1].t)
 
 
 def script_episode(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray, fps: float,

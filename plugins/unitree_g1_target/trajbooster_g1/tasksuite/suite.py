@@ -9,7 +9,7 @@ from trajbooster.core.interfaces import TaskSuite
 from trajbooster.core.types import TaskOutcome
 from trajbooster_g1.tasksuite.config import G1TasksConfig
 from trajbooster_g1.tasksuite.layout import HEIGHT_BUCKETS, TASKS, TaskLayout, bucket_of, draw_layouts
-from trajbooster_g1.tasksuite.script import PHASES
+from trajbooster_g1.tasksuite.script import nominal_duration
 
 
 class G1Tasks(TaskSuite):
@@ -48,10 +48,7 @@ class G1Tasks(TaskSuite):
         """Seconds an actor gets: ``duration_s``, or the scripted episode's nominal length plus ``extra_time``."""
         if self.config.duration_s is not None:
             return float(self.config.duration_s)
-        total = sum(d for _, d in PHASES) + PHASES[0][1]
-        if task == "handover":
-            total += 2.3 + PHASES[4][1]
-        return total + self.config.extra_time
+        return nominal_duration(task) + self.config.extra_time
 
     def rollout(self, actor: Any, task: str, layouts: Sequence[TaskLayout], video: int = 0) -> list[TaskOutcome]:
         c = self.config
