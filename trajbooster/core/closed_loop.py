@@ -180,13 +180,20 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
     return result
 
 
-def format_table(result: Mapping[str, Any]) -> str:
-    """Plain-text table: one row per actor and task, success % [95 % interval] per bucket."""
+def table_rows(result: Mapping[str, Any]) -> list[list[str]]:
+    """Header and one row per actor and task: success % [95 % interval] and n per bucket, then the falls."""
     buckets = ["all", *result["settings"]["buckets"]]
-    lines = [f"{'actor':<18} {'task':<12} " + " ".join(f"{b:>17}" for b in buckets) + "  falls"]
+    rows = [["actor", "task", *buckets, "falls"]]
     for name, per_task in result["actors"].items():
         for task, cells in per_task.items():
-            row = [f"{100 * cells[b]['success_rate']:3.0f}% [{100 * cells[b]['ci95'][0]:3.0f},"
-                   f"{100 * cells[b]['ci95'][1]:3.0f}] n{cells[b]['n']:<3d}" for b in buckets]
-            lines.append(f"{name:<18} {task:<12} " + " ".join(f"{r:>17}" for r in row) + f"  {cells['all']['falls']}")
-    return "\n".join(lines)
+            rows.append([name, task, *(f"{100 * cells[b]['success_rate']:.0f}% [{100 * cells[b]['ci95'][0]:.0f}-"
+                                       f"{100 * cells[b]['ci95'][1]:.0f}] n{cells[b]['n']}" for b in buckets),
+                         str(cells["all"]["falls"])])
+    return rows
+
+
+def format_table(result: Mapping[str, Any]) -> str:
+    """Plain-text table of :func:`table_rows`, columns padded."""
+    rows = table_rows(result)
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip() for r in rows)

@@ -107,18 +107,12 @@ def _closed_loop_video(summary: dict[str, Any], out: Path) -> Path | None:
 
 
 def _closed_loop_rows(summary: dict[str, Any]) -> list[list[str]]:
-    """Header and rows ``actor, task, bucket..., falls`` of the closed-loop results (empty when there are none)."""
+    """Header and rows of the closed-loop results (:func:`~trajbooster.core.closed_loop.table_rows`); empty when
+    there are none."""
+    from trajbooster.core.closed_loop import table_rows
+
     cl = summary.get("policy", {}).get("closed_loop")
-    if not cl:
-        return []
-    buckets = ["all", *cl["settings"]["buckets"]]
-    rows = [["actor", "task", *buckets, "falls"]]
-    for actor, per_task in cl["actors"].items():
-        for task, cells in per_task.items():
-            rows.append([actor, task, *(f"{100 * cells[b]['success_rate']:.0f} % [{100 * cells[b]['ci95'][0]:.0f}-"
-                                        f"{100 * cells[b]['ci95'][1]:.0f}] of {cells[b]['n']}" for b in buckets),
-                         str(cells["all"]["falls"])])
-    return rows
+    return table_rows(cl) if cl else []
 
 
 CLOSED_LOOP_NOTE = ("Success judged from the physics state (object lifted at least 5 cm, then resting upright on the "
