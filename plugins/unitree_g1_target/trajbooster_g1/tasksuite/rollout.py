@@ -90,19 +90,19 @@ class Rollout:
             target, cmd = hold, command
             if s >= steps_hold:
                 f = int(((s - steps_hold) * env.dt + 1e-9) * self.fps)
-                if f != last_frame:
+                if f != last_frame:   # a new frame: the video's, and every execute-th one a query
                     last_frame = f
+                    query = chunk is None or f - chunk_frame >= self.execute
+                    images = np.stack([self._render(renderer, d) for d in sim.datas]) if query else None
                     for i in range(len(frames)):
-                        frames[i].append(self._render(renderer, sim.datas[i]))
-                if chunk is None or f - chunk_frame >= self.execute:
-                    ob = {"observation.state": state_vector(obs), "task": instructions,
-                          "frame_index": np.full(n, f, np.int64),
-                          f"observation.images.{self.camera_key}": np.stack(
-                              [self._render(renderer, d) for d in sim.datas])}
-                    chunk = np.asarray(actor(ob), float)
-                    if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != ACTION_LAYOUT.dim:
-                        raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {ACTION_LAYOUT.dim})")
-                    chunk_frame = f
+                        frames[i].append(images[i] if query else self._render(renderer, sim.datas[i]))
+                    if query:
+                        ob = {"observation.state": state_vector(obs), "task": instructions,
+                              "frame_index": np.full(n, f, np.int64), f"observation.images.{self.camera_key}": images}
+                        chunk = np.asarray(actor(ob), float)
+                        if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != ACTION_LAYOUT.dim:
+                            raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {ACTION_LAYOUT.dim})")
+                        chunk_frame = f
                 row = chunk[:, min(f - chunk_frame, chunk.shape[1] - 1)]
                 target = hold.copy()
                 target[:, in_action] = row[:, act_idx]
