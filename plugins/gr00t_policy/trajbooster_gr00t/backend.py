@@ -38,7 +38,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
 
     Predicts ``(B, horizon, A)`` chunks in physical units from LeRobot-style observations. States are
     min-max normalised to ``[-1, 1]`` and zero-padded to 64, actions likewise to 32, with the statistics
-    of the training dataset stored in the checkpoint.
+    of the training dataset stored in the checkpoint. Wider actions fit when their constant columns leave at
+    most 32 varying ones (:attr:`DataSpec.action_slots`).
     """
 
     capabilities: ClassVar[frozenset[str]] = frozenset({"trainable"})
@@ -55,6 +56,16 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
     def action_horizon(self) -> int:
         """Steps per predicted chunk (16 by default)."""
         return self.config.action_horizon
+
+    @property
+    def state_names(self) -> tuple[str, ...] | None:
+        """State channel names of the data it was trained on (None before training or loading)."""
+        return tuple(self.spec.state_names) if self.spec is not None else None
+
+    @property
+    def action_names(self) -> tuple[str, ...] | None:
+        """Action channel names it predicts (None before training or loading)."""
+        return tuple(self.spec.action_names) if self.spec is not None else None
 
     def backbone_component(self) -> Backbone:
         """The configured backbone component."""
@@ -77,7 +88,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         Raises:
             ValueError: the state or action is wider than the head's 64 / 32 dimensions.
         """
-        problems = width_problems(spec.state.dim, spec.action.dim)
+        problems = width_problems(spec.state.dim, spec.action.dim, varying=len(spec.action_slots)
+                                  if spec.action.dim > MAX_ACTION_DIM else None)
         if problems:
             raise ValueError("; ".join(problems))
         self.spec = spec
@@ -102,9 +114,11 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
     def norm_action(self, action: torch.Tensor, is_pad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Raw ``(B, H, A)`` and ``(B, H)`` pad flags -> padded normalised action and loss mask ``(B, H, 32)``."""
         _, spec = self._require()
-        a = pad_last(spec.action.normalize(action), MAX_ACTION_DIM, "action")
+        slots = spec.action_slots
+        a = pad_last(spec.action.normalize(action)[..., torch.as_tensor(slots, device=action.device)],
+                     MAX_ACTION_DIM, "action")
         mask = torch.zeros_like(a)
-        mask[..., : spec.action.dim] = 1.0
+        mask[..., : len(slots)] = 1.0
         return a, mask * (~is_pad.bool()).unsqueeze(-1).to(a.dtype)
 
     def images_from_observation(self, observation: Mapping[str, Any], batch: int) -> torch.Tensor:
@@ -130,7 +144,12 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         model, spec = self._require()
         model.eval()
         out = model.sample(images, texts, self.norm_state(state_raw), self.embodiment(len(texts)), seed=seed)
-        return out[..., : spec.action.dim]
+        slots = spec.action_slots
+        if len(slots) == spec.action.dim:
+            return out[..., : spec.action.dim]
+        full = torch.zeros(out.shape[:-1] + (spec.action.dim,), dtype=out.dtype, device=out.device)
+        full[..., torch.as_tensor(slots, device=out.device)] = out[..., : len(slots)]
+        return full   # constant columns stay 0 (normalised), i.e. their value once unnormalised
 
     def predict(self, observation: Mapping[str, Any], seed: int | None = None) -> np.ndarray:
         """``(B, horizon, A)`` float32 chunks in physical units.

@@ -25,11 +25,13 @@ class Gr00tFlowChecks(PolicyBackend):
         return width_problems(state.dim, action.dim)
 
 
-def width_problems(state_dim: int, action_dim: int) -> list[str]:
-    """What does not fit the head's padded widths."""
+def width_problems(state_dim: int, action_dim: int, varying: int | None = None) -> list[str]:
+    """What does not fit the head's padded widths (``varying``: how many action dimensions are not constant in
+    the data, when known; a wider action fits if no more than 32 of them vary)."""
     out = []
     if state_dim > MAX_STATE_DIM:
         out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
-    if action_dim > MAX_ACTION_DIM:
-        out.append(f"action has {action_dim} dimensions; the head takes at most {MAX_ACTION_DIM}")
+    if action_dim > MAX_ACTION_DIM and (varying is None or varying > MAX_ACTION_DIM):
+        what = f"{action_dim} dimensions" + (f", {varying} of them varying" if varying is not None else "")
+        out.append(f"action has {what}; the head takes at most {MAX_ACTION_DIM}")
     return out

@@ -18,7 +18,8 @@ import torch
 
 from trajbooster.core.errors import EpisodeError
 from trajbooster_gr00t.augment import ImageTransform
-from trajbooster_gr00t.normalize import MinMax
+from trajbooster_gr00t.normalize import CONSTANT_SPAN, MinMax
+from trajbooster_gr00t.presets import MAX_ACTION_DIM
 
 STATE_KEY, ACTION_KEY = "observation.state", "action"
 
@@ -47,6 +48,15 @@ class DataSpec:
     state: MinMax
     action: MinMax
     fps: float
+
+    @property
+    def action_slots(self) -> np.ndarray:
+        """Action columns the head predicts, in order: all of them when they fit its 32 slots; otherwise the
+        columns that vary in the statistics (a constant column, such as a joint the data never moves, is
+        filled with its value instead of taking a slot)."""
+        if self.action.dim <= MAX_ACTION_DIM:
+            return np.arange(self.action.dim)
+        return np.flatnonzero(self.action.max - self.action.min > CONSTANT_SPAN)
 
     def to_json(self) -> dict[str, Any]:
         """JSON form (stored in checkpoints)."""
@@ -192,12 +202,18 @@ def _unit(img: torch.Tensor) -> torch.Tensor:
 
 
 def check_dims(spec: DataSpec, other: DataSpec, where: str) -> None:
-    """Raise when two specs disagree on the state or action names (e.g. eval data vs checkpoint)."""
+    """Raise when two specs disagree on the state or action names (e.g. eval data vs checkpoint), or on which
+    action columns take the head's slots."""
     for what, a, b in (("observation.state", spec.state_names, other.state_names),
                        ("action", spec.action_names, other.action_names)):
         if a != b:
             raise EpisodeError(f"{what} channels {list(b)} differ from the policy's {list(a)}", file=where,
                                field=what)
+    if not np.array_equal(spec.action_slots, other.action_slots):
+        names = lambda sp: [sp.action_names[i] for i in sp.action_slots]  # noqa: E731
+        raise EpisodeError(f"the head predicts action columns {names(spec)}, but in this data the varying ones are "
+                           f"{names(other)} (wider than the head's {MAX_ACTION_DIM} slots, only varying columns "
+                           "are predicted)", file=where, field="action")
 
 
 def as_numpy(x: torch.Tensor) -> np.ndarray:

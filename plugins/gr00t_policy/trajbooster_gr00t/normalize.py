@@ -8,7 +8,9 @@ from typing import Any
 import numpy as np
 import torch
 
-_EPS = 1e-8
+CONSTANT_SPAN = 1e-8
+"""A dimension whose max - min is at most this is constant (normalised to 0, restored to its value)."""
+_EPS = CONSTANT_SPAN
 
 
 @dataclass(frozen=True)

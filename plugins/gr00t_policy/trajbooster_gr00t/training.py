@@ -24,7 +24,7 @@ from trajbooster.core import progress
 from trajbooster.core.types import TrainReport
 from trajbooster_gr00t import checkpoint
 from trajbooster_gr00t.config import StageConfig
-from trajbooster_gr00t.data import DataSpec, open_lerobot, read_spec
+from trajbooster_gr00t.data import DataSpec, check_dims, open_lerobot, read_spec
 from trajbooster_gr00t.plots import plot_loss
 from trajbooster_gr00t.threads import torch_threads
 from trajbooster_gr00t.train_data import ShuffledBatches, TrainSamples, first
@@ -106,6 +106,8 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
         log.info("resuming %s from %s", stage, last)
     elif init_from is not None:
         policy.load(init_from)
+        # the head's slots mean the checkpoint's channels: data with other channels would reuse them silently
+        check_dims(policy.spec, spec, str(dataset_root))
         log.info("%s starts from %s", stage, init_from)
     elif stage == "post_train":
         log.warning("post_train without init_from: training from scratch (the no-PPT baseline)")
