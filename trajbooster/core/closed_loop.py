@@ -43,6 +43,16 @@ class PolicyActor:
     def __init__(self, policy: PolicyBackend, seed: int = 0):
         self.policy, self.seed, self.calls = policy, int(seed), 0
 
+    @property
+    def state_names(self) -> tuple[str, ...] | None:
+        """The policy's state channel names (from its training data), if it exposes them."""
+        return getattr(self.policy, "state_names", None)
+
+    @property
+    def action_names(self) -> tuple[str, ...] | None:
+        """The policy's action channel names, if it exposes them."""
+        return getattr(self.policy, "action_names", None)
+
     def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
         self.calls += 1
         return self.policy.predict(observation, seed=self.seed + self.calls)
@@ -58,8 +68,11 @@ class MeanTrajectoryActor:
         horizon: Chunk length returned per call.
     """
 
-    def __init__(self, trajectories: Mapping[str, np.ndarray], horizon: int):
+    def __init__(self, trajectories: Mapping[str, np.ndarray], horizon: int,
+                 action_names: Sequence[str] | None = None):
         self.trajectories, self.horizon = dict(trajectories), int(horizon)
+        self.action_names = tuple(action_names) if action_names is not None else None
+        self.state_names = None   # blind: the state is not read
 
     @classmethod
     def from_dataset(cls, root: Path, horizon: int, episodes: Sequence[int] | None = None) -> MeanTrajectoryActor:
@@ -87,7 +100,9 @@ class MeanTrajectoryActor:
                 total[: len(e)] += e
                 count[: len(e)] += 1
             out[text[int(ti)]] = (total / count).astype(np.float32)
-        return cls(out, horizon)
+        info = json.loads((root / "meta" / "info.json").read_text())
+        names = info.get("features", {}).get("action", {}).get("names")
+        return cls(out, horizon, action_names=names if isinstance(names, list) else None)
 
     def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
         chunks = []

@@ -307,6 +307,11 @@ class TaskSuite(Component):
     state. Besides actors, :meth:`rollout` accepts the names in :attr:`reference_actors` (e.g. the scripted
     demonstrator the demonstrations came from).
 
+    An actor may declare ``state_names`` and ``action_names`` (sequences of channel names, or None): the suite
+    then builds ``observation.state`` in that order and reads each action column by its name, so a policy
+    trained on a dataset with fewer channels (say, without the waist) still runs; joints its action lacks hold
+    their start pose. A name the suite does not know is an error before the first step.
+
     Capabilities: ``"video"`` (rollouts can return camera frames).
     """
 
