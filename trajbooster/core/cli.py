@@ -302,7 +302,7 @@ def closed_loop_cmd(ctx: click.Context, config: str, checkpoint: tuple[str, ...]
         _error(ValueError("nothing to score: give --checkpoint, --reference or --blind"))
         sys.exit(2)
     out_dir = Path(out) if out else Path(cfg.output_dir) / "closed_loop"
-    with _progress() as prog, tb_progress.use_reporter(RichReporter(prog)):
+    with progress_display():
         res = evaluate(suite, actors, episodes or max(cl.episodes_per_cell, 1), cl.seed, out_dir=out_dir,
                        video_per_task=cl.video_per_task, tasks=cl.tasks)
     click.echo(format_table(res))

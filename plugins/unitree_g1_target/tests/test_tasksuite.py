@@ -48,8 +48,8 @@ def test_layout_ranges_and_hand_side():
         goal_side = lay.obj[1] > 0 if lay.task == "pick_place" else lay.obj[1] < 0
         assert (lay.goal[1] > 0) == goal_side
     ys = np.array([abs(x.obj[1]) for x in lays])
-    # the sideways band (18 cm) is used to the full
-    assert ys.max() - ys.min() > 0.17
+    # the sideways band (14 cm) is used to the full
+    assert ys.max() - ys.min() > 0.13
     assert np.ptp([x.surface for x in lays]) > 0.7
 
 
@@ -195,5 +195,69 @@ def test_actions_drive_the_joints_they_name(suite):
 
 def test_bad_actor_output_is_refused(suite):
     lays = suite.layouts("pick_place", 1, 0)
-    with pytest.raises(ValueError, match=r"expected \(1, H, 32\)"):
+    assert ACTION_LAYOUT.dim == 14 + 14 + 1 + 4      # arms, hands, waist yaw, base command
+    with pytest.raises(ValueError, match=r"expected \(1, H, 33\)"):
         suite.rollout(lambda obs: np.zeros((1, 16, 7), np.float32), "pick_place", lays)
+
+
+class _Named:
+    """An actor with declared channels: the state it reads and the actions it writes, by name."""
+
+    def __init__(self, state_names, action_names, values):
+        self.state_names, self.action_names, self.values = state_names, action_names, values
+        self.states = []
+
+    def __call__(self, obs):
+        self.states.append(obs["observation.state"].copy())
+        return np.tile(np.asarray(self.values, np.float32), (obs["observation.state"].shape[0], 16, 1))
+
+
+def test_actor_channels_are_read_and_written_by_name(suite):
+    """A policy trained without the waist (and with its own state order) runs: its columns go to the joints
+    they name, the waist holds its start pose, its state arrives in its order."""
+    from trajbooster_g1.tasksuite.rollout import Rollout
+
+    lays = suite.layouts("pick_place", 1, 0)
+    hold = _Named(list(STATE_LAYOUT.names), list(ACTION_LAYOUT.names), np.zeros(ACTION_LAYOUT.dim))
+    Rollout(suite.model, execute=30).run(hold, lays, duration=0.04)
+    start = hold.states[0][0]
+    state_names = ["right_elbow_joint", "waist_yaw_joint", "left_elbow_joint", "z", "left_wrist_pitch_joint"]
+    action_names = ["vx", "vy", "vyaw", "height", "left_elbow_joint", "right_elbow_joint"]
+    values = [0.0, 0.0, 0.0, 0.74, start[STATE_LAYOUT.index("left_elbow_joint")] + 0.4,
+              start[STATE_LAYOUT.index("right_elbow_joint")]]
+    actor = _Named(state_names, action_names, values)
+    Rollout(suite.model, execute=4).run(actor, lays, duration=1.0)
+    first, last = actor.states[0][0], actor.states[-1][0]
+    assert first.shape == (5,)
+    assert first[0] == pytest.approx(start[STATE_LAYOUT.index("right_elbow_joint")], abs=1e-4)
+    assert first[3] == pytest.approx(start[STATE_LAYOUT.index("z")], abs=1e-4)
+    assert last[2] - first[2] == pytest.approx(0.4, abs=0.08)      # the left elbow moved by name
+    assert abs(last[0] - first[0]) < 0.03                        # the right one held
+    assert abs(last[1] - first[1]) < 0.03                        # the waist, absent from the action, held
+    assert first[4] == pytest.approx(-0.6, abs=0.05)               # the start pose's wrist pitch ...
+    assert abs(last[4] - first[4]) < 0.03                        # ... held too
+
+
+@pytest.mark.parametrize("state_names, action_names, match", [
+    (None, ["left_elbow_joint", "elbow_of_a_panda", "vx", "vy", "vyaw", "height"], "elbow_of_a_panda"),
+    (["left_elbow_joint", "torso_height"], None, "torso_height"),
+    (None, ["left_elbow_joint", "vx", "vy", "height"], "vyaw"),
+])
+def test_unknown_actor_channels_are_refused(suite, state_names, action_names, match):
+    from trajbooster_g1.tasksuite.rollout import Rollout
+
+    actor = _Named(state_names, action_names, np.zeros(len(action_names or ACTION_LAYOUT.names)))
+    with pytest.raises(ValueError, match=match):
+        Rollout(suite.model).run(actor, suite.layouts("pick_place", 1, 0), duration=0.1)
+    assert not actor.states                                      # refused before the first step
+
+
+def test_scripted_demonstrator_succeeds_in_physics(suite):
+    """The demonstrator picks and places in physics at every height bucket (judged from the object's track):
+    12 unseen pick-and-place layouts, three per bucket. It succeeds on 11 of them (37 of 40 training layouts);
+    with the old folded start pose 7, with the waist locked in the arm IK 9 of 40 training layouts."""
+    lays = suite.layouts("pick_place", 12, 11)
+    out = suite.rollout("scripted", "pick_place", lays)
+    assert sum(o.success for o in out) >= 10
+    assert not any(o.fell for o in out)
+    assert {o.bucket for o in out if o.success} == set(suite.buckets())

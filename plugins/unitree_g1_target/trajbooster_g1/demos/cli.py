@@ -23,10 +23,7 @@ import click
 def g1_make_demos(out: Path, episodes_per_task: int, seed: int, image_size: int, time_scale: float,
                   tasks: tuple[str, ...], min_valid_fraction: float) -> None:
     """Script G1 pick-and-place tasks, retarget them (g1_hierarchical, planner), render the head camera, export."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from trajbooster.core import progress as tb_progress
-    from trajbooster.core.cli import RichReporter
+    from trajbooster.core.cli import progress_display
     from trajbooster.core.errors import EpisodeError
     from trajbooster_g1.demos.generate import make_demos
     from trajbooster_g1.demos.tasks import VARIANTS
@@ -38,9 +35,7 @@ def g1_make_demos(out: Path, episodes_per_task: int, seed: int, image_size: int,
     if unknown:
         raise click.UsageError(f"unknown --task {unknown}; tasks are {sorted(known)}")
     variants = [known[t] for t in tasks] if tasks else list(VARIANTS)
-    columns = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-               TextColumn("{task.fields[info]}"))
-    with Progress(*columns) as prog, tb_progress.use_reporter(RichReporter(prog)):
+    with progress_display():   # bars on a terminal, progress lines in a log
         try:
             summary = make_demos(out, episodes_per_task=episodes_per_task, seed=seed, image_size=image_size,
                                  time_scale=time_scale, variants=variants, min_valid_fraction=min_valid_fraction)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,16 +15,18 @@ from trajbooster_g1.robot import names
 BASE_CHANNELS = ("vx", "vy", "vyaw", "height")
 BASE_POSE_CHANNELS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 
-def layouts(waist: bool = False) -> tuple[Layout, Layout]:
+def layouts(waist: bool = False, action_waist: Sequence[str] | None = None) -> tuple[Layout, Layout]:
     """State and action layouts of retargeted G1 episodes.
 
     State: measured arm (14), hand (14) and leg (12) joints (rad), [waist (3),] pelvis pose (m, wxyz). Action (the
-    GR00T whole-body layout): arm and hand joint targets (rad), [waist targets (3),] then the manager command
+    GR00T whole-body layout): arm and hand joint targets (rad), [waist targets,] then the manager command
     ``vx, vy`` (m/s, heading frame), ``vyaw`` (rad/s), ``height`` (pelvis height, m). The waist groups are optional
     because the GR00T layout has none, while an arm IK that solves the waist moves it (see ``export_waist``).
+    ``action_waist``: the waist joints the action holds (default all three; e.g. only the yaw an IK solves).
     """
     joints = (Group("left_arm", names.LEFT_ARM), Group("right_arm", names.RIGHT_ARM),
               Group("left_hand", names.LEFT_HAND), Group("right_hand", names.RIGHT_HAND))
+    waist_act = (Group("waist", tuple(action_waist or names.WAIST_JOINTS)),) if waist else ()
     waist = (Group("waist", names.WAIST_JOINTS),) if waist else ()
     pose = Group("base_pose", BASE_POSE_CHANNELS, parts=(
         Group("base_position", BASE_POSE_CHANNELS[:3]),
@@ -33,7 +36,7 @@ def layouts(waist: bool = False) -> tuple[Layout, Layout]:
     base = Group("base", BASE_CHANNELS, absolute=False, parts=(
         Group("base_velocity", BASE_CHANNELS[:3], absolute=False), Group("base_height", BASE_CHANNELS[3:])))
     state = Layout(joints + (Group("legs", names.LEG_JOINTS),) + waist + (pose,))
-    action = Layout(joints + waist + (base,))
+    action = Layout(joints + waist_act + (base,))
     return state, action
 
 
@@ -83,7 +86,7 @@ def _slerp_many(times: np.ndarray, quats: np.ndarray, t: np.ndarray) -> np.ndarr
 
 def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: float, *, z_offset: float,
                       max_pos_err: float, limit_tolerance: float, lower: np.ndarray, upper: np.ndarray,
-                      waist: bool = False) -> TargetEpisode:
+                      waist: bool = False, action_waist: Sequence[str] | None = None) -> TargetEpisode:
     """Sample a trace at the source timestamps and judge every frame.
 
     Args:
@@ -96,6 +99,7 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         limit_tolerance: An arm joint target this close to a limit counts as "at the limit" (rad).
         lower: ``(14,)`` arm joint lower limits (rad). upper: ``(14,)`` upper limits.
         waist: Add the waist groups of :func:`layouts` (needs ``trace.waist_target``).
+        action_waist: The waist joints the action holds (:func:`layouts`; default all three).
     """
     s = trace.arm_target.shape[0]
     t_obs = np.arange(s + 1) * dt
@@ -114,7 +118,8 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
     arm, hand, cmd = issued(trace.arm_target), issued(trace.hand_target), issued(trace.command)
     if waist and trace.waist_target is None:
         raise ValueError("waist groups requested but the trace has no waist targets")
-    action = np.concatenate([arm, hand] + ([issued(trace.waist_target)] if waist else []) + [cmd], 1)
+    wcols = [names.WAIST_JOINTS.index(n) for n in (action_waist or names.WAIST_JOINTS)]
+    action = np.concatenate([arm, hand] + ([issued(trace.waist_target)[:, wcols]] if waist else []) + [cmd], 1)
     ee_pos = _interp(t_obs, trace.ee_pos, t)
     ee_quat = np.stack([_slerp_many(t_obs, trace.ee_quat[:, h], t) for h in range(2)], 1)
     tgt_pos = np.asarray(episode.ee_pos, float) + [0.0, 0.0, z_offset]
@@ -139,7 +144,7 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         reason = (f"{what}: {names.SIDES[h]} wrist {pos_err[i, h] * 100:.1f} cm from its target at clip time "
                   f"{clip_t:.2f} s, frame {i} ({int((~valid).sum())} of {valid.size} frames invalid)")
     extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t), "waist": waist_q}
-    state_layout, action_layout = layouts(waist)
+    state_layout, action_layout = layouts(waist, action_waist)
     return TargetEpisode(
         episode_id=episode.episode_id, task_id=episode.task_id, instruction=episode.instruction, fps=episode.fps,
         timestamps=np.asarray(episode.timestamps), state=state.astype(np.float32), action=action.astype(np.float32),

@@ -27,8 +27,11 @@ def g1_make_task_demos(out: Path, episodes_per_task: int, seed: int, tasks: tupl
         raise click.UsageError(f"unknown --task {unknown}; tasks are {sorted(TASKS)}")
     if image_size % 2:
         raise click.UsageError("--image-size must be even (H.264)")
+    from trajbooster.core.cli import progress_display
+
     try:
-        summary = make_task_demos(out, episodes_per_task, seed, list(tasks) or None, image_size)
+        with progress_display():   # bars on a terminal, progress lines in a log
+            summary = make_task_demos(out, episodes_per_task, seed, list(tasks) or None, image_size)
     except EpisodeError as exc:
         raise click.ClickException(str(exc)) from None
     click.echo(f"wrote {out}: kept {summary['kept']} of {summary['episodes']} demonstrations "

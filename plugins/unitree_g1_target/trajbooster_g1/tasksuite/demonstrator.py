@@ -4,8 +4,8 @@ The wrist paths of :mod:`.script` go through the ``g1_hierarchical`` retarget mo
 planner manager, worker) built on the task-scene model, so grasps, lifts and placements happen in physics.
 Per episode this records the object's track (judged by :mod:`.success`) and the full ``qpos`` at every control
 step (to render the head camera afterwards), and turns the control trace into a TargetEpisode with the same
-state / action layouts as the retargeted Agibot triplets (the arm IK runs with the waist locked, so the
-exported joints reproduce the motion).
+state / action layouts as the retargeted Agibot triplets plus the waist groups (the arm IK turns the waist yaw,
+which the standing arm alone cannot replace at objects 20 cm to the side, so the waist joints are exported).
 """
 
 from __future__ import annotations
@@ -23,13 +23,17 @@ from trajbooster_g1.retarget.output import to_target_episode
 from trajbooster_g1.retarget.reference import build_reference, check_episode
 from trajbooster_g1.robot import names
 from trajbooster_g1.tasksuite.layout import TaskLayout
+from trajbooster_g1.tasksuite.rollout import ACTION_WAIST
 from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, render_view, task_model
 from trajbooster_g1.tasksuite.script import script_episode
 from trajbooster_g1.tasksuite.success import Judgement, judge
 
-RETARGET = {"type": "g1_hierarchical", "arm_ik": {"type": "dls", "iterations_per_step": 3, "waist": "locked"},
-            "manager": {"type": "planner"}, "hold_s": 0.5, "blend_s": 0.0}
-"""The retarget model the demonstrator uses (waist locked: the state and action then hold every moving joint)."""
+RETARGET = {"type": "g1_hierarchical", "arm_ik": {"type": "dls", "iterations_per_step": 3, "waist": "yaw"},
+            "manager": {"type": "planner", "comfort_dz": 0.2}, "hold_s": 0.5, "blend_s": 0.0}
+"""The retarget model the demonstrator uses. The waist yaw is solved (with it locked, grasp poses 20 cm or more
+to the side stayed 4-8 cm off at rest); roll and pitch stay locked (freeing them toppled the robot). The planner
+keeps the wrist 20 cm above the pelvis (default 12 cm), i.e. squats deeper: with 12 cm the wrists at low shelves
+stayed 2-6 cm off at rest, with 20 cm 0-2 cm (``benchmarks/task_reach.py``)."""
 
 
 @dataclasses.dataclass
@@ -117,7 +121,8 @@ def _run_batch(layouts: list[TaskLayout], model: Any, hands: Any, fps: float, ho
     for i, (lay, ep, ref, tr) in enumerate(zip(layouts, eps, refs, traces, strict=True)):
         target = to_target_episode(ep, ref, tr, env.dt, z_offset=c.z_offset, max_pos_err=c.max_pos_err,
                                    limit_tolerance=c.limit_tolerance, lower=env.sim.lower[arm_cols],
-                                   upper=env.sim.upper[arm_cols], waist=False)
+                                   upper=env.sim.upper[arm_cols], waist=True,
+                                   action_waist=ACTION_WAIST)
         q = np.stack(qpos[i])
         track = q[:, scene.obj_q:scene.obj_q + 7]
         t0 = float(ref.source_times[0])

@@ -3,8 +3,8 @@
 Frames are the target workspace frame (= MuJoCo world): origin on the floor below the pelvis at the start,
 x forward, y left, z up. Every task is a pick and place on one support box whose top height is drawn
 continuously over :data:`HEIGHT_RANGE`; the object and the goal are drawn uniformly over sideways bands
-18 and 10 cm wide (:data:`PICK_Y`, :data:`PLACE_Y`) and +-5 cm forwards (the G1's forearm reach does not
-allow more forwards). The side (and so the hand) is drawn too, so a policy has to look to know which hand
+14 and 10 cm wide (:data:`PICK_Y`, :data:`PLACE_Y`) and +-5 cm forwards: farther than 24 cm to the side or
+5 cm forwards the standing G1 cannot hold the grasp orientation (``benchmarks/task_reach.py``). The side (and so the hand) is drawn too, so a policy has to look to know which hand
 to use.
 
 Tasks:
@@ -31,7 +31,7 @@ OBJECT_MASS = 0.12
 """Object mass (kg)."""
 PICK_X = 0.36
 """Nominal object start ahead of the pelvis (m)."""
-PICK_Y = (0.12, 0.30)
+PICK_Y = (0.10, 0.24)
 """Range of the object's distance from the midline (m), on the picking hand's side."""
 PLACE_X = {"pick_place": 0.38, "handover": 0.36}
 """Nominal goal ahead of the pelvis (m)."""

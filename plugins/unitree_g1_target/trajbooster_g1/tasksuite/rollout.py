@@ -1,15 +1,16 @@
 """Closed-loop rollouts: an actor's action chunks executed by the G1's own servos and worker in physics.
 
-No inverse kinematics in the loop: each action row (the retargeted-dataset layout: 14 arm and 14 hand joint
-targets, then the base command ``vx, vy, vyaw, height``) is sent as it is, joint targets clipped to the joint
+No inverse kinematics in the loop: each action row (the demonstrations' layout: 14 arm, 14 hand and the waist
+yaw joint targets, then the base command ``vx, vy, vyaw, height``) is sent as it is, joint targets clipped to the joint
 limits. The demonstrator's own environment does the sending (:meth:`HierarchicalEnv.send_upper` and
 :meth:`~HierarchicalEnv.send_command`), so the joints get the same gravity and velocity feed-forward and the
 base command the same worker and command clipping as in the demonstrations. The
 environment starts like a demonstration: the start pose, held for the demonstrator's hold time, then frame 0.
 
 The actor is queried at the dataset's frame rate every ``execute`` frames with the head-camera image and the
-state (dataset layout) and its chunk's first ``execute`` rows are played, one row per frame, each held for the
-control steps inside that frame.
+state (the actor's ``state_names``, default :data:`STATE_LAYOUT`) and its chunk's first ``execute`` rows
+are played, one row per frame, each held for the control steps inside that frame. Action columns are read by
+the actor's ``action_names`` (default :data:`ACTION_LAYOUT`); joints its action lacks hold their start pose.
 """
 
 from __future__ import annotations
@@ -22,23 +23,45 @@ import numpy as np
 
 from trajbooster.core.types import TaskOutcome
 from trajbooster_g1.demos.scene import HEAD_CAMERA
+from trajbooster_g1.retarget.output import BASE_CHANNELS
 from trajbooster_g1.retarget.output import layouts as retarget_layouts
 from trajbooster_g1.tasksuite.layout import TaskLayout
 from trajbooster_g1.tasksuite.scene import START_JOINTS, SceneState, render_view, task_model
 from trajbooster_g1.tasksuite.success import judge
 
-STATE_LAYOUT, ACTION_LAYOUT = retarget_layouts(waist=False)
+ACTION_WAIST = ("waist_yaw_joint",)
+"""Waist joints in the demonstrations' action: the one the demonstrator's arm IK solves (roll and pitch only
+follow the measured waist; the state holds all three)."""
+STATE_LAYOUT, ACTION_LAYOUT = retarget_layouts(waist=True, action_waist=ACTION_WAIST)
+"""The demonstrations' layouts: the retargeted triplets' groups plus the waist (the demonstrator turns it)."""
 
 
-def state_vector(obs: Any) -> np.ndarray:
-    """``(N, S)`` float32 state rows in :data:`STATE_LAYOUT` order from a simulation observation."""
+def state_vector(obs: Any, names: Sequence[str] | None = None) -> np.ndarray:
+    """``(N, S)`` float32 state rows from a simulation observation, channels ``names`` (default
+    :data:`STATE_LAYOUT`'s) in that order."""
     cols = []
     for g in STATE_LAYOUT.groups:
         if g.name == "base_pose":
             cols += [obs.base_pos, obs.base_quat]
         else:
             cols.append(obs.q(list(g.names)))
-    return np.concatenate(cols, 1).astype(np.float32)
+    full = np.concatenate(cols, 1).astype(np.float32)
+    if names is None:
+        return full
+    return full[:, channel_index(STATE_LAYOUT.names, names, "state")]
+
+
+def channel_index(known: Sequence[str], names: Sequence[str], what: str) -> np.ndarray:
+    """Positions of ``names`` in ``known``.
+
+    Raises:
+        ValueError: a name the task suite does not provide.
+    """
+    pos = {n: i for i, n in enumerate(known)}
+    unknown = [n for n in names if n not in pos]
+    if unknown:
+        raise ValueError(f"actor {what} channels {unknown} are not among the G1 task suite's {list(known)}")
+    return np.array([pos[n] for n in names], int)
 
 
 class Rollout:
@@ -71,9 +94,17 @@ class Rollout:
         upper = env.upper_joints
         cols = sim.joint_index(upper)
         lower, high = sim.lower[cols], sim.upper[cols]
-        in_action = np.isin(upper, ACTION_LAYOUT.names)
-        act_idx = np.array([ACTION_LAYOUT.index(j) for j in np.asarray(upper)[in_action]])
-        base = ACTION_LAYOUT.slice("base")
+        state_names = getattr(actor, "state_names", None)
+        action_names = list(getattr(actor, "action_names", None) or ACTION_LAYOUT.names)
+        channel_index(ACTION_LAYOUT.names, action_names, "action")
+        if state_names is not None:
+            channel_index(STATE_LAYOUT.names, state_names, "state")
+        missing = [c for c in BASE_CHANNELS if c not in action_names]
+        if missing:
+            raise ValueError(f"actor actions lack the base command channels {missing}")
+        in_action = np.isin(upper, action_names)
+        act_idx = np.array([action_names.index(j) for j in np.asarray(upper)[in_action]], int)
+        base = np.array([action_names.index(c) for c in BASE_CHANNELS], int)
         hold = obs.q(list(upper)).copy()   # before frame 0, and for IK-solved waist joints the action lacks
         command = np.tile(env.command[0], (n, 1))
         instructions = [lay.instruction for lay in layouts]
@@ -97,11 +128,11 @@ class Rollout:
                     for i in range(len(frames)):
                         frames[i].append(images[i] if query else self._render(renderer, sim.datas[i]))
                     if query:
-                        ob = {"observation.state": state_vector(obs), "task": instructions,
+                        ob = {"observation.state": state_vector(obs, state_names), "task": instructions,
                               "frame_index": np.full(n, f, np.int64), f"observation.images.{self.camera_key}": images}
                         chunk = np.asarray(actor(ob), float)
-                        if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != ACTION_LAYOUT.dim:
-                            raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {ACTION_LAYOUT.dim})")
+                        if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != len(action_names):
+                            raise ValueError(f"actor returned {chunk.shape}, expected ({n}, H, {len(action_names)})")
                         chunk_frame = f
                 row = chunk[:, min(f - chunk_frame, chunk.shape[1] - 1)]
                 target = hold.copy()

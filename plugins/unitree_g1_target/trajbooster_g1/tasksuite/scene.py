@@ -36,9 +36,11 @@ FRICTION = 1.2
 """Sliding friction of the object and the hand links."""
 HAND_BIT, FLOOR_BIT = 4, 1
 START_JOINTS = {f"{side}_{j}_joint": v for side in ("left", "right")
-                for j, v in (("shoulder_pitch", 0.3), ("elbow", 0.9))}
-"""Start pose of every task episode (rad, others as the G1 default): forearms lowered, so the hands start
-clear of any shelf (the default pose holds the fingers forward at 0.85-0.9 m, inside a shelf at that height)."""
+                for j, v in (("elbow", -1.0), ("wrist_pitch", -0.6))}
+"""Start pose of every task episode (rad, others as the G1 default): forearms raised and fingers up in front of
+the chest, so the hands (x <= 0.15 m, z 0.95-1.3 m) start behind the shelf's front edge at any height. The
+default pose holds the fingers forward at 0.85-0.9 m, inside a shelf at that height; a start with the forearms
+lowered (fingers down) left the arm IK stuck 14-21 cm short of fingers-forward grasp poses."""
 
 
 @functools.lru_cache(maxsize=4)

@@ -22,10 +22,14 @@ LIFT_HEIGHT = 0.10
 PLACE_CLEARANCE = 0.01
 """The object is released this far above its resting height (m)."""
 BACK = np.array([-0.08, 0.0, 0.05])
-"""Retreat offset from the release pose (m): behind and above."""
-SIDE = 0.12
+"""Hand-over: the giving hand backs off by this (m, x only) and 6 cm outwards."""
+SIDE = 0.04
 """Pre-grasp offset (m) outwards (away from the palm, which faces the midline): the palm then closes in on the
-object sideways, which passes between the thumb and the fingers instead of being pushed by the fingertips."""
+object sideways, which passes between the thumb and the fingers instead of being pushed by the fingertips.
+More than 4 cm puts the pre-grasp of objects 20 cm or more to the side out of the arm's reach."""
+RETREAT = (0.06, 0.04)
+"""After releasing, the hand leaves the way it came: this far outwards and up (m). Backing straight off
+(8 cm back, 5 cm up) dragged the placed carton over with the fingertips in 3 of 24 layouts."""
 PHASES = (("raise", 0.9), ("reach", 1.0), ("approach", 1.2), ("settle", 0.6), ("close", 0.6), ("lift", 1.0), ("carry", 1.2), ("lower", 0.7),
           ("open", 0.4), ("retreat", 0.6), ("home", 1.0))
 """Pick-and-place segments and their durations (s), 7.8 s in all."""
@@ -38,7 +42,7 @@ HANDOVER_POINT = (0.32, 0.0)
 
 def pitch_for(surface: float) -> float:
     """Finger pitch (rad, positive tips the fingers down) for a support at ``surface`` (m)."""
-    return float(np.interp(surface, [0.35, 0.55, 0.76, 1.10], [0.55, 0.35, 0.15, 0.0]))
+    return float(np.interp(surface, [0.35, 0.55, 0.76, 1.10], [0.28, 0.18, 0.08, 0.0]))
 
 
 def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
@@ -85,7 +89,7 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         meet = np.r_[HANDOVER_POINT, hz]
         q_give = wrist_quat(0.0, 0.0)
         give = wrist_for(meet, q_give, h)
-        take = wrist_for(meet + [0.0, 0.0, 0.0], q_give, o)
+        take = wrist_for(meet, q_give, o)
         subtasks.append((t, "Pass the carton to the other hand", "Handover"))
         add(d["carry"], give, 1.0, p_idle=take + [-0.06, 0.0, 0.0], q_act=q_give, q_idle=q_give)
         add(0.7, give, 1.0, p_idle=take, q_act=q_give, q_idle=q_give)
@@ -108,8 +112,9 @@ def keyframes(layout: TaskLayout, home_pos: np.ndarray, home_quat: np.ndarray
         add(d["lower"], release, 1.0)
         add(d["open"], release, 0.0)
     subtasks.append((t, "Retract the arm", "Retract"))
-    add(d["retreat"], release + BACK, 0.0)
-    add(d["raise"], (VIA_X, release[1], release[2] + BACK[2] + 0.06), 0.0)
+    out = np.r_[0.0, RETREAT[0] if h == 0 else -RETREAT[0], RETREAT[1]]
+    add(d["retreat"], release + out, 0.0)
+    add(d["raise"], (VIA_X, release[1] + out[1], release[2] + out[2] + 0.06), 0.0)
     add(d["home"], home[h], 0.0, q_act=hq[h])
     keys = (tuple(act), tuple(idle)) if h == 0 else (tuple(idle), tuple(act))
     return keys, subtasks

@@ -1,0 +1,55 @@
+"""``g1-make-task-demos``: physics demonstrations exported as a LeRobot dataset, successes only."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from trajbooster_g1.tasksuite.dataset import LAYOUTS_FILE
+from trajbooster_g1.tasksuite.layout import draw_layouts
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    from trajbooster.core.cli import build_cli
+
+    out = tmp_path_factory.mktemp("task_demos") / "ds"
+    res = CliRunner().invoke(build_cli(), ["g1-make-task-demos", str(out), "--episodes-per-task", "4",
+                                           "--task", "pick_place", "--image-size", "32"])
+    assert res.exit_code == 0, res.output
+    return out, res.output
+
+
+def test_exports_the_successful_demonstrations_with_the_waist(demos):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    out, _ = demos
+    side = json.loads((out / LAYOUTS_FILE).read_text())
+    summary, layouts = side["summary"], side["layouts"]
+    assert summary["episodes"] == 4 and summary["kept"] == len(layouts) >= 3
+    assert summary["kept"] + len(summary["left_out"]) == 4
+    assert all("cm from the goal" in why or "lifted" in why or "fell" in why for why in summary["left_out"].values())
+    # the exported layouts are the first training layouts, in order, minus the failures
+    train = {f"pick_place_{lay.seed}": lay.to_dict() for lay in draw_layouts("pick_place", 4, 0, "train")}
+    assert set(layouts) <= set(train) and all(layouts[k] == {**train[k], "obj": list(train[k]["obj"]),
+                                                             "goal": list(train[k]["goal"])} for k in layouts)
+    ds = LeRobotDataset("local/task_demos", root=out, video_backend="pyav")
+    assert ds.meta.total_episodes == summary["kept"]
+    names = ds.meta.features["action"]["names"]
+    assert names[28:] == ["waist_yaw_joint", "vx", "vy", "vyaw", "height"]
+    state = ds.meta.features["observation.state"]["names"]
+    assert {"waist_yaw_joint", "waist_roll_joint", "waist_pitch_joint"} <= set(state)
+    frame = ds[0]
+    assert tuple(frame["observation.images.ego_view"].shape) == (3, 32, 32)
+    # the demonstrator turns the waist yaw: it moves in the recorded actions
+    act = np.stack([ds[i]["action"].numpy() for i in range(0, ds.meta.episodes["length"][0], 10)])
+    assert np.ptp(act[:, names.index("waist_yaw_joint")]) > 0.02
+
+
+def test_progress_lines_when_not_a_terminal(demos):
+    _, output = demos
+    assert "demonstrating in physics" in output and "rendering head camera" in output
+    assert "kept" in output.splitlines()[-1] or any(line.startswith("wrote") for line in output.splitlines())
