@@ -235,6 +235,23 @@ def test_export_waist_adds_the_solved_waist_to_state_and_action():
     np.testing.assert_allclose(waist_state, out.extras["waist"], atol=1e-6)
 
 
+def test_export_waist_puts_only_the_solved_waist_joints_in_the_action():
+    """A yaw-only IK: the state holds all three waist joints, the action only the yaw it solves."""
+    model = registry().create("retarget", {"type": "g1_hierarchical", "num_envs": 1, "sim": FIXED, "export_waist": True,
+                                           "arm_ik": {"type": "dls", "waist": "yaw"},
+                                           "worker": {"type": "test_stand_still"}, "hold_s": 0.2, "blend_s": 0.3})
+    ep = model.contract_episode()
+    side = ep.replace(ee_pos=ep.ee_pos + [0.0, 0.12, 0.0])  # both wrists to the left: the waist turns
+    out = model.retarget([side], [_hands(side)], [2])[0]
+    assert out.action.shape == (ep.num_frames, 33) and out.state.shape == (ep.num_frames, 50)
+    assert list(out.action_layout.group("waist").names) == ["waist_yaw_joint"]
+    assert out.action_layout == model.action_layout
+    yaw_state = out.state[:, out.state_layout.index("waist_yaw_joint")]
+    yaw_action = out.action[:, out.action_layout.index("waist_yaw_joint")]
+    assert yaw_action[-1] > 0.02                               # turned left, towards the targets
+    np.testing.assert_allclose(yaw_state[-1], yaw_action[-1], atol=0.02)
+
+
 def _moving_wrist_error(velocity_feedforward: float) -> float:
     """Mean wrist error (m) over the last second of a 2 s figure the wrists draw at ~0.3 m/s (welded pelvis)."""
     from trajbooster_g1.retarget.env import HierarchicalEnv

@@ -60,9 +60,10 @@ class G1HierarchicalConfig(ComponentConfig):
                                                                "off; see HierarchicalEnv)")
     velocity_filter: float = Field(0.5, gt=0, le=1, description="low-pass weight of the newest arm target speed")
     terminate_distance: float = Field(0.9, gt=0, description="a wrist this far from its target ends the episode (m)")
-    export_waist: bool = Field(False, description="add waist groups to the state and the action: with a waist-solving "
-                                                  "IK the exported action then reproduces the motion, but it has 35 "
-                                                  "dimensions, beyond the 32 of the GR00T head (use another policy)")
+    export_waist: bool = Field(False, description="add the waist to the state (all three joints) and the action (the "
+                                                  "ones the arm IK solves): the exported action then reproduces the "
+                                                  "motion; with waist 'yaw' it has 33 columns, which the GR00T head "
+                                                  "takes when its constant ones leave 32")
     walking_hold: tuple[str, ...] = Field(("waist_roll_joint", "waist_pitch_joint"),
                                           description="IK joints held while the base walks (see HierarchicalEnv)")
     max_pos_err: float = Field(0.10, gt=0, description="a wrist farther than this from its target invalidates a frame (m)")
@@ -102,12 +103,23 @@ class G1HierarchicalRetarget(RetargetModel):
         return []
 
     @property
+    def action_waist(self) -> tuple[str, ...] | None:
+        """With ``export_waist``, the waist joints in the action: those the arm IK solves (a joint it does not
+        solve only follows the measured waist); all three when it solves none."""
+        if not self.config.export_waist:
+            return None
+        if not hasattr(self, "_action_waist"):
+            ik = self.registry.create("g1.arm_ik", self.config.arm_ik).joint_names
+            self._action_waist = tuple(w for w in names.WAIST_JOINTS if w in ik) or None
+        return self._action_waist
+
+    @property
     def state_layout(self) -> Layout:
-        return layouts(self.config.export_waist)[0]
+        return layouts(self.config.export_waist, self.action_waist)[0]
 
     @property
     def action_layout(self) -> Layout:
-        return layouts(self.config.export_waist)[1]
+        return layouts(self.config.export_waist, self.action_waist)[1]
 
     @property
     def hand_joint_names(self) -> tuple[str, ...]:
@@ -181,7 +193,7 @@ class G1HierarchicalRetarget(RetargetModel):
         arm_cols = env.sim.joint_index(names.ARM_JOINTS)
         lower, upper = env.sim.lower[arm_cols], env.sim.upper[arm_cols]
         return [to_target_episode(ep, r, tr, env.dt, z_offset=c.z_offset, max_pos_err=c.max_pos_err, limit_tolerance=c.limit_tolerance,
-                                  lower=lower, upper=upper, waist=c.export_waist)
+                                  lower=lower, upper=upper, waist=c.export_waist, action_waist=self.action_waist)
                 for ep, r, tr in zip(episodes, refs, traces, strict=True)]
 
 
