@@ -199,6 +199,32 @@ def plugins_cmd(as_json: bool) -> None:
         click.echo(f"blocked plugins: {', '.join(loaded.blocked)}")
 
 
+@cli.command("config-reference")
+@click.option("--output", type=click.Path(dir_okay=False, path_type=Path), help="Write the reference to this file.")
+@click.option("--check", type=click.Path(dir_okay=False, path_type=Path),
+              help="Exit with status 1 when this file is not the current reference.")
+def config_reference_cmd(output: Path | None, check: Path | None) -> None:
+    """Print every setting of the run file and of each installed component (Markdown).
+
+    Example: trajbooster config-reference --output docs/configuration.md
+    """
+    from trajbooster.core.config_reference import render, stale_message
+    from trajbooster.core.plugins import get_registry
+
+    text = render(get_registry())
+    if check is not None:
+        problem = stale_message(check, text)
+        if problem:
+            click.secho(problem, fg="red", err=True)
+            sys.exit(1)
+        click.echo(f"{check}: current")
+    elif output is not None:
+        output.write_text(text)
+        click.echo(f"wrote {output}")
+    else:
+        click.echo(text, nl=False)
+
+
 def _load_config(path: str, sets: tuple[str, ...]) -> Any:
     from trajbooster.core.config import load_run_config
     from trajbooster.core.plugins import get_registry

@@ -1,0 +1,109 @@
+"""The configuration reference (``docs/configuration.md``) is current, and every setting is documented briefly.
+
+Every config field of the run file and of each installed component is rendered by
+``trajbooster config-reference``; regenerating it must give the committed file. Each field's documentation
+(its ``description`` or its ``Attributes:`` docstring entry) stays within ``MAX_DOC_LINES`` lines: what it
+does, its unit and why its default. Measurements belong in ``docs/experiments/``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from click.testing import CliRunner
+from pydantic import Field
+
+from trajbooster.core import cli as cli_mod
+from trajbooster.core.config import ComponentConfig
+from trajbooster.core.config_reference import all_fields, attribute_docs, doc_lines, render
+from trajbooster.core.plugins import get_registry
+
+REPO = Path(__file__).resolve().parents[1]
+REFERENCE = REPO / "docs" / "configuration.md"
+
+
+def test_committed_reference_is_current():
+    expected = render(get_registry())
+    assert REFERENCE.read_text() == expected, (
+        "docs/configuration.md is stale: run `trajbooster config-reference --output docs/configuration.md`")
+
+
+def test_reference_is_deterministic_and_machine_free():
+    text = render(get_registry())
+    assert text == render(get_registry())
+    assert " at 0x" not in text
+    assert str(REPO) not in text and "site-packages" not in text
+
+
+def test_check_mode_fails_on_a_stale_file(tmp_path):
+    current = render(get_registry())
+    good = tmp_path / "good.md"
+    good.write_text(current)
+    ok = CliRunner().invoke(cli_mod.cli, ["config-reference", "--check", str(good)])
+    assert ok.exit_code == 0, ok.output
+    stale = tmp_path / "stale.md"
+    stale.write_text(current.replace("episodes per atomically written shard", "episodes per shard"))
+    res = CliRunner().invoke(cli_mod.cli, ["config-reference", "--check", str(stale)])
+    assert res.exit_code == 1
+    assert "stale" in res.output and "config-reference --output" in res.output
+    out = tmp_path / "written.md"
+    CliRunner().invoke(cli_mod.cli, ["config-reference", "--output", str(out)])
+    assert out.read_text() == current
+
+
+def test_rows_carry_type_default_bounds_and_text():
+    """Spot checks against the models' source: a core field with a description, a component field, a
+    nested section, a plugin field documented in its class's ``Attributes:`` section."""
+    text = render(get_registry())
+    assert ("| `export.shard_size` | int | `8` | >= 1 | episodes per atomically written shard |") in text
+    assert "| `retarget` | retarget component | `required` |" in text
+    assert "| `training.closed_loop.episodes_per_cell` | int | `0` | >= 0 |" in text
+    assert "| `min_height` | float | `0.3` | > 0.2, < 0.78 | Lowest pelvis height command accepted (m). |" in text
+    assert "### `g1.worker` `model_based`" in text and "### `source` `agibot`" in text
+
+
+def test_every_component_and_section_is_in_the_reference():
+    registry = get_registry()
+    text = render(registry)
+    for entry in registry.entries():
+        assert f"### `{entry.kind}` `{entry.name}`" in text
+    sections = {title for title, _ in all_fields(registry)}
+    assert "run file" in sections and len(sections) == len(registry.entries()) + 1
+
+
+class _Documented(ComponentConfig):
+    """A config documented both ways.
+
+    Attributes:
+        gain: Feedback gain (1/s),
+            continued on a second line.
+
+            A second paragraph.
+        limit (float): Largest value (m).
+        both: Docstring text, overridden by the description.
+    """
+
+    type: Literal["documented"] = "documented"
+    gain: float = 1.0
+    limit: float = 2.0
+    both: int = Field(0, description="from the description")
+
+
+def test_attribute_entries_are_parsed():
+    docs = attribute_docs(_Documented)
+    assert docs["gain"] == "Feedback gain (1/s),\ncontinued on a second line.\n\nA second paragraph."
+    assert docs["limit"] == "Largest value (m)."
+    from trajbooster.core.config_reference import field_text
+
+    assert field_text(_Documented, "both") == "from the description"
+    assert field_text(_Documented, "gain").startswith("Feedback gain")
+
+
+def test_doc_lines_counts_wrapped_lines_and_paragraph_breaks():
+    # 50 words of 4 letters: 249 characters, 20 words (99 characters) to a 100-column line -> 3 lines
+    one = " ".join(["abcd"] * 50)
+    assert doc_lines(one) == 3
+    assert doc_lines(one + "\n\n" + "short") == 3 + 1 + 1
+    assert doc_lines("") == 0
+
