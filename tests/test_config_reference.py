@@ -16,7 +16,7 @@ from pydantic import Field
 
 from trajbooster.core import cli as cli_mod
 from trajbooster.core.config import ComponentConfig
-from trajbooster.core.config_reference import all_fields, attribute_docs, doc_lines, render
+from trajbooster.core.config_reference import MAX_DOC_LINES, all_fields, attribute_docs, doc_lines, render
 from trajbooster.core.plugins import get_registry
 
 REPO = Path(__file__).resolve().parents[1]
@@ -107,3 +107,10 @@ def test_doc_lines_counts_wrapped_lines_and_paragraph_breaks():
     assert doc_lines(one + "\n\n" + "short") == 3 + 1 + 1
     assert doc_lines("") == 0
 
+
+
+def test_no_field_documentation_is_longer_than_the_limit():
+    long = [(title, f.path, doc_lines(f.text)) for title, f in all_fields(get_registry())
+            if doc_lines(f.text) > MAX_DOC_LINES]
+    assert not long, ("field docs longer than %d lines (move measurements to docs/experiments/): %s"
+                      % (MAX_DOC_LINES, long))
