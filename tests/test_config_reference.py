@@ -112,5 +112,4 @@ def test_doc_lines_counts_wrapped_lines_and_paragraph_breaks():
 def test_no_field_documentation_is_longer_than_the_limit():
     long = [(title, f.path, doc_lines(f.text)) for title, f in all_fields(get_registry())
             if doc_lines(f.text) > MAX_DOC_LINES]
-    assert not long, ("field docs longer than %d lines (move measurements to docs/experiments/): %s"
-                      % (MAX_DOC_LINES, long))
+    assert not long, f"field docs longer than {MAX_DOC_LINES} lines (move measurements to docs/experiments/): {long}"
