@@ -79,7 +79,7 @@ class _Strict(BaseModel):
 class ExportConfig(_Strict):
     """How target episodes become a LeRobot dataset."""
 
-    enabled: bool = True
+    enabled: bool = Field(True, description="write the LeRobot dataset (off: retarget only)")
     format: Literal["v3", "v2.1"] = Field("v3", description=(
         "dataset layout of dataset/. v3: what LeRobot 0.4.4 reads and trains on. v2.1: one file per episode, "
         "meta/episodes.jsonl and tasks.jsonl, what Isaac-GR00T N1.5's loader reads; the v3 dataset the "
@@ -94,7 +94,7 @@ class ExportConfig(_Strict):
                            "key GR00T's unitree_g1 data configs read"))
     image_size: tuple[int, int] | None = Field(
         (224, 224), description="(H, W) frames are resized to; None keeps the source size")
-    use_videos: bool = True
+    use_videos: bool = Field(True, description="store camera frames as videos (off: PNG images inside the parquet files)")
     vcodec: str = Field("h264", description="video codec for LeRobot's encoder (h264, libsvtav1, ...)")
     robot_type: str | None = Field(
         None, description="LeRobot robot_type in info.json; None takes the retarget model's (unitree_g1 for the G1)")
@@ -139,13 +139,13 @@ class TrainingConfig(_Strict):
     evaluate_dataset: Path | None = Field(
         None, description="dataset for offline evaluation (default: the post-training dataset)")
     eval_episodes: list[int] | None = Field(None, description="held-out episode indices for evaluation")
-    closed_loop: ClosedLoopConfig = Field(default_factory=ClosedLoopConfig)
+    closed_loop: ClosedLoopConfig = Field(default_factory=ClosedLoopConfig, description="closed-loop evaluation in the task suite")
 
 
 class ExecutionConfig(_Strict):
     """Where and how retargeting runs."""
 
-    backend: Literal["local", "ray"] = "local"
+    backend: Literal["local", "ray"] = Field("local", description="local: in this process; ray: episodes spread over Ray tasks")
     ray_address: str | None = Field(None, description="Ray cluster address; None starts a local runtime")
     num_workers: int = Field(1, ge=1, description="parallel Ray tasks")
     max_episodes: int | None = Field(None, ge=1, description="stop after this many source episodes")
@@ -154,19 +154,19 @@ class ExecutionConfig(_Strict):
 class RunConfig(_Strict):
     """A whole run: one YAML file."""
 
-    name: str = "run"
-    output_dir: Path = Path("runs/default")
-    seed: int = 0
-    source: component("source")
-    workspace_mapper: component("workspace_mapper")
-    ee_mapper: component("ee_mapper")
-    retarget: component("retarget")
-    export: ExportConfig = Field(default_factory=ExportConfig)
-    policy: component("policy") | None = None
+    name: str = Field("run", description="run name shown in the summary and the report")
+    output_dir: Path = Field(Path("runs/default"), description="run directory (relative to the working directory); re-running resumes it")
+    seed: int = Field(0, description="run seed; each episode's seed is derived from it and the episode id")
+    source: component("source") = Field(description="where the source episodes come from")
+    workspace_mapper: component("workspace_mapper") = Field(description="maps source wrist poses into the target's workspace")
+    ee_mapper: component("ee_mapper") = Field(description="maps gripper closure to the target's hand joints")
+    retarget: component("retarget") = Field(description="drives the target robot along the mapped trajectories")
+    export: ExportConfig = Field(default_factory=ExportConfig, description="the LeRobot dataset written")
+    policy: component("policy") | None = Field(None, description="policy trained on the export (None: no training)")
     task_suite: component("task_suite") | None = Field(None, description="physics tasks for closed-loop "
                                                                          "evaluation (from the target plugin)")
-    training: TrainingConfig = Field(default_factory=TrainingConfig)
-    execution: ExecutionConfig = Field(default_factory=ExecutionConfig)
+    training: TrainingConfig = Field(default_factory=TrainingConfig, description="which policy stages run, on what")
+    execution: ExecutionConfig = Field(default_factory=ExecutionConfig, description="where retargeting runs")
 
 
 def _loc(loc: tuple[Any, ...]) -> str:
