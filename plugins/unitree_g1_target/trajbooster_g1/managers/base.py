@@ -35,8 +35,8 @@ class ManagerConfigBase(ComponentConfig):
     stand_deadband: tuple[float, float, float] | None = Field(
         None, description="|vx| (m/s), |vy| (m/s), |vyaw| (rad/s): a command whose three velocities are all "
                           "below these is sent with zero velocities, so a walking worker stands instead of "
-                          "stepping on the spot (None: every command as computed; see the G1 README for what "
-                          "(0.1, 0.08, 0.2) gains on short references and costs on long ones)")
+                          "stepping on the spot. None by default: on 30 s references the walking worker then starts "
+                          "and stops more often and falls more (docs/experiments/g1_tracking.md)")
 
 
 class ManagerBase(Component):
