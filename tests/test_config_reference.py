@@ -113,3 +113,32 @@ def test_no_field_documentation_is_longer_than_the_limit():
     long = [(title, f.path, doc_lines(f.text)) for title, f in all_fields(get_registry())
             if doc_lines(f.text) > MAX_DOC_LINES]
     assert not long, f"field docs longer than {MAX_DOC_LINES} lines (move measurements to docs/experiments/): {long}"
+
+
+PACKAGES = ("trajbooster", "trajbooster_agibot", "trajbooster_g1", "trajbooster_gr00t", "trajbooster_lerobot")
+
+
+def test_no_model_field_in_the_packages_is_documented_at_length():
+    """The same limit for every pydantic model of the first-party packages, registered or not (training
+    configs of the learned manager, layouts, simulation options)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    from pydantic import BaseModel
+
+    from trajbooster.core.config_reference import model_fields
+
+    models: set[type] = set()
+    for name in PACKAGES:
+        package = importlib.import_module(name)
+        for info in pkgutil.walk_packages(package.__path__, name + "."):
+            if ".tests" in info.name:
+                continue
+            module = importlib.import_module(info.name)
+            models |= {c for c in vars(module).values()
+                       if inspect.isclass(c) and issubclass(c, BaseModel) and c.__module__ == module.__name__}
+    assert len(models) > 30  # the walk found the packages' models
+    long = sorted((m.__module__, m.__qualname__, f.path, doc_lines(f.text)) for m in models
+                  for f in model_fields(m) if doc_lines(f.text) > MAX_DOC_LINES)
+    assert not long, f"field docs longer than {MAX_DOC_LINES} lines: {long}"
