@@ -288,10 +288,21 @@ def _summary(cls: type) -> str:
     return markdown(first)
 
 
+def _anchor(heading: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation but ``-`` / ``_`` dropped, spaces -> ``-``."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
 def render(registry: Registry) -> str:
     """The whole reference as Markdown."""
-    lines = [HEADER, "## Run file", "", _summary(RunConfig), "", *_table(list(model_fields(RunConfig))), ""]
     entries = registry.entries()
+    contents = ["- [Run file](#run-file): `name`, `output_dir`, `seed`, `export`, `training`, `execution`, and the "
+                "component of each kind"]
+    for kind in sorted({e.kind for e in entries}):
+        names = [f"[`{e.name}`](#{_anchor(f'`{kind}` `{e.name}`')})" for e in entries if e.kind == kind]
+        contents.append(f"- `{kind}`: " + ", ".join(names))
+    lines = [HEADER, *contents, "", "## Run file", "", _summary(RunConfig), "",
+             *_table(list(model_fields(RunConfig))), ""]
     for kind in sorted({e.kind for e in entries}):
         info = registry.kind(kind)
         lines += [f"## Kind `{kind}`", ""]
