@@ -142,3 +142,8 @@ def test_no_model_field_in_the_packages_is_documented_at_length():
     long = sorted((m.__module__, m.__qualname__, f.path, doc_lines(f.text)) for m in models
                   for f in model_fields(m) if doc_lines(f.text) > MAX_DOC_LINES)
     assert not long, f"field docs longer than {MAX_DOC_LINES} lines: {long}"
+
+
+def test_every_setting_says_what_it_does():
+    undocumented = sorted({(title, f.path) for title, f in all_fields(get_registry()) if not f.text.strip()})
+    assert not undocumented, f"settings without a description: {undocumented}"

@@ -46,7 +46,7 @@ class DexterousConfig(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    joints_per_hand: int = Field(6, ge=1)
+    joints_per_hand: int = Field(6, ge=1, description="joints of one hand in the effector state")
     thumb_joints: tuple[int, ...] = Field((4,), description="thumb joint indices within one hand")
     index_joints: tuple[int, ...] = Field((3,), description="index-finger joint indices within one hand")
     open_rad: float = Field(0.0, description="joint angle of the open hand, rad")
@@ -117,8 +117,9 @@ class AgibotSourceConfig(ComponentConfig):
         "AgiBot G1 gripper's grasp centre, 0.143 m along the flange z axis)")
     flange_to_ee_quat: tuple[float, float, float, float] = Field(
         (1.0, 0.0, 0.0, 0.0), description="end-effector orientation in the flange frame, wxyz")
-    gripper: GripperConfig = Field(default_factory=GripperConfig)
-    dexterous: DexterousConfig = Field(default_factory=DexterousConfig)
+    gripper: GripperConfig = Field(default_factory=GripperConfig, description="how gripper episodes' closure is read")
+    dexterous: DexterousConfig = Field(default_factory=DexterousConfig,
+                                       description="how dexterous-hand episodes' closure is read")
     instruction_template: str = Field(
         "{task_name}", description="episode instruction; fields task_name and scene_text")
     cameras: list[CameraName] = Field(
@@ -145,9 +146,11 @@ class TargetDatasetConfig(BaseModel):
     """A target-domain LeRobot v3 dataset whose joint states give the target workspace statistics."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    root: Path
-    kinematics: component("kinematics")
-    state_key: str = "observation.state"
+    root: Path = Field(description="folder of the LeRobot v3 dataset (holding meta/info.json)")
+    kinematics: component("kinematics") = Field(description="forward kinematics giving the wrist positions of its "
+                                                            "joint states (for the G1: {type: g1})")
+    state_key: str = Field("observation.state", description="feature holding the joint positions, matched to the "
+                                                           "kinematics' joints by the names in meta/info.json")
     max_frames: int | None = Field(None, ge=1, description="subsample to at most this many frames")
 
 
@@ -165,7 +168,8 @@ class AgibotMapperConfig(ComponentConfig):
         "Default: Agibot flange axes (z = approach, x = jaw axis) -> a target wrist whose x axis points out of "
         "the hand (the G1's wrist_yaw_link): target x = source z, y = source x, z = source y")
     target_stats: Path | None = Field(None, description="JSON with target per-hand statistics")
-    target_dataset: TargetDatasetConfig | None = None
+    target_dataset: TargetDatasetConfig | None = Field(None, description="target statistics from a target-domain "
+                                                                         "dataset (instead of target_stats)")
     stats: Path | None = Field(None, description="a fitted statistics JSON (source and target) to load")
     fit_max_episodes: int | None = Field(
         None, ge=1, description="fit on at most this many source episodes, in dataset order (None: all)")

@@ -28,9 +28,9 @@ class StageConfig(BaseModel):
     steps: int = Field(300, ge=1, description="optimiser steps of the stage")
     batch_size: int = Field(16, ge=1, description="samples per step (per process)")
     lr: float = Field(1e-3, gt=0, description="peak learning rate")
-    weight_decay: float = Field(1e-5, ge=0)
-    betas: tuple[float, float] = (0.95, 0.999)
-    warmup_ratio: float = Field(0.05, ge=0, lt=1)
+    weight_decay: float = Field(1e-5, ge=0, description="AdamW weight decay (GR00T's 1e-5)")
+    betas: tuple[float, float] = Field((0.95, 0.999), description="AdamW betas (GR00T's)")
+    warmup_ratio: float = Field(0.05, ge=0, lt=1, description="share of the steps with a linear lr warm-up")
     min_lr_ratio: float = Field(0.1, ge=0, le=1, description="final lr as a fraction of lr")
     grad_clip: float | None = Field(1.0, gt=0, description="max gradient norm; None disables clipping")
     save_every: int = Field(0, ge=0, description="checkpoint every N steps (0: only at the end)")
@@ -70,16 +70,17 @@ class Gr00tFlowConfig(ComponentConfig):
     cameras: tuple[str, ...] = Field(("ego_view",), min_length=1,
                                      description="camera suffixes: observation.images.<camera>")
     image_size: tuple[int, int] = Field((64, 64), description="(H, W) images are resized to for the backbone")
-    action_horizon: int = Field(16, ge=1, le=64)
+    action_horizon: int = Field(16, ge=1, le=64, description="actions per predicted chunk (frames; GR00T N1.5's 16)")
     num_inference_steps: int = Field(4, ge=1, description="forward-Euler denoising steps")
     embodiment_id: int = Field(NEW_EMBODIMENT_ID, ge=0, lt=MAX_EMBODIMENTS,
                                description="slot of the category-specific encoders (31 = new_embodiment)")
-    ppt: StageConfig = Field(default_factory=StageConfig)
-    post_train: StageConfig = Field(default_factory=lambda: StageConfig(steps=200, lr=5e-4))
-    seed: int = 0
+    ppt: StageConfig = Field(default_factory=StageConfig, description="post-pre-training on the exported triplets")
+    post_train: StageConfig = Field(default_factory=lambda: StageConfig(steps=200, lr=5e-4),
+                                    description="post-training on target-domain data, from the PPT checkpoint")
+    seed: int = Field(0, description="seed of the initial weights, batch order and evaluation samples")
     threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
                          "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")
-    device: Literal["auto", "cpu", "cuda"] = "auto"
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: CUDA when available, else CPU")
     mixed_precision: Literal["no", "bf16", "fp16"] = Field("no", description="accelerate mixed precision")
     eval_stride: int = Field(1, ge=1, description="evaluate every N-th frame of held-out episodes")
     eval_samples: int = Field(

@@ -51,6 +51,7 @@ class ColumnPose(_Strict):
     """End-effector pose read from pose columns, expressed in the arm's base frame.
 
     Attributes:
+        kind: ``columns`` selects this way of reading poses.
         position: 3 channels ``x, y, z``.
         position_scale: Metres per stored unit (``0.001`` for millimetres).
         rotation: 4 channels of a quaternion, or 3 of a rotation vector (rad), per :attr:`rotation_format`.
@@ -78,6 +79,7 @@ class FkPose(_Strict):
     """End-effector pose by forward kinematics (Pinocchio) of joint columns through a URDF.
 
     Attributes:
+        kind: ``fk`` selects this way of reading poses.
         robot: An ``example-robot-data`` robot by name (``so_arm``, ``panda``, ``ur``, ``z1``, ``kinova``...).
         urdf_file: File in that robot's ``urdf/`` folder, needed when it has several (``so101.urdf``).
         urdf: A URDF file of your own instead of ``robot``.

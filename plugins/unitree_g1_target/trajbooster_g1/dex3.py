@@ -28,9 +28,12 @@ class Dex3MapperConfig(ComponentConfig):
     """Open and closed Dex-3 poses (rad) by short joint name (``thumb_0``, ..., ``middle_1``)."""
 
     type: Literal["dex3"] = "dex3"
-    closed_left: dict[str, float] = Field(default_factory=lambda: dict(DEFAULT_CLOSED_LEFT))
+    closed_left: dict[str, float] = Field(default_factory=lambda: dict(DEFAULT_CLOSED_LEFT),
+                                          description="left hand joint angles at closure 1 (rad), by short name")
     closed_right: dict[str, float] | None = Field(None, description="None: mirror of closed_left")
-    open_left: dict[str, float] = Field(default_factory=lambda: dict.fromkeys(SHORT, 0.0))
+    open_left: dict[str, float] = Field(default_factory=lambda: dict.fromkeys(SHORT, 0.0),
+                                        description="left hand joint angles at closure 0 (rad); closure in between "
+                                                    "interpolates linearly")
     open_right: dict[str, float] | None = Field(None, description="None: mirror of open_left")
 
 

@@ -29,8 +29,9 @@ class EagleBackboneConfig(ComponentConfig):
     type: Literal["eagle"] = "eagle"
     weights_dir: Path = Field(Path("models/GR00T-N1.5-3B"),
                               description="local folder with the GR00T N1.5 checkpoint (config.json, *.safetensors)")
-    tune_llm: bool = False
-    tune_visual: bool = False
+    tune_llm: bool = Field(False, description="train the language model's weights (off: frozen, as GR00T "
+                                               "post-trains)")
+    tune_visual: bool = Field(False, description="train the vision encoder's weights (off: frozen)")
     select_layer: int = Field(12, description="LLM layer whose hidden states are the VL tokens")
 
     @property

@@ -94,14 +94,18 @@ class DlsArmIKConfig(ComponentConfig):
     waist: Literal["locked", "yaw", "all"] = Field("locked", description="waist joints the IK may move")
     pos_weight: float = Field(50 ** 0.5, gt=0, description="position error weight (1/m)")
     rot_weight: float = Field(1.0, gt=0, description="orientation error weight (1/rad)")
-    damping: float = Field(1e-6, gt=0)
-    error_damping: float = Field(1e-2, ge=0)
-    posture_gain: float = Field(0.05, ge=0, le=1)
+    damping: float = Field(1e-6, gt=0, description="base Levenberg-Marquardt damping lambda0 of the DLS step "
+                                                    "(lambda = damping + error_damping |e|^2)")
+    error_damping: float = Field(1e-2, ge=0, description="damping per squared weighted task error: large errors "
+                                                         "(unreachable targets) take shorter, steadier steps")
+    posture_gain: float = Field(0.05, ge=0, le=1, description="share of the way to posture taken per iteration, "
+                                                              "in the task null space (0: no posture term)")
     posture: dict[str, float] = Field(default_factory=dict, description="posture by joint name (default 0)")
     max_step: float = Field(0.3, gt=0, description="largest joint step per iteration (rad)")
     limit_margin: float = Field(1e-3, ge=0, description="distance kept from joint limits (rad)")
     iterations_per_step: int = Field(3, ge=1, description="iterations per closed-loop control step")
-    smoothing: tuple[float, ...] = Field((0.7, 0.2, 0.1), min_length=1)
+    smoothing: tuple[float, ...] = Field((0.7, 0.2, 0.1), min_length=1, description="output filter weights over the "
+                                         "last solutions, newest first, summing to 1 (the reference's filter)")
     max_iterations: int = Field(100, ge=1, description="iteration cap of solve()")
     pos_tol: float = Field(1e-4, gt=0, description="convergence tolerance of solve() (m)")
     rot_tol: float = Field(1e-3, gt=0, description="convergence tolerance of solve() (rad)")

@@ -49,7 +49,9 @@ class G1HierarchicalConfig(ComponentConfig):
         default_factory=lambda: {"type": "planner"}, validate_default=True,
         description="planner: the committed learned manager tracks better on 6 s held-out references but worse "
                     "on 60 s episodes (it was trained on 5 s rollouts), see benchmarks/tracking.py")
-    worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True)
+    worker: component("g1.worker") = Field(default_factory=lambda: {"type": "model_based"}, validate_default=True,
+                                           description="base command -> leg joints; model_based balances and squats "
+                                                       "(walking: true to step), policy_file runs a trained policy")
     sim: SimConfig = Field(default_factory=SimConfig, description="sim.control_dt follows the worker's declared "
                            "control period when it has one (an explicit different one is refused)")
     hold_s: float = Field(1.0, ge=0, description="hold at the start pose before the blend (s)")

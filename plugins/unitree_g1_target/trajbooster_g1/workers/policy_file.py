@@ -40,7 +40,8 @@ class PolicyFileWorkerConfig(ComponentConfig):
                                    "balance policy")
     walk_path: Path | None = Field(None, description="the walk policy of a balance / walk pair (layout.switch_norm "
                                                      "picks per environment)")
-    format: Literal["auto", "onnx", "torchscript"] = "auto"
+    format: Literal["auto", "onnx", "torchscript"] = Field("auto", description="file format; auto: by the suffix "
+                                                                    "(.onnx, else TorchScript)")
     layout: str | dict[str, Any] = Field("homie", description="observation layout: a preset (homie, "
                                          "unitree_rl_gym_g1, gr00t_wbc), a .yaml file or an inline mapping")
     layout_from_metadata: bool = Field(True, description="take joint names, default angles and action scale from "
@@ -54,9 +55,10 @@ class PolicyFileWorkerConfig(ComponentConfig):
     state_names: Literal["auto"] | tuple[str, ...] = Field(
         "auto", description="TorchScript attributes holding recurrent memory (auto: hidden_state, cell_state, ...)")
     vx: tuple[float, float] | None = Field(None, description="command range override (m/s); None: the layout's")
-    vy: tuple[float, float] | None = None
-    vyaw: tuple[float, float] | None = None
-    height: tuple[float, float] | None = None
+    vy: tuple[float, float] | None = Field(None, description="command range override (m/s); None: the layout's")
+    vyaw: tuple[float, float] | None = Field(None, description="command range override (rad/s); None: the layout's")
+    height: tuple[float, float] | None = Field(None, description="pelvis height range override (m); None: the "
+                                                                  "layout's")
     calibration: Path | None = Field(None, description="g1-calibrate-worker output: its dead band and height "
                                                        "offset replace the layout's")
 
