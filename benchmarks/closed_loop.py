@@ -15,6 +15,7 @@ the suite's tasks, from ``trajbooster g1-make-task-demos``.)
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -40,6 +41,9 @@ def main() -> None:
     ap.add_argument("--no-scripted", action="store_true", help="leave out the scripted demonstrator")
     ap.add_argument("--video-per-task", type=int, default=8)
     ap.add_argument("--out", type=Path, default=RESULTS / "closed_loop.json")
+    ap.add_argument("--merge", action="store_true",
+                    help="add these actors to the rows already in --out (same --seed: the same layouts, of which "
+                         "fewer episodes per cell are the first ones), replacing rows of the same name")
     ap.add_argument("--video-dir", type=Path, default=Path("runs/closed_loop"),
                     help="where the video grids (and a copy of the JSON) go; not committed")
     args = ap.parse_args()
@@ -58,10 +62,23 @@ def main() -> None:
     if args.blind is not None:
         actors["blind"] = MeanTrajectoryActor.from_dataset(args.blind, horizon=16)
     t0 = time.perf_counter()
-    res = evaluate(suite, actors, args.episodes_per_cell, args.seed, out_dir=args.video_dir,
-                   video_per_task=args.video_per_task, tasks=args.task)
+    from trajbooster.core.cli import progress_display
+
+    with progress_display():
+        res = evaluate(suite, actors, args.episodes_per_cell, args.seed, out_dir=args.video_dir,
+                       video_per_task=args.video_per_task, tasks=args.task)
     res["settings"]["wall_s"] = time.perf_counter() - t0
     res["settings"]["command"] = " ".join(["python", "benchmarks/closed_loop.py", *sys.argv[1:]])
+    res["runs"] = {name: {"episodes_per_cell": args.episodes_per_cell, "wall_s": res["settings"]["wall_s"],
+                          "command": res["settings"]["command"]} for name in actors}
+    if args.merge and args.out.is_file():
+        old = json.loads(args.out.read_text())
+        if old["settings"]["seed"] != args.seed or old["settings"]["suite"] != res["settings"]["suite"]:
+            sys.exit(f"closed_loop: {args.out} holds seed {old['settings']['seed']} ({old['settings']['suite']}); "
+                     f"merging needs the same layouts")
+        for key in ("actors", "episodes", "videos", "runs"):
+            old.setdefault(key, {}).update(res.get(key, {}))
+        res = old
     print(format_table(res))
     write_json(res, args.out)
     print(f"wrote {args.out}")

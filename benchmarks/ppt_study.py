@@ -15,8 +15,10 @@ post-training; the paper's "Pass the Water"): normalised action MSE (single samp
 DTW, and the bars from the post-training episodes only (mean, copy-current-joints, repeat-previous-action,
 nearest neighbour). Every stage and arm trains in its own folder, and the optimiser steps each one actually
 ran are recorded (a stage that resumed a finished state would show 0); ``--seeds N`` repeats everything
-with N training seeds and reports the mean and spread per arm. This study is offline only: closed-loop
-success needs the physics task suite, which the G1 plugin does not have yet.
+with N training seeds and reports the mean and spread per arm. This study is offline only. Closed-loop
+success is measured by ``benchmarks/closed_loop.py`` in the G1 task suite, whose demonstrations carry the waist
+yaw; PPT data for it must have the same channels (retarget with ``arm_ik.waist: yaw`` and ``export_waist:
+true``), which the demo's triplets do not yet.
 
 Usage::
 
@@ -193,7 +195,9 @@ def main() -> dict:
            "zero_shot_task": zero_shot, "post_train_episodes": train_eps, "seen_heldout_episodes": seen_eps,
            "zeroshot_episodes": zs_eps, "ppt_dataset": "synthetic" if args.synthetic else str(ppt_root),
            "post_dataset": "synthetic" if args.synthetic else str(post_root), "ppt_steps": args.ppt_steps,
-           "post_steps": args.post_steps, "preset": args.preset, "closed_loop": "not measured: no physics task suite"}
+           "post_steps": args.post_steps, "preset": args.preset,
+           "closed_loop": "not measured here: see benchmarks/closed_loop.py (PPT data with the task suite's channels "
+                          "is not generated yet)"}
     cols = ("steps_run", "seen_mse", "seen_mse_mean_of_k", "seen_copy_state_mse", "seen_nearest_neighbour_mse",
             "seen_mean_baseline_mse", "zeroshot_mse", "zeroshot_mean_baseline_mse")
     print(f"{'arm (mean of ' + str(args.seeds) + ' seeds)':<26}" + "".join(f"{c:>28}" for c in cols))

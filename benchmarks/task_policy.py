@@ -1,0 +1,85 @@
+"""Post-train a policy on the G1 task suite's physics demonstrations, for the closed-loop table.
+
+Trains ``gr00t_flow`` (post-training stage only, from scratch) on a dataset written by
+``trajbooster g1-make-task-demos``, holding out ``--heldout`` of the episodes of each task for the offline
+scores (action MSE beside the bars: mean, copy-current-joints, repeat-previous-action, nearest neighbour, all
+from the training episodes only). The checkpoint then goes to ``benchmarks/closed_loop.py --policy``, which
+scores it in physics on unseen layouts. Writes ``benchmarks/results/task_policy.json`` (the steps actually run
+included).
+
+    trajbooster g1-make-task-demos runs/task_demos --episodes-per-task 100
+    python benchmarks/task_policy.py --dataset runs/task_demos --steps 3000 --work runs/task_policy
+    python benchmarks/closed_loop.py --policy post_only=runs/task_policy/seed0/checkpoint --blind runs/task_demos
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from _results import write_json  # noqa: E402
+
+METRICS = ("mse", "mse_mean_of_k", "mean_baseline_mse", "copy_state_mse", "repeat_previous_mse",
+           "nearest_neighbour_mse")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--dataset", type=Path, required=True, help="a g1-make-task-demos dataset")
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--image", type=int, nargs=2, default=(64, 64))
+    ap.add_argument("--heldout", type=float, default=0.1, help="held-out fraction of each task's episodes")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "task_policy.json")
+    args = ap.parse_args()
+
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    from trajbooster.core.plugins import get_registry
+
+    meta = LeRobotDatasetMetadata(args.dataset.name, root=args.dataset)
+    by_task: dict[str, list[int]] = defaultdict(list)
+    for i, t in zip(meta.episodes["episode_index"], meta.episodes["tasks"], strict=True):
+        by_task[str(t[0])].append(int(i))
+    train, test = [], []
+    for _, eps in sorted(by_task.items()):
+        n = max(1, int(round(len(eps) * args.heldout)))
+        train += eps[:-n]
+        test += eps[-n:]
+    cfg = {"type": "gr00t_flow", "seed": args.seed, "image_size": list(args.image), "eval_stride": 4,
+           "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
+                                             "log_every": 100, "episodes": sorted(train)}}
+    policy = get_registry().create("policy", cfg)
+    out_dir = args.work / f"seed{args.seed}"
+    from trajbooster.core.cli import progress_display
+
+    t0 = time.perf_counter()
+    with progress_display():
+        rep = policy.train(args.dataset, stage="post_train", output_dir=out_dir)
+    train_s = time.perf_counter() - t0
+    if rep.steps != args.steps:
+        sys.exit(f"task_policy: training ran {rep.steps} steps, not {args.steps}: {out_dir} holds an earlier run; "
+                 f"give --work a fresh folder")
+    metrics = policy.evaluate(args.dataset, sorted(test), train_episodes=sorted(train))
+    scores = {k: float(metrics[k]) for k in METRICS if k in metrics}
+    print(f"trained {rep.steps} steps in {train_s:.0f} s, final loss {rep.final_loss:.4f}; checkpoint {rep.checkpoint}")
+    for k, v in scores.items():
+        print(f"  held-out {k:24s} {v:.4f}")
+    write_json({"settings": {**cfg, "dataset": str(args.dataset), "heldout_episodes": sorted(test),
+                             "command": " ".join(["python", "benchmarks/task_policy.py", *sys.argv[1:]])},
+                "steps_run": rep.steps, "train_seconds": train_s, "final_loss": rep.final_loss,
+                "checkpoint": str(rep.checkpoint), "heldout": scores}, args.out)
+
+
+if __name__ == "__main__":
+    main()
