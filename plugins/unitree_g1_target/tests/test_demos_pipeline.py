@@ -105,3 +105,51 @@ def test_object_follows_a_closed_hand_and_lands_on_the_support():
     far = wrists + [[0, 0, 0], [0.0, 0.0, 0.3]]
     tr.update(far, eye, np.array([0.0, 1.0]))  # closing far from the object grasps nothing
     assert tr.held is None
+
+
+def test_object_released_under_a_shelf_lands_on_the_table_below():
+    table = Box((0.5, 0.0, 0.3), (0.2, 0.4, 0.3))  # top 0.6 m
+    shelf = Box((0.5, 0.0, 1.0), (0.2, 0.4, 0.015))  # board with its top at 1.015 m, over the same footprint
+    scene = DemoScene((table, shelf), SceneObject("box", (0.03, 0.03, 0.05), (0.5, 0.0, 1.065)))
+    tr = ObjectTracker(scene)
+    eye = np.repeat(np.eye(3)[None], 2, 0)
+    on_shelf = np.array([[0.2, 0.3, 0.9], [0.44, -0.045, 1.065]])
+    tr.update(on_shelf, eye, np.array([0.0, 0.9]))
+    assert tr.held == 1
+    lowered = on_shelf + [[0, 0, 0], [0.0, 0.0, -0.40]]  # object bottom at 0.615 m, under the shelf
+    tr.update(lowered, eye, np.array([0.0, 1.0]))
+    tr.update(lowered, eye, np.array([0.0, 0.1]))
+    assert tr.held is None and tr.pos[2] == pytest.approx(0.65)  # on the table (0.6 m), not on the shelf
+
+
+@pytest.fixture(scope="module")
+def real_speed_episode():
+    """One table_76 episode at its scripted speed (6.6 s), tracked within millimetres, and its scene."""
+    items = draw_scripts(1, seed=3, variants=[TABLE_76])
+    model, hands = default_components(num_envs=1)
+    (ep,) = retarget_scripts(items, model, hands)
+    return ep, items[0][2].scene
+
+
+def test_inferred_scene_finds_the_scripted_object_and_table(real_speed_episode):
+    import dataclasses
+
+    from trajbooster_g1.demos.inferred import inferred_scene
+
+    ep, scene = real_speed_episode  # the scene the script was written for, unknown to the guess
+    guess = inferred_scene(ep)
+    assert guess is not None
+    assert np.linalg.norm(np.subtract(guess.obj.start, scene.obj.start)) < 0.03
+    assert abs(guess.supports[0].top - scene.surface_below(np.asarray(scene.obj.start))) < 0.03
+    t = ep.num_frames
+    short = dataclasses.replace(ep, **{f.name: getattr(ep, f.name)[:2] for f in dataclasses.fields(ep)
+                                       if isinstance(getattr(ep, f.name), np.ndarray) and len(getattr(ep, f.name)) == t})
+    assert not np.array_equal(render_target_episode(short, 48, 64, guess)[0],
+                              render_target_episode(short, 48, 64)[0])  # the guessed board is drawn
+    from trajbooster_g1.dex3 import Dex3Mapper, Dex3MapperConfig
+    from trajbooster_g1.robot import names
+
+    state = ep.state.copy()  # the same motion with both hands open throughout: nothing is grasped
+    state[:, ep.state_layout.indices(names.HAND_JOINTS)] = Dex3Mapper(Dex3MapperConfig()).map(
+        np.zeros((ep.num_frames, 2))).positions
+    assert inferred_scene(dataclasses.replace(ep, state=state)) is None

@@ -3,6 +3,7 @@
 * :mod:`.tasks`: procedural pick-and-place tasks (support height, object, scripted min-jerk wrist path).
 * :mod:`.scene`: MuJoCo scene (support box, object, head camera at the D435 mount) for rendering.
 * :mod:`.replay`, :mod:`.render`: kinematic replay of a retargeted episode (waist fitted), head/chase cameras.
+* :mod:`.inferred`: a table and object guessed from where a retargeted episode's hands close (report replays).
 * :mod:`.generate`: script -> ``g1_hierarchical`` retarget -> head video -> LeRobot v3 dataset.
 * ``trajbooster g1-make-demos`` (:mod:`.cli`).
 

@@ -5,8 +5,8 @@ Both replay the episode kinematically (:class:`~trajbooster_g1.demos.replay.Repl
 grasp physics: when a hand's closure (from its measured Dex-3 joints, :class:`~trajbooster_g1.dex3.Dex3Mapper`
 inverse) rises above 0.5 with its grasp point within :data:`ATTACH_RADIUS` of the object, the object is rigidly
 attached to that wrist with their relative pose at that moment; when the closure falls below 0.5 the object is
-set down upright on the support surface below it. Shadows and reflections are off (they cost ~1 s per frame
-with software EGL).
+set down upright on the support surface below it (not on a board above it). Shadows and reflections are off
+(they cost ~1 s per frame with software EGL).
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from trajbooster_g1.robot import names
 
 ATTACH_RADIUS = 0.08
 """Largest distance (m) between a closing hand's grasp point and the object centre for a grasp."""
+RELEASE_TOLERANCE = 0.05
+"""A released object lands on the highest support whose top is at most this far (m) above its bottom."""
 
 
 def hand_closure(ep: TargetEpisode) -> np.ndarray:
@@ -73,7 +75,9 @@ class ObjectTracker:
         w, x, y, z = self.quat
         yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         self.quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
-        self.pos[2] = self.scene.surface_below(self.pos[:2]) + self.scene.obj.half[2]
+        # the highest top under the object's bottom (give or take RELEASE_TOLERANCE), not a board above it
+        bottom = self.pos[2] - self.scene.obj.half[2]
+        self.pos[2] = self.scene.surface_below(self.pos[:2], bottom + RELEASE_TOLERANCE) + self.scene.obj.half[2]
         self.held = None
 
 

@@ -91,9 +91,10 @@ class DemoScene:
     supports: tuple[Box, ...]
     obj: SceneObject
 
-    def surface_below(self, xy: np.ndarray) -> float:
-        """Height of the highest support top under ``xy`` (0 = the floor), m."""
-        tops = [b.top for b in self.supports if b.covers(xy)]
+    def surface_below(self, xy: np.ndarray, height: float | None = None) -> float:
+        """Height of the highest support top under ``xy`` (0 = the floor), m; with ``height``, only tops at or
+        below it count (a shelf board above the point is not under it)."""
+        tops = [b.top for b in self.supports if b.covers(xy) and (height is None or b.top <= height)]
         return max(tops, default=0.0)
 
 

@@ -127,14 +127,17 @@ class G1HierarchicalRetarget(RetargetModel):
         return contract_episode(self.config.sim)
 
     def render(self, episode: TargetEpisode, height: int = 240, width: int = 320) -> np.ndarray:
-        """Kinematic replay of a retargeted episode (state joints, waist from ``extras``, pelvis pose).
+        """Chase-camera replay of a retargeted episode (state joints, fitted waist, pelvis pose) with a table
+        and object guessed from where the hands close (:mod:`trajbooster_g1.demos.inferred`; none when no hand
+        closes).
 
         Returns:
             ``(T, height, width, 3)`` uint8 RGB frames.
         """
-        from trajbooster_g1.render import episode_trajectory, render_trajectory
+        from trajbooster_g1.demos.inferred import inferred_scene
+        from trajbooster_g1.demos.render import render_target_episode
 
-        return np.stack(render_trajectory(episode_trajectory(episode), width=width, height=height))
+        return render_target_episode(episode, height, width, inferred_scene(episode))
 
     def make_env(self, num_envs: int, sim_model=None) -> HierarchicalEnv:
         """A fresh environment set with new arm IK and worker components (``sim_model``: a task-scene model,
