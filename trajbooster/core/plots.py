@@ -9,6 +9,9 @@ import numpy as np
 
 from trajbooster.core.types import HANDS, TargetEpisode
 
+BASE_UNITS = {"vx": "m/s", "vy": "m/s", "vyaw": "rad/s", "height": "m"}
+"""Units of the base-command channels a retarget model commonly names."""
+
 
 def _plt():
     import matplotlib
@@ -52,19 +55,21 @@ def zx_heatmaps(positions: dict[str, np.ndarray], path: Path, title: str = "",
     """
     plt = _plt()
     rows = len(positions)
-    fig, axes = plt.subplots(rows, 2, figsize=(8, 3.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, 2, figsize=(8.8, 3.6 * rows), squeeze=False, layout="constrained")
     for r, (label, pos) in enumerate(positions.items()):
         pos = np.asarray(pos).reshape(-1, 2, 3)
+        dens = [kde_grid(pos[:, h, 0], pos[:, h, 2], xlim, zlim) for h in range(len(HANDS))]
+        vmax = max(float(d.max()) for d in dens) or 1.0  # one colour scale per row, so both hands compare
         for h, hand in enumerate(HANDS):
             ax = axes[r, h]
-            dens = kde_grid(pos[:, h, 0], pos[:, h, 2], xlim, zlim)
-            ax.imshow(dens, origin="lower", extent=(*xlim, *zlim), aspect="auto", cmap="magma")
+            im = ax.imshow(dens[h], origin="lower", extent=(*xlim, *zlim), aspect="auto", cmap="magma",
+                           vmin=0.0, vmax=vmax)
             ax.set_title(f"{label}: {hand} hand ({pos.shape[0]} frames)")
-            ax.set_xlabel("x (m)")
-            ax.set_ylabel("z (m)")
+            ax.set_xlabel("x, forward (m)")
+            ax.set_ylabel("z, height (m)")
+        fig.colorbar(im, ax=axes[r, :], label="density of hand positions (1/m²)", shrink=0.9)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
@@ -74,17 +79,22 @@ def zx_heatmaps(positions: dict[str, np.ndarray], path: Path, title: str = "",
 
 def tracking_errors(records: Sequence[dict], path: Path) -> Path:
     """Bar chart of each retargeted episode's mean position (cm) and rotation (deg) error."""
+    from matplotlib.patches import Patch
+
     plt = _plt()
     recs = [r for r in records if r.get("pos_err_mean_cm") is not None]
     ids = [r["episode_id"] for r in recs]
     fig, axes = plt.subplots(2, 1, figsize=(max(6, 0.35 * len(ids) + 2), 5), sharex=True)
     colors = ["tab:blue" if r["status"] == "ok" else "tab:red" for r in recs]
     axes[0].bar(ids, [r["pos_err_mean_cm"] for r in recs], color=colors)
-    axes[0].set_ylabel("Ep (cm)")
+    axes[0].set_ylabel("position (cm)")
     axes[1].bar(ids, [r["rot_err_mean_deg"] for r in recs], color=colors)
-    axes[1].set_ylabel("Er (deg)")
+    axes[1].set_ylabel("orientation (deg)")
     axes[1].tick_params(axis="x", rotation=90)
-    axes[0].set_title("per-episode wrist tracking error (red: invalid)")
+    axes[1].set_xlabel("episode")
+    axes[0].set_title("mean wrist tracking error per episode")
+    axes[0].legend(handles=[Patch(color="tab:blue", label="valid"), Patch(color="tab:red", label="invalid")],
+                   loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -125,7 +135,7 @@ def base_commands(ep: TargetEpisode, path: Path, group: str = "base") -> Path | 
     fig, axes = plt.subplots(len(cols), 1, figsize=(8, 1.6 * len(cols) + 0.6), sharex=True, squeeze=False)
     for i, name in enumerate(cols):
         axes[i, 0].plot(ep.timestamps, ep.action[:, sl][:, i], lw=1.2)
-        axes[i, 0].set_ylabel(name)
+        axes[i, 0].set_ylabel(f"{name} ({BASE_UNITS[name]})" if name in BASE_UNITS else name)
     axes[-1, 0].set_xlabel("time (s)")
     axes[0, 0].set_title(f"{ep.episode_id}: commanded {group}")
     fig.tight_layout()

@@ -24,6 +24,8 @@ def plot_loss(csv_path: Path, png_path: Path, title: str = "training loss") -> P
     ax2 = ax.twinx()
     ax2.plot(steps, [float(r["lr"]) for r in rows], color="tab:orange", alpha=0.6, label="lr")
     ax2.set_ylabel("learning rate")
+    lines = ax.get_lines() + ax2.get_lines()
+    ax.legend(lines, ["loss (left axis)", "learning rate (right axis)"], loc="upper right", fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(png_path)
