@@ -149,11 +149,16 @@ class Browser:
                                f"{res['exceptionDetails'].get('exception', {}).get('description', '')}")
         return res["result"].get("value")
 
-    def screenshot(self, session: str, path: Path, width: int) -> Path:
-        """Write a PNG of the whole page (its full scroll height, ``width`` CSS px wide) to ``path``."""
+    def fit(self, session: str, width: int) -> int:
+        """Make the viewport as tall as the page (``width`` CSS px wide), so that every element is on screen
+        (Chromium defers media outside the viewport); returns the height."""
         height = int(self.evaluate(session, "Math.ceil(document.documentElement.scrollHeight)"))
         self.call("Emulation.setDeviceMetricsOverride",
                   {"width": width, "height": max(height, 1), "deviceScaleFactor": 1, "mobile": False}, session)
+        return height
+
+    def screenshot(self, session: str, path: Path) -> Path:
+        """Write a PNG of the whole page (after :meth:`fit`, the viewport) to ``path``."""
         data = self.call("Page.captureScreenshot", {"format": "png", "captureBeyondViewport": True}, session)["data"]
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

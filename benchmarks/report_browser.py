@@ -34,13 +34,18 @@ SCREENSHOT = ROOT / "docs" / "report_screenshot.png"
 RESULTS = Path(__file__).parent / "results" / "report_browser.json"
 WIDTH = 1200
 
-# Waits for the page, then for each video: enough data to show a frame (or an error), a short muted play
-# whose clock must advance, then load() again so that the screenshot shows the poster as a reader sees it.
-PROBE = """(async () => {
-  const T = %(timeout_ms)d, sleep = ms => new Promise(r => setTimeout(r, ms));
+_HELPERS = """const T = %(timeout_ms)d, sleep = ms => new Promise(r => setTimeout(r, ms));
   const until = async (ok, ms) => { const t0 = performance.now();
-    while (!ok() && performance.now() - t0 < ms) await sleep(50); return ok(); };
-  await until(() => document.readyState === 'complete', T);
+    while (!ok() && performance.now() - t0 < ms) await sleep(50); return ok(); };"""
+LOADED = """(async () => { %(helpers)s await until(() => document.readyState === 'complete', T); })()"""
+# Waits until each video has a frame to show (or an error), then a while more: Chromium's media controls keep
+# their loading spinner on for a few seconds after the data is there.
+SETTLE = """(async () => { %(helpers)s
+  for (const v of document.querySelectorAll('video')) await until(() => v.readyState >= 2 || v.error, T);
+  await sleep(%(settle_ms)d);
+})()"""
+# Then the checks; each video also plays, muted, for a moment: its clock must advance.
+PROBE = """(async () => { %(helpers)s
   const images = [...document.images].map(i => ({src: i.getAttribute('src'), alt: i.alt, complete: i.complete,
     naturalWidth: i.naturalWidth, naturalHeight: i.naturalHeight}));
   const videos = [];
@@ -55,7 +60,7 @@ PROBE = """(async () => {
       v.muted = true;
       try { await v.play(); } catch (e) { r.play_error = String(e); }
       r.played = await until(() => v.currentTime > 0, 5000); r.currentTime = v.currentTime;
-      v.pause(); v.load(); await until(() => v.readyState >= 2, T);
+      v.pause();
     }
     if (r.poster) {
       const p = new Image(); p.src = v.poster;
@@ -129,17 +134,29 @@ def static_problems(index: Path) -> list[str]:
     return out
 
 
-def check(report: Path, screenshot: Path | None, executable: str, timeout: float = 30.0) -> dict[str, Any]:
-    """Probe ``report`` in Chromium, screenshot it, and return the probe's result with ``problems``."""
+def check(report: Path, screenshot: Path | None, executable: str, timeout: float = 30.0,
+          settle: float = 4.0) -> dict[str, Any]:
+    """Probe ``report`` in Chromium, screenshot it (``settle`` s after the videos have data), and return the
+    probe's result with ``problems``."""
     t0 = time.perf_counter()
     with Browser(executable, timeout=timeout + 30) as browser:
         session = browser.open(report.resolve().as_uri(), WIDTH, 900)
-        state = browser.evaluate(session, PROBE % {"timeout_ms": int(timeout * 1000)})
-        if screenshot is not None:
-            browser.screenshot(session, screenshot, WIDTH)
+        helpers = _HELPERS % {"timeout_ms": int(timeout * 1000)}
+        browser.evaluate(session, LOADED % {"helpers": helpers})
+        browser.fit(session, WIDTH)
+        browser.evaluate(session, SETTLE % {"helpers": helpers, "settle_ms": int(settle * 1000)})
+        if screenshot is not None:  # before anything plays: posters and controls as a reader first sees them
+            browser.screenshot(session, screenshot)
+        state = browser.evaluate(session, PROBE % {"helpers": helpers})
         version = browser.call("Browser.getVersion")["product"]
-    return {"report": str(report), "browser": version, "seconds": round(time.perf_counter() - t0, 2),
-            "screenshot": str(screenshot) if screenshot else None, **state, "problems": problems(state)}
+    return {"report": _shown(report), "browser": version, "seconds": round(time.perf_counter() - t0, 2),
+            "screenshot": _shown(screenshot) if screenshot else None, **state, "problems": problems(state)}
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the repository when inside it (the committed result names no home folder)."""
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -148,10 +165,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--screenshot", type=Path, default=SCREENSHOT, help="full-page PNG to write")
     ap.add_argument("--out", type=Path, default=RESULTS, help="JSON result to write")
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds each element may take to load")
+    ap.add_argument("--settle", type=float, default=4.0,
+                    help="seconds to wait before the screenshot once the videos have data (the controls' spinner)")
     args = ap.parse_args(argv)
     if not args.report.is_file():
-        print(f"report_browser: no report at {args.report} (run `make demo`, or pass the path of an index.html)",
-              file=sys.stderr)
+        hint = "run `make demo`, or pass the path of an index.html"
+        if args.report == DEFAULT_REPORT:  # `make bench` on a fresh clone: nothing to check yet
+            print(f"SKIP report_browser: no report at {args.report} ({hint})")
+            return 0
+        print(f"report_browser: no report at {args.report} ({hint})", file=sys.stderr)
         return 2
     broken = static_problems(args.report)
     for p in broken:
@@ -162,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
               f"file check only: {len(broken)} problems")
         return 1 if broken else 0
     try:
-        res = check(args.report, args.screenshot, exe, args.timeout)
+        res = check(args.report, args.screenshot, exe, args.timeout, args.settle)
     except BrowserError as exc:
         print(f"report_browser: {exc}", file=sys.stderr)
         return 2

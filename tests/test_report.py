@@ -20,9 +20,12 @@ from trajbooster.core.report import media, page, policy_sections
 from trajbooster.core.video import write_mp4
 
 BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
-sys.path.insert(0, str(BENCH))
-import _browser  # noqa: E402
-import report_browser  # noqa: E402
+sys.path.insert(0, str(BENCH))  # only while importing the benchmark: its folder holds names like tracking.py
+try:
+    import _browser
+    import report_browser
+finally:
+    sys.path.remove(str(BENCH))
 
 
 class _Text(HTMLParser):
@@ -53,7 +56,8 @@ def toy_report(tmp_path_factory, toy_registry):
     from tests.test_pipeline import toy_config
 
     run = tmp_path_factory.mktemp("report") / "run"
-    summary = Pipeline(parse_run_config(toy_config(run), toy_registry), toy_registry).run()
+    pipeline = Pipeline(parse_run_config(toy_config(run), toy_registry), toy_registry)
+    summary = pipeline.run(stages=("retarget", "report"))  # no export: the report's content is what is tested
     return Path(summary["paths"]["report"]), summary
 
 
@@ -161,6 +165,23 @@ def test_meaning_compares_the_policy_with_each_simple_predictor():
     assert worst.kind == "warn" and "not beat even predicting the mean" in worst.text
 
 
+def test_policy_sections_are_titled_in_words(tmp_path):
+    from trajbooster.core.report.figures import policy_bars
+
+    png = policy_bars({"policy (1 sample)": 0.3, "predict the mean action": 0.4}, tmp_path / "loss.png")
+    out = tmp_path / "report"
+    out.mkdir()
+    policy = {"ppt": {"steps": 3, "final_loss": 0.5, "cache_mib": 1.5, "artifacts": {"loss_png": str(png)}},
+              "post_train": {"steps": 2, "final_loss": 0.4, "artifacts": {"loss_png": str(png)}}}
+    sections = policy_sections.training_sections(policy, out)
+    ev = policy_sections.evaluation_section({"mse": 0.3, "mean_baseline_mse": 0.4, "mse/left_arm": 0.2,
+                                             "mae_physical/left_arm": 0.1, "num_episodes": 2}, out)
+    titles = [s.title for s in [*sections, ev]] + [b.title for s in [*sections, ev] for b in s.blocks
+                                                   if isinstance(b, page.Figure)]
+    assert len(titles) == 6 and not [t for t in titles if "_" in t], titles
+    assert ["Left arm", "0.2", "0.1 rad"] in next(b for b in ev.blocks if isinstance(b, page.Table)).rows
+
+
 def _page(folder: Path) -> Path:
     """A small report page (real figure, real video with a poster) built with the report's own page writer."""
     from trajbooster.core.report.figures import policy_bars
@@ -196,7 +217,7 @@ def test_file_check_names_a_missing_image_and_a_corrupt_video(tmp_path):
 def test_headless_chromium_passes_a_sound_page_and_fails_a_broken_one(tmp_path):
     index = _page(tmp_path / "page")
     cmd = [sys.executable, str(BENCH / "report_browser.py"), "--screenshot", str(tmp_path / "shot.png"),
-           "--out", str(tmp_path / "res.json"), "--timeout", "10"]
+           "--out", str(tmp_path / "res.json"), "--timeout", "10", "--settle", "0"]
     ok = subprocess.run([*cmd, str(index)], capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "shot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -13,6 +13,7 @@ from trajbooster.core.report.page import Details, Figure, Note, Section, Table, 
 
 STAGES = {"ppt": "Training: post-pre-training (PPT) on the retargeted dataset",
           "post_train": "Training: post-training on target-robot demonstrations"}
+STAGE_SHORT = {"ppt": "post-pre-training", "post_train": "post-training"}
 TRAIN_HEADLINE = ["steps", "final_loss", "training_frames", "seconds", "samples_per_s"]
 LOSS_CAPTION = ("Flow-matching loss of the policy per logged step (blue, log scale, left axis) and the learning rate "
                 "(orange, right axis). A curve that falls and then flattens has converged; one still falling at the "
@@ -47,7 +48,8 @@ def training_sections(policy: dict[str, Any], out: Path) -> list[Section]:
                 dst = out / f"policy_{stage}_{Path(p).name}"
                 shutil.copyfile(p, dst)
                 title = "Training loss" if name == "loss_png" else labels.words(name.removesuffix("_png"))[0]
-                blocks.append(Figure(dst, f"{title} ({stage})", LOSS_CAPTION if name == "loss_png" else ""))
+                short = STAGE_SHORT.get(stage, labels.spell(stage).lower())
+                blocks.append(Figure(dst, f"{title} ({short})", LOSS_CAPTION if name == "loss_png" else ""))
         rest = [k for k in scalars if k not in TRAIN_HEADLINE]
         if rest:
             blocks.append(Details("Run details", [Table(labels.rows(scalars, rest))]))
@@ -154,8 +156,8 @@ def closed_loop_section(cl: dict[str, Any], out: Path) -> Section | None:
         if Path(path).is_file():
             dst = out / f"closed_loop_{Path(path).name}"
             shutil.copyfile(path, dst)
-            tasks = ", ".join((cl.get("settings") or {}).get("tasks") or [])
-            blocks.append(Video(dst, poster_from_file(dst), f"The policy acting ({actor})",
+            tasks = ", ".join(labels.spell(t).lower() for t in (cl.get("settings") or {}).get("tasks") or [])
+            blocks.append(Video(dst, poster_from_file(dst), f"The policy acting ({labels.spell(actor).lower()})",
                                 "Each tile is one episode seen from the robot's head camera, the policy's own "
                                 f"input; tiles run left to right, then down, task by task ({tasks}). A tile whose "
                                 "episode ended holds its last frame."))
