@@ -66,5 +66,5 @@ def glance(summary: dict[str, Any]) -> list[tuple[str, str]]:
     for actor, per_task in (cl.get("actors") or {}).items():
         n = sum(c["all"]["n"] for c in per_task.values())
         ok = sum(round(c["all"]["success_rate"] * c["all"]["n"]) for c in per_task.values())
-        tiles.append((f"{ok} of {n}", f"closed-loop episodes succeeded ({actor})"))
+        tiles.append((f"{ok} of {n}", f"closed-loop episodes succeeded ({labels.spell(actor).lower()})"))
     return tiles
