@@ -38,10 +38,19 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 class PolicyActor:
-    """A :class:`~trajbooster.core.interfaces.PolicyBackend` as an actor (``predict`` with a fixed seed)."""
+    """A :class:`~trajbooster.core.interfaces.PolicyBackend` as an actor.
 
-    def __init__(self, policy: PolicyBackend, seed: int = 0):
-        self.policy, self.seed, self.calls = policy, int(seed), 0
+    Args:
+        policy: The trained policy.
+        seed: Seed of its sampling noise.
+        fresh_noise: Draw new noise at every query (seed + query number) instead of the same noise each time.
+            Off by default: with fresh noise, successive chunks of a sampling policy jump between modes; in
+            the G1 task suite a post-trained policy then fell in 17 of 40 pick-and-place episodes, and in 3 of
+            8 against 0 of 8 with the same noise (``docs/experiments/task_suite_policy.md``).
+    """
+
+    def __init__(self, policy: PolicyBackend, seed: int = 0, fresh_noise: bool = False):
+        self.policy, self.seed, self.calls, self.fresh_noise = policy, int(seed), 0, bool(fresh_noise)
 
     @property
     def state_names(self) -> tuple[str, ...] | None:
@@ -55,7 +64,7 @@ class PolicyActor:
 
     def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
         self.calls += 1
-        return self.policy.predict(observation, seed=self.seed + self.calls)
+        return self.policy.predict(observation, seed=self.seed + self.calls if self.fresh_noise else self.seed)
 
 
 class MeanTrajectoryActor:

@@ -144,3 +144,19 @@ def test_layouts_wider_than_the_head_are_named_before_any_data_exists():
     assert Gr00tFlowPolicy.check_layouts(cfg, state, act32) == []
     (problem,) = Gr00tFlowPolicy.check_layouts(cfg, state, act35)
     assert problem == "action has 35 dimensions; the head takes at most 32"
+
+
+def test_closed_loop_actor_keeps_its_noise_unless_asked(ppt_run):
+    """PolicyActor: the same observation gives the same chunk on every query by default (no mode jumps between
+    successive chunks), new noise per query with ``fresh_noise``; it forwards the policy's channel names."""
+    from trajbooster.core.closed_loop import PolicyActor
+
+    pol, _, _ = ppt_run
+    obs = observation()
+    same = PolicyActor(pol, seed=4)
+    assert np.array_equal(same(obs), same(obs))
+    fresh = PolicyActor(pol, seed=4, fresh_noise=True)
+    first, second = fresh(obs), fresh(obs)
+    assert not np.array_equal(first, second)
+    assert np.array_equal(first, pol.predict(obs, seed=5))        # seed + query number
+    assert same.state_names == pol.spec.state_names and same.action_names[-4:] == ("vx", "vy", "vyaw", "height")

@@ -53,3 +53,37 @@ def test_progress_lines_when_not_a_terminal(demos):
     _, output = demos
     assert "demonstrating in physics" in output and "rendering head camera" in output
     assert "kept" in output.splitlines()[-1] or any(line.startswith("wrote") for line in output.splitlines())
+
+
+def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
+    """The exported actions reproduce the demonstration: played open loop through the suite's rollout (servos
+    and worker, no IK) on the same layout, the carton is placed again. Checks that the export and the rollout
+    agree on channels and the start pose (left and right swapped, it fails; played 1.5 s early it still
+    succeeds, since the scene does not move)."""
+    import pandas as pd
+
+    from trajbooster_g1.tasksuite.config import G1TasksConfig
+    from trajbooster_g1.tasksuite.layout import TaskLayout
+    from trajbooster_g1.tasksuite.rollout import Rollout
+    from trajbooster_g1.tasksuite.suite import G1Tasks
+
+    out, _ = demos
+    side = json.loads((out / LAYOUTS_FILE).read_text())["layouts"]
+    first = next(iter(side.values()))
+    lay = TaskLayout(first["task"], first["seed"], first["surface"], first["hand"], tuple(first["obj"]),
+                     tuple(first["goal"]))
+    df = pd.concat([pd.read_parquet(f) for f in sorted((out / "data").rglob("*.parquet"))])
+    actions = np.stack(df[df.episode_index == 0].sort_values("frame_index")["action"].to_numpy())
+    info = json.loads((out / "meta" / "info.json").read_text())
+
+    class Replay:
+        action_names = info["features"]["action"]["names"]
+        state_names = None
+
+        def __call__(self, obs):
+            idx = np.minimum(int(obs["frame_index"][0]) + np.arange(16), len(actions) - 1)
+            return actions[idx][None].astype(np.float32)
+
+    model = G1Tasks(G1TasksConfig()).model
+    res = Rollout(model, image_size=32).run(Replay(), [lay], duration=len(actions) / 30 + 1.0)[0]
+    assert res.success and not res.fell, res.info
