@@ -10,6 +10,7 @@ every reference ends or its environment fails, and samples the result back at th
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Sequence
 from typing import ClassVar, Literal
@@ -104,16 +105,14 @@ class G1HierarchicalRetarget(RetargetModel):
             return [("worker", f"cannot read what the worker needs: {exc}")]
         return []
 
-    @property
+    @functools.cached_property
     def action_waist(self) -> tuple[str, ...] | None:
         """With ``export_waist``, the waist joints in the action: those the arm IK solves (a joint it does not
         solve only follows the measured waist); all three when it solves none."""
         if not self.config.export_waist:
             return None
-        if not hasattr(self, "_action_waist"):
-            ik = self.registry.create("g1.arm_ik", self.config.arm_ik).joint_names
-            self._action_waist = tuple(w for w in names.WAIST_JOINTS if w in ik) or None
-        return self._action_waist
+        ik = self.registry.create("g1.arm_ik", self.config.arm_ik).joint_names
+        return tuple(w for w in names.WAIST_JOINTS if w in ik) or None
 
     @property
     def state_layout(self) -> Layout:

@@ -36,19 +36,15 @@ STATE_LAYOUT, ACTION_LAYOUT = retarget_layouts(waist=True, action_waist=ACTION_W
 """The demonstrations' layouts: the retargeted triplets' groups plus the waist (the demonstrator turns it)."""
 
 
-def state_vector(obs: Any, names: Sequence[str] | None = None) -> np.ndarray:
-    """``(N, S)`` float32 state rows from a simulation observation, channels ``names`` (default
-    :data:`STATE_LAYOUT`'s) in that order."""
+def state_vector(obs: Any) -> np.ndarray:
+    """``(N, S)`` float32 state rows in :data:`STATE_LAYOUT` order from a simulation observation."""
     cols = []
     for g in STATE_LAYOUT.groups:
         if g.name == "base_pose":
             cols += [obs.base_pos, obs.base_quat]
         else:
             cols.append(obs.q(list(g.names)))
-    full = np.concatenate(cols, 1).astype(np.float32)
-    if names is None:
-        return full
-    return full[:, channel_index(STATE_LAYOUT.names, names, "state")]
+    return np.concatenate(cols, 1).astype(np.float32)
 
 
 def channel_index(known: Sequence[str], names: Sequence[str], what: str) -> np.ndarray:
@@ -95,16 +91,16 @@ class Rollout:
         cols = sim.joint_index(upper)
         lower, high = sim.lower[cols], sim.upper[cols]
         state_names = getattr(actor, "state_names", None)
+        state_idx = channel_index(STATE_LAYOUT.names, state_names or STATE_LAYOUT.names, "state")
         action_names = list(getattr(actor, "action_names", None) or ACTION_LAYOUT.names)
         channel_index(ACTION_LAYOUT.names, action_names, "action")
-        if state_names is not None:
-            channel_index(STATE_LAYOUT.names, state_names, "state")
         missing = [c for c in BASE_CHANNELS if c not in action_names]
         if missing:
             raise ValueError(f"actor actions lack the base command channels {missing}")
+        column = {name: i for i, name in enumerate(action_names)}
         in_action = np.isin(upper, action_names)
-        act_idx = np.array([action_names.index(j) for j in np.asarray(upper)[in_action]], int)
-        base = np.array([action_names.index(c) for c in BASE_CHANNELS], int)
+        act_idx = np.array([column[j] for j in np.asarray(upper)[in_action]], int)
+        base = np.array([column[c] for c in BASE_CHANNELS], int)
         hold = obs.q(list(upper)).copy()   # before frame 0, and for IK-solved waist joints the action lacks
         command = np.tile(env.command[0], (n, 1))
         instructions = [lay.instruction for lay in layouts]
@@ -128,7 +124,7 @@ class Rollout:
                     for i in range(len(frames)):
                         frames[i].append(images[i] if query else self._render(renderer, sim.datas[i]))
                     if query:
-                        ob = {"observation.state": state_vector(obs, state_names), "task": instructions,
+                        ob = {"observation.state": state_vector(obs)[:, state_idx], "task": instructions,
                               "frame_index": np.full(n, f, np.int64), f"observation.images.{self.camera_key}": images}
                         chunk = np.asarray(actor(ob), float)
                         if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != len(action_names):
