@@ -59,7 +59,9 @@ def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
     """The exported actions reproduce the demonstration: played open loop through the suite's rollout (servos
     and worker, no IK) on the same layout, the carton is placed again. Checks that the export and the rollout
     agree on channels and the start pose (left and right swapped, it fails; played 1.5 s early it still
-    succeeds, since the scene does not move)."""
+    succeeds, since the scene does not move). The rollout's observations are the recorded ones: the first
+    exactly (a policy is first asked in the state every demonstration starts from; with a hold before the
+    recorded frames the robot had squatted, 0.99 rad off), later ones within the servos' replay error."""
     import pandas as pd
 
     from trajbooster_g1.tasksuite.config import G1TasksConfig
@@ -73,17 +75,25 @@ def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
     lay = TaskLayout(first["task"], first["seed"], first["surface"], first["hand"], tuple(first["obj"]),
                      tuple(first["goal"]))
     df = pd.concat([pd.read_parquet(f) for f in sorted((out / "data").rglob("*.parquet"))])
-    actions = np.stack(df[df.episode_index == 0].sort_values("frame_index")["action"].to_numpy())
+    rows = df[df.episode_index == 0].sort_values("frame_index")
+    actions = np.stack(rows["action"].to_numpy())
+    states = np.stack(rows["observation.state"].to_numpy())
     info = json.loads((out / "meta" / "info.json").read_text())
+    seen: dict[int, np.ndarray] = {}
 
     class Replay:
         action_names = info["features"]["action"]["names"]
-        state_names = None
+        state_names = info["features"]["observation.state"]["names"]
 
         def __call__(self, obs):
+            seen[int(obs["frame_index"][0])] = obs["observation.state"][0]
             idx = np.minimum(int(obs["frame_index"][0]) + np.arange(16), len(actions) - 1)
             return actions[idx][None].astype(np.float32)
 
     model = G1Tasks(G1TasksConfig()).model
     res = Rollout(model, image_size=32).run(Replay(), [lay], duration=len(actions) / 30 + 1.0)[0]
     assert res.success and not res.fell, res.info
+    np.testing.assert_allclose(seen[0], states[0], atol=1e-3)
+    later = [f for f in seen if 0 < f < len(states)]
+    assert len(later) > 10
+    assert max(np.abs(seen[f] - states[f]).max() for f in later) < 0.25

@@ -170,6 +170,8 @@ def test_holding_actor_keeps_still(suite):
     assert not any(o.fell or o.success for o in out)
     assert all(o.info["goal_dist_m"] == pytest.approx(np.linalg.norm(np.subtract(x.obj[:2], x.goal[:2])), abs=0.01)
                for o, x in zip(out, lays, strict=True))
+    # the hands start in front of the chest (x <= 0.15 m), the carton lies 0.35 m or more ahead
+    assert all(o.info["closest_hand_m"] > 0.12 for o in out), [o.info for o in out]
     assert out[0].frames.shape == (30, 128, 128, 3) and out[1].frames is None
     assert out[0].frames.std() > 10      # a rendered scene, not a blank image
 
@@ -261,3 +263,5 @@ def test_scripted_demonstrator_succeeds_in_physics(suite):
     assert sum(o.success for o in out) >= 10
     assert not any(o.fell for o in out)
     assert {o.bucket for o in out if o.success} == set(suite.buckets())
+    # a carton that was carried sat in the hand: a grasp centre came within 5 cm of its centre (half height 6 cm)
+    assert all(o.info["closest_hand_m"] < 0.05 for o in out if o.success), [o.info for o in out]

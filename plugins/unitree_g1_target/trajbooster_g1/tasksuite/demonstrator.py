@@ -29,11 +29,13 @@ from trajbooster_g1.tasksuite.script import script_episode
 from trajbooster_g1.tasksuite.success import Judgement, judge
 
 RETARGET = {"type": "g1_hierarchical", "arm_ik": {"type": "dls", "iterations_per_step": 3, "waist": "yaw"},
-            "manager": {"type": "planner", "comfort_dz": 0.2}, "hold_s": 0.5, "blend_s": 0.0}
+            "manager": {"type": "planner", "comfort_dz": 0.2}, "hold_s": 0.0, "blend_s": 0.0}
 """The retarget model the demonstrator uses. The waist yaw is solved (with it locked, grasp poses 20 cm or more
 to the side stayed 4-8 cm off at rest); roll and pitch stay locked (freeing them toppled the robot). The planner
 keeps the wrist 20 cm above the pelvis (default 12 cm), i.e. squats deeper: with 12 cm the wrists at low shelves
-stayed 2-6 cm off at rest, with 20 cm 0-2 cm (``benchmarks/task_reach.py``)."""
+stayed 2-6 cm off at rest, with 20 cm 0-2 cm (``benchmarks/task_reach.py``). No hold before the first frame: the
+planner looks ahead, so during a hold the robot already squatted and raised its arms, and a demonstration's first
+state (pelvis 11 cm lower, shoulders 1 rad forward) was one a policy starting from the reset pose never sees."""
 
 
 @dataclasses.dataclass
@@ -47,6 +49,7 @@ class DemoResult:
         qpos: ``(S+1, nq)`` full configuration per control step (robot and object), for rendering.
         dt: Control period (s).
         t0: Simulation time of the episode's first frame (s): the hold before it.
+        closest_hand: Nearest a grasp centre came to the object's centre after the hold (m).
     """
 
     layout: TaskLayout
@@ -55,6 +58,7 @@ class DemoResult:
     qpos: np.ndarray
     dt: float
     t0: float
+    closest_hand: float = float("nan")
 
 
 def home_pose(model: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -128,7 +132,8 @@ def _run_batch(layouts: list[TaskLayout], model: Any, hands: Any, fps: float, ho
         t0 = float(ref.source_times[0])
         first = int(round(t0 / env.dt))
         fell = bool(env.fell[i])
-        out.append(DemoResult(lay, target, judge(track[first:], lay, env.dt, fell), q, env.dt, t0))
+        out.append(DemoResult(lay, target, judge(track[first:], lay, env.dt, fell), q, env.dt, t0,
+                              scene.closest_approach(q[first:])))
     return out
 
 

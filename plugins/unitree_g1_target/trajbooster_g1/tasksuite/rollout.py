@@ -108,6 +108,7 @@ class Rollout:
         steps = steps_hold + int(round(duration / env.dt))
         tracks = np.zeros((n, steps + 1, 7))
         tracks[:, 0] = [scene.object_pose(d) for d in sim.datas]
+        closest = np.full(n, np.inf)   # nearest any grasp centre came to the object's centre (m)
         frames: list[list[np.ndarray]] = [[] for _ in range(min(video, n))]
         done = np.zeros(n, bool)
         fell = np.zeros(n, bool)
@@ -142,13 +143,18 @@ class Rollout:
             fell |= fallen & ~done
             done |= fallen
             tracks[:, s + 1] = [scene.object_pose(d) for d in sim.datas]
+            for i, d in enumerate(sim.datas):
+                if not done[i]:
+                    gap = np.linalg.norm(scene.grasp_centres(d) - tracks[i, s + 1, :3], axis=1).min()
+                    closest[i] = min(closest[i], gap)
         renderer.close()
         out = []
         for i, lay in enumerate(layouts):
             j = judge(tracks[i, steps_hold:], lay, env.dt, bool(fell[i]))
             out.append(TaskOutcome(task=lay.task, layout_id=str(lay.seed), bucket=lay.bucket, success=j.success,
                                    fell=j.fell, time_to_success=j.time_to_success, duration=duration,
-                                   info={"goal_dist_m": j.goal_dist, "lifted": float(j.lifted)},
+                                   info={"goal_dist_m": j.goal_dist, "lifted": float(j.lifted),
+                                         "closest_hand_m": float(closest[i])},
                                    frames=np.stack(frames[i]) if i < len(frames) else None))
         return out
 

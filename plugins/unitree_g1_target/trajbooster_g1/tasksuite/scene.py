@@ -35,6 +35,8 @@ GOAL_RADIUS = 0.05
 FRICTION = 1.2
 """Sliding friction of the object and the hand links."""
 HAND_BIT, FLOOR_BIT = 4, 1
+GRASP_LINKS = ("thumb_2", "index_1", "middle_1")
+"""Dex-3 links whose origins' mean is a hand's grasp centre (:meth:`SceneState.grasp_centres`)."""
 START_JOINTS = {f"{side}_{j}_joint": v for side in ("left", "right")
                 for j, v in (("elbow", -1.0), ("wrist_pitch", -0.6))}
 """Start pose of every task episode (rad, others as the G1 default): forearms raised and fingers up in front of
@@ -95,6 +97,8 @@ class SceneState:
         self.obj_v = int(model.joint("object_free").dofadr[0])
         self.support_mocap = int(model.body("support").mocapid[0])
         self.goal_mocap = int(model.body("goal").mocapid[0])
+        self.finger_bodies = {side: [int(model.body(f"{side}_hand_{f}_link").id) for f in GRASP_LINKS]
+                              for side in ("left", "right")}
 
     def place(self, data: mujoco.MjData, layout: TaskLayout) -> None:
         """Put the support, the goal disc and the object (at rest) where ``layout`` says; then forward."""
@@ -108,6 +112,21 @@ class SceneState:
         """Put the support and the goal disc (mocap bodies) where ``layout`` says."""
         data.mocap_pos[self.support_mocap] = (SUPPORT_X, 0.0, layout.surface - SUPPORT_HALF[2])
         data.mocap_pos[self.goal_mocap] = (layout.goal[0], layout.goal[1], layout.surface + 0.001)
+
+    def grasp_centres(self, data: mujoco.MjData) -> np.ndarray:
+        """``(2, 3)`` grasp centre of the left and right hand (m): the mean of the distal thumb, index and
+        middle link origins, where a carton sits when the hand closes on it."""
+        return np.array([data.xpos[ids].mean(axis=0) for ids in self.finger_bodies.values()])
+
+    def closest_approach(self, qpos: np.ndarray) -> float:
+        """Nearest any grasp centre came to the object's centre (m) over recorded configurations ``(S, nq)``."""
+        d = mujoco.MjData(self.model)
+        best = np.inf
+        for q in qpos:
+            d.qpos[:] = q
+            mujoco.mj_kinematics(self.model, d)
+            best = min(best, float(np.linalg.norm(self.grasp_centres(d) - q[self.obj_q:self.obj_q + 3], axis=1).min()))
+        return best
 
     def object_pose(self, data: mujoco.MjData) -> np.ndarray:
         """``(7,)`` object position (m) and wxyz orientation."""

@@ -88,7 +88,8 @@ class G1Tasks(TaskSuite):
             out.append(TaskOutcome(task=r.layout.task, layout_id=str(r.layout.seed), bucket=r.layout.bucket,
                                    success=j.success, fell=j.fell, time_to_success=j.time_to_success,
                                    duration=float(r.episode.timestamps[-1]),
-                                   info={"goal_dist_m": j.goal_dist, "lifted": float(j.lifted)}, frames=frames))
+                                   info={"goal_dist_m": j.goal_dist, "lifted": float(j.lifted),
+                                         "closest_hand_m": r.closest_hand}, frames=frames))
         if renderer is not None:
             renderer.close()
         return out
