@@ -47,6 +47,8 @@ def test_validate_checks_nested_components(in_repo, tmp_path):
     assert res.exit_code == 2, res.output
     assert "retarget.manager.checkpoint: file not found" in res.output
     assert "retarget.worker.path: file not found" in res.output
+    res = _validate("retarget.worker={type: policy_file, path: workers/none.pt}")
+    assert f"none.pt (relative to the working directory {Path.cwd()})" in res.output, res.output
 
 
 def test_validate_finds_a_corrupt_manager_checkpoint(in_repo, tmp_path):

@@ -147,7 +147,9 @@ class PolicyFileWorker(WorkerBase):
         for field in ("path", "walk_path", "calibration"):
             p = getattr(config, field)
             if p is not None and not Path(p).is_file():
-                problems.append((field, f"file not found: {p}"))
+                # run configs resolve relative paths against the working directory, not the YAML's folder
+                where = "" if Path(p).is_absolute() else f" (relative to the working directory {Path.cwd()})"
+                problems.append((field, f"file not found: {p}{where}"))
         try:
             lay = layout_of(config)
         except (ValueError, OSError) as exc:
