@@ -10,6 +10,7 @@ from scipy.stats import binomtest
 
 from tests.broken.suites import ToySuite, ToySuiteConfig
 from trajbooster.core.closed_loop import (
+    OUTCOME_COLOURS,
     MeanTrajectoryActor,
     evaluate,
     format_table,
@@ -43,6 +44,23 @@ def test_video_grid_places_clips_and_holds_the_last_frame():
     assert (g[:, 4:8, 6:12] == 50).all()          # clip 4: row 1, column 1
     assert (g[6, 0:4, 0:6] == 10).all()           # clip 0 ended at frame 2 and holds
     assert (g[:, 4:8, 12:18] == 0).all()          # no sixth clip
+
+
+def test_video_grid_labels_each_tile_with_its_outcome():
+    clips = [np.full((2, 48, 64, 3), 100, np.uint8) for _ in range(3)]
+    colours = [OUTCOME_COLOURS[w] for w in ("success", "fell", "fail")]
+    g = video_grid(clips, columns=3, labels=["pick_place\n0.35-0.55 success", "handover\n0.95-1.10 fell", "x"],
+                   colours=colours)
+    for i, colour in enumerate(colours):
+        tile = g[:, :, 64 * i:64 * (i + 1)]
+        assert (tile[:, -1, 32] == colour).all() and (tile[:, 24, 0] == colour).all()   # the border
+        assert (tile[:, 30, 32] == 100).all()                                          # the picture below the strip
+    # text: bright pixels on the darkened strip, more for the long labels than for "x"
+    bright = [[int((g[0, r:r + 10, 64 * i + 2:64 * (i + 1) - 2] > 150).sum()) for r in (0, 11)] for i in range(3)]
+    assert all(n > 20 for n in bright[0] + bright[1])          # two lines of text each
+    assert 0 < bright[2][0] < bright[0][0] / 3 and bright[2][1] == 0
+    with pytest.raises(ValueError, match="2 labels for 3 clips"):
+        video_grid(clips, labels=["a", "b"])
 
 
 def test_blind_baseline_is_the_mean_demonstration():

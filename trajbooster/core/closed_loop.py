@@ -2,7 +2,8 @@
 
 For every task the suite draws ``episodes_per_cell x len(buckets)`` unseen layouts from a fixed seed, so
 every actor meets the very same layouts. Results per task and bucket: success rate with its 95 % Wilson
-interval, falls, mean time to success; plus a video grid of the first episodes of each actor.
+interval, falls, mean time to success; plus a video grid of the first episodes of each actor, each tile
+labelled with its task, height bucket and outcome.
 """
 
 from __future__ import annotations
@@ -140,11 +141,40 @@ def summarize(outcomes: Sequence[TaskOutcome], buckets: Sequence[str]) -> dict[s
     return out
 
 
-def video_grid(clips: Sequence[np.ndarray], columns: int = 4) -> np.ndarray:
+OUTCOME_COLOURS = {"success": (40, 200, 60), "fail": (150, 150, 150), "fell": (230, 40, 40)}
+"""Tile border colour (RGB) by an episode's outcome in the closed-loop video grid."""
+
+
+def outcome_of(o: TaskOutcome) -> str:
+    """``success``, ``fell`` or ``fail``: the word a grid tile shows for an episode."""
+    return "success" if o.success else "fell" if o.fell else "fail"
+
+
+def _label_tile(tile: np.ndarray, text: str, colour: tuple[int, int, int]) -> np.ndarray:
+    """``tile`` ``(T, H, W, 3)`` with a ``colour`` border and ``text`` (lines split at newlines, about 6 px per
+    character in Pillow's built-in font) on a dark strip along its top."""
+    from PIL import Image, ImageDraw  # Pillow draws the text; MuJoCo's overlay needs a live renderer
+
+    out = tile.copy()
+    h, w = out.shape[1:3]
+    b = max(1, min(h, w) // 40)
+    strip = min(h, 11 * (text.count("\n") + 1))
+    img = Image.new("RGB", (w, strip), (0, 0, 0))
+    ImageDraw.Draw(img).multiline_text((b + 1, 0), text, fill=(255, 255, 255), spacing=1)
+    out[:, :strip] = (0.35 * out[:, :strip] + 0.65 * np.asarray(img)).astype(np.uint8)
+    out[:, :b], out[:, -b:], out[:, :, :b], out[:, :, -b:] = colour, colour, colour, colour
+    return out
+
+
+def video_grid(clips: Sequence[np.ndarray], columns: int = 4, labels: Sequence[str] | None = None,
+               colours: Sequence[tuple[int, int, int]] | None = None) -> np.ndarray:
     """Tile equally sized ``(T_i, H, W, 3)`` clips into one ``(max T, rows H, columns W, 3)`` clip; a clip that
-    ended holds its last frame."""
+    ended holds its last frame. With ``labels`` (and ``colours``), each tile carries its text on a strip along
+    the top and a border of its colour (e.g. task, height bucket and outcome, :data:`OUTCOME_COLOURS`)."""
     if not clips:
         raise ValueError("video_grid needs at least one clip")
+    if labels is not None and len(labels) != len(clips):
+        raise ValueError(f"video_grid got {len(labels)} labels for {len(clips)} clips")
     t = max(len(c) for c in clips)
     h, w = clips[0].shape[1:3]
     cols = min(columns, len(clips))
@@ -153,7 +183,10 @@ def video_grid(clips: Sequence[np.ndarray], columns: int = 4) -> np.ndarray:
     for i, c in enumerate(clips):
         r, q = divmod(i, cols)
         idx = np.minimum(np.arange(t), len(c) - 1)
-        grid[:, r * h:(r + 1) * h, q * w:(q + 1) * w] = c[idx]
+        tile = c[idx]
+        if labels is not None:
+            tile = _label_tile(tile, labels[i], colours[i] if colours is not None else (0, 0, 0))
+        grid[:, r * h:(r + 1) * h, q * w:(q + 1) * w] = tile
     return grid
 
 
@@ -192,11 +225,13 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
         result["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
                                      "fell": o.fell, "time_to_success_s": o.time_to_success, **dict(o.info)}
                                     for o in outcomes]
-        clips = [o.frames for o in outcomes if o.frames is not None]
-        if out_dir is not None and clips:
+        filmed = [o for o in outcomes if o.frames is not None]
+        if out_dir is not None and filmed:
             from trajbooster.core.video import write_mp4
 
-            path = write_mp4(Path(out_dir) / f"{name}_grid.mp4", video_grid(clips), fps)
+            grid = video_grid([o.frames for o in filmed], labels=[f"{o.task}\n{o.bucket} {outcome_of(o)}" for o in filmed],
+                              colours=[OUTCOME_COLOURS[outcome_of(o)] for o in filmed])
+            path = write_mp4(Path(out_dir) / f"{name}_grid.mp4", grid, fps)
             result["videos"][name] = str(path)
     if out_dir is not None:
         Path(out_dir).mkdir(parents=True, exist_ok=True)
