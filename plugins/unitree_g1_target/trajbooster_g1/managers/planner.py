@@ -6,36 +6,24 @@ control grid so both wrists stay in a comfortable region in front of the pelvis:
 * height: the pelvis stays at standing height while the lower wrist target is within ``height_band`` of the
   comfortable wrist height ``h + comfort_dz``; below that it squats so the wrist sits ``height_band`` below
   the comfortable height (clipped to the worker's height range);
-* heading: the normal of the line from the right to the left wrist target; the heading only follows it
-  once it is more than ``yaw_band`` away (a leash), so static tasks do not turn, and ignores directions
-  more than 2 rad away (crossed hands);
-* position: the wrist midpoint should sit ``comfort_x`` ahead of the pelvis; the pelvis only follows once
-  it is more than ``reach_band`` from that spot (a leash);
-* the leashes are wide because every step costs balance: on 64 held-out static references with the walking
-  worker, leashes of 0.35 rad / 0.12 m turned and stepped the base for targets the waist and arms reach
-  anyway (22 % falls, Ep 5.6 cm); 1.0 rad / 0.15 m stand still (0 falls, Ep 1.8 cm); the mobile set is
-  unchanged within noise (45 % -> 39 % falls, Ep 11.1 -> 11.2 cm), and a standing worker is unaffected;
-* a task whose wide-leash plan moves the base more than ``move_threshold`` is a moving one: it is planned
-  again with the tight ``follow_band`` leash, since the base must walk anyway and a wide leash only makes it
-  trail the hands (mobile set, 4 x 64 references, walking worker: Ep 10.8 -> 5.2-5.7 cm, Er 8.9 -> 6.3-6.6
-  deg, falls 12 % -> 6-11 %; static tasks keep the wide leash and stand);
-* the leashed path is smoothed with a zero-phase Gaussian (``smooth_s``), which also starts motions before
-  they are needed, since the planner knows the future;
-* a worker that walks only from some height up (``CommandLimits.walk_height``): wherever the planned base
-  moves (and ``lookahead_s + 2 smooth_s`` around it) the height is raised to that height and smoothed again,
-  and while the plan squats below it and stands still the position feedback waits, so the command never
+* heading: the normal of the line from the right to the left wrist target, followed only once it is more
+  than ``yaw_band`` away (a leash, so static tasks do not turn); directions more than 2 rad away (crossed
+  hands) are ignored;
+* position: the wrist midpoint should sit ``comfort_x`` ahead of the pelvis, followed only beyond
+  ``reach_band`` (a leash); the leashes are wide because every step costs balance;
+* a task whose wide-leash plan moves the base more than ``move_threshold`` is re-planned with the tight
+  ``follow_band`` leash, since the base must walk anyway and a wide leash makes it trail the hands;
+* the path is smoothed with a zero-phase Gaussian (``smooth_s``), which also starts motions early;
+* with a worker that walks only from some height up (``CommandLimits.walk_height``), the height is raised to
+  it wherever the base moves, and position feedback waits while the plan squats, so the command never
   chatters between squatting and walking.
 
 Commands: ``v = R(yaw)^T db/dt (k + velocity_lookahead) + kp_pos R(yaw)^T (b(k) - b_measured)`` in the
-heading frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``. Velocities look further ahead than the
-height (0.7 s against 0.3 s) because the walking worker answers a command after up to one step; on the
-mobile set that and ``kp_pos`` 2 (was 1) took Ep 5.4 -> 4.6 cm and falls 9 -> 5 % (64 references), while
-the height keeps its lookahead (0.7 s there cost the static set 1.9 -> 3.1 cm). The measured base position
-of the feedback is the midpoint of the feet (plus its offset from the plan's start), not the pelvis: walking moves the feet, while
-the pelvis also moves with posture (a squat or a lean shifts it ~10 cm over planted feet), and pelvis feedback
-made a standing robot step to undo its own posture. Errors inside ``pos_deadband`` / ``yaw_deadband`` get no
-feedback (a soft dead zone), so a static task with a walking worker stands instead of stepping to correct
-millimetres.
+heading frame, ``vyaw`` likewise, ``h = h_plan(k + lookahead)``; velocities look further ahead than the
+height because a walking worker answers a command after up to one step. The measured base is the feet
+midpoint (plus its offset from the plan's start), not the pelvis, which also moves with posture; errors
+inside ``pos_deadband`` / ``yaw_deadband`` get no feedback, so a static task stands instead of stepping.
+The measurements behind each choice: ``docs/experiments/g1_tracking.md`` (section "The planner").
 """
 
 from __future__ import annotations

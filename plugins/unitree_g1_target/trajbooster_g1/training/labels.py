@@ -1,36 +1,20 @@
 """Heuristic labels ``a* = [vx*, vy*, vyaw*, h*]`` from a reference's base path (Algorithm 1).
 
 * ``h*``: the augmentation's (PCHIP) pelvis height now;
-* ``vx*, vy*``: the base displacement still to cover over ``horizon`` seconds, i.e. from the *measured*
-  base to the path point ``horizon`` ahead, divided by ``horizon`` and expressed in the heading frame.
-  On a moving path this is the path velocity plus drift correction (real velocity labels); on a static one
-  it is drift correction only. The measured base is the pelvis by default; :func:`~.rollout.collect` passes
-  the feet midpoint (shifted by its offset from the path start at reset) with a dead zone, as the planner
-  uses, because the pelvis also moves with posture over planted feet and a walking worker would step to undo
-  its own squat. The dead zone applies only while the path is still (it moves less than ``still_path`` over
-  the horizon): on a moving path every bit of drift is corrected, since there the dead zone only let the base
-  trail its path (measured, the labels themselves commanding the walking worker on the 32 held-out mobile
-  references of ``benchmarks/tracking.py``: 6.94 -> 5.77 cm wrist error; static references unchanged, 1.69 cm).
-  While the path moves, the drift can be measured at another point (``moving_xy``): :func:`~.rollout.collect`
-  passes the pelvis (shifted by its offset from the path start at reset), because the reference's wrists were
-  made around its *pelvis* path and a walking robot's pelvis does not sit over its feet midpoint (it trails it
-  by several cm, e.g. where the balance shifts it back against arms reaching forward). Measured, labels
-  commanding the walking worker on the same 32 mobile references (before ``mobile_still_s``): feet midpoint
-  5.71 cm / 6.86 deg, pelvis while moving 3.14 cm / 4.09 deg (the arm IK's own residual while stepping, p50:
-  4.7 -> 0.04 cm), 0 falls either way; the feet midpoint was on its path within 3.0 cm on average, and the
-  pelvis was not;
-* a look-ahead (``lookahead_steps``; ``TrainConfig.label_lookahead_s``, default 0 = the paper's labels) takes
-  the path's displacement and turn over the horizon starting that far ahead, for a worker that answers a
-  command late (the walking worker after up to a step, and 0.8 s after a reset). Measured, the labels
-  commanding the walking worker on the held-out mobile set: 0.3 s ahead 2.81 -> 2.50 cm, 3.90 -> 3.47 deg;
-  on the set before ``mobile_still_s`` 0.3 / 0.6 s ahead 3.14 -> 3.00 / 3.18 cm;
-* ``vyaw*``: the path's heading change over ``horizon`` plus the heading error now beyond ``yaw_deadband``,
-  divided by ``horizon``. Without the dead zone the heading noise of a robot standing on a static path
-  (waist and arm reactions) became turn labels, and a manager trained with the walking worker turned and
-  stepped through static tasks.
+* ``vx*, vy*``: the base displacement still to cover over ``horizon`` seconds, from the *measured* base to
+  the path point ``horizon`` ahead, divided by ``horizon``, in the heading frame: path velocity plus drift
+  correction on a moving path, drift correction only on a static one. The measured base is the pelvis by
+  default; :func:`~.rollout.collect` passes the feet midpoint with a dead zone while the path is still (the
+  pelvis also moves with posture over planted feet), and the pelvis while it moves (``moving_xy``: the
+  reference's wrists were made around its pelvis path);
+* a look-ahead (``lookahead_steps``; ``TrainConfig.label_lookahead_s``, default 0 = the paper's labels)
+  takes the path's motion over the horizon starting that far ahead, for a worker that answers late;
+* ``vyaw*``: the path's heading change over ``horizon`` plus the heading error beyond ``yaw_deadband``,
+  divided by ``horizon`` (without the dead zone, heading noise of a standing robot became turn labels).
 
 Labels are clipped to the paper's ranges (vx [-0.8, 1.2], vy [-0.5, 0.5], vyaw [-1, 1]) and then to the
-worker's command limits, so a worker that cannot walk gets zero velocity labels.
+worker's command limits, so a worker that cannot walk gets zero velocity labels. What each choice measured:
+``docs/experiments/g1_tracking.md`` (section "Heuristic labels").
 """
 
 from __future__ import annotations
