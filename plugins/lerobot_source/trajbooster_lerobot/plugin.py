@@ -7,13 +7,13 @@ from trajbooster.core.hookspecs import hookimpl
 
 @hookimpl
 def trajbooster_register(registry) -> None:
-    """Register the ``lerobot`` source and the pass-through workspace mapper ``identity``."""
+    """Register the ``lerobot`` source and the pass-through workspace mapper ``identity``. Implementations are
+    named as ``"module:Class"`` so that listing plugins does not import the source's SciPy / LeRobot stack."""
     from trajbooster_lerobot.config import LeRobotSourceConfig
-    from trajbooster_lerobot.identity import IdentityMapper, IdentityMapperConfig
-    from trajbooster_lerobot.source import LeRobotSource
+    from trajbooster_lerobot.identity import IdentityMapperConfig
 
-    registry.add_source("lerobot", LeRobotSource, LeRobotSourceConfig)
-    registry.add_workspace_mapper("identity", IdentityMapper, IdentityMapperConfig)
+    registry.add_source("lerobot", "trajbooster_lerobot.source:LeRobotSource", LeRobotSourceConfig)
+    registry.add_workspace_mapper("identity", "trajbooster_lerobot.identity:IdentityMapper", IdentityMapperConfig)
 
 
 @hookimpl
