@@ -30,6 +30,23 @@ from _results import write_json  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
+def reach_summary(episodes: dict) -> dict:
+    """Per actor and task: episodes that lifted the object, and the median nearest approach of a grasp centre
+    to it (cm; None for rows recorded before the suite measured it). Shows how far from a grasp a failing
+    actor stays."""
+    import numpy as np
+
+    out: dict = {}
+    for name, rows in episodes.items():
+        for task in sorted({r["task"] for r in rows}):
+            mine = [r for r in rows if r["task"] == task]
+            gaps = [r["closest_hand_m"] for r in mine if r.get("closest_hand_m") is not None]
+            out.setdefault(name, {})[task] = {
+                "n": len(mine), "lifted": int(sum(bool(r.get("lifted")) for r in mine)),
+                "median_closest_hand_cm": round(100 * float(np.median(gaps)), 1) if gaps else None}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--episodes-per-cell", type=int, default=40, help="episodes per task and height bucket")
@@ -79,7 +96,12 @@ def main() -> None:
         for key in ("actors", "episodes", "videos", "runs"):
             old.setdefault(key, {}).update(res.get(key, {}))
         res = old
+    res["reach"] = reach_summary(res["episodes"])
     print(format_table(res))
+    print(f"{'actor':14} {'task':11} {'lifted':>7} {'closest hand, median cm':>24}")
+    for name, per_task in res["reach"].items():
+        for task, r in per_task.items():
+            print(f"{name:14} {task:11} {r['lifted']:>4}/{r['n']:<3} {r['median_closest_hand_cm']:>24}")
     write_json(res, args.out)
     print(f"wrote {args.out}")
 

@@ -136,14 +136,16 @@ def test_state_wider_than_64_is_refused():
 
 
 def test_layouts_wider_than_the_head_are_named_before_any_data_exists():
+    """A state wider than 64 is refused from the layout alone; an action wider than 32 only with the data
+    (``test_wide_action``), since constant columns take no slot."""
     from trajbooster.core.types import Layout
     from trajbooster_gr00t.backend import Gr00tFlowPolicy
 
     cfg = make_policy().config
-    state, act32, act35 = (Layout.flat(g, [f"{g}{i}" for i in range(n)]) for g, n in (("s", 50), ("a", 32), ("b", 35)))
-    assert Gr00tFlowPolicy.check_layouts(cfg, state, act32) == []
-    (problem,) = Gr00tFlowPolicy.check_layouts(cfg, state, act35)
-    assert problem == "action has 35 dimensions; the head takes at most 32"
+    s50, s70, act35 = (Layout.flat(g, [f"{g}{i}" for i in range(n)]) for g, n in (("s", 50), ("t", 70), ("b", 35)))
+    assert Gr00tFlowPolicy.check_layouts(cfg, s50, act35) == []
+    (problem,) = Gr00tFlowPolicy.check_layouts(cfg, s70, act35)
+    assert problem == "observation.state has 70 dimensions; the head takes at most 64"
 
 
 def test_closed_loop_actor_keeps_its_noise_unless_asked(ppt_run):

@@ -21,8 +21,10 @@ class Gr00tFlowChecks(PolicyBackend):
 
     @classmethod
     def check_layouts(cls, config: Gr00tFlowConfig, state: Layout, action: Layout) -> list[str]:
-        """The head takes at most 64 state and 32 action dimensions."""
-        return width_problems(state.dim, action.dim)
+        """The head takes at most 64 state dimensions. The action's width is checked when the data is known:
+        a layout wider than 32 fits if no more than 32 of its columns vary (e.g. base velocities a standing
+        worker never commands), which only the dataset's statistics tell."""
+        return width_problems(state.dim, min(action.dim, MAX_ACTION_DIM))
 
 
 def width_problems(state_dim: int, action_dim: int, varying: int | None = None) -> list[str]:
