@@ -5,11 +5,17 @@ Trains ``gr00t_flow`` (post-training stage only, from scratch) on a dataset writ
 scores (action MSE beside the bars: mean, copy-current-joints, repeat-previous-action, nearest neighbour, all
 from the training episodes only). The checkpoint then goes to ``benchmarks/closed_loop.py --policy``, which
 scores it in physics on unseen layouts. Writes ``benchmarks/results/task_policy.json`` (the steps actually run
-included).
+included). With ``--ppt DATASET`` the policy is first post-pre-trained on retargeted triplets with the same
+channels (``configs/agibot_to_g1_tasks.yaml``, stages retarget and export) for ``--ppt-steps``, then post-trained
+from that checkpoint with exactly the settings of the run without it (the ``ppt_post`` arm of the table).
 
     trajbooster g1-make-task-demos runs/task_demos --episodes-per-task 100
     python benchmarks/task_policy.py --dataset runs/task_demos --steps 3000 --work runs/task_policy
     python benchmarks/closed_loop.py --policy post_only=runs/task_policy/seed0/checkpoint --blind runs/task_demos
+    trajbooster run configs/agibot_to_g1_tasks.yaml --stage retarget --stage export \
+        --set training.post_train_dataset=runs/task_demos
+    python benchmarks/task_policy.py --dataset runs/task_demos --steps 3000 --work runs/task_policy_ppt \
+        --ppt runs/agibot_to_g1_tasks/dataset --out benchmarks/results/task_policy_ppt.json
 """
 
 from __future__ import annotations
@@ -40,6 +46,8 @@ def main() -> None:
     ap.add_argument("--heldout", type=float, default=0.1, help="held-out fraction of each task's episodes")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
+    ap.add_argument("--ppt", type=Path, help="post-pre-train on this LeRobot dataset (retargeted triplets) first")
+    ap.add_argument("--ppt-steps", type=int, default=1000)
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "task_policy.json")
     args = ap.parse_args()
 
@@ -58,14 +66,23 @@ def main() -> None:
         test += eps[-n:]
     cfg = {"type": "gr00t_flow", "seed": args.seed, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
-                                             "log_every": 100, "episodes": sorted(train)}}
+                                             "log_every": 100, "episodes": sorted(train)},
+           "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100}}
     policy = get_registry().create("policy", cfg)
     out_dir = args.work / f"seed{args.seed}"
     from trajbooster.core.cli import progress_display
 
     t0 = time.perf_counter()
+    init, ppt_report = None, None
     with progress_display():
-        rep = policy.train(args.dataset, stage="post_train", output_dir=out_dir)
+        if args.ppt is not None:
+            ppt = policy.train(args.ppt, stage="ppt", output_dir=out_dir / "ppt_stage")
+            if ppt.steps != args.ppt_steps:
+                sys.exit(f"task_policy: the PPT stage ran {ppt.steps} steps, not {args.ppt_steps}: give --work a fresh folder")
+            init, ppt_report = ppt.checkpoint, {"steps_run": ppt.steps, "final_loss": ppt.final_loss,
+                                                "dataset": str(args.ppt)}
+        rep = policy.train(args.dataset, stage="post_train", output_dir=out_dir / "post" if init else out_dir,
+                           init_from=init)
     train_s = time.perf_counter() - t0
     if rep.steps != args.steps:
         sys.exit(f"task_policy: training ran {rep.steps} steps, not {args.steps}: {out_dir} holds an earlier run; "
@@ -77,7 +94,7 @@ def main() -> None:
         print(f"  held-out {k:24s} {v:.4f}")
     write_json({"settings": {**cfg, "dataset": str(args.dataset), "heldout_episodes": sorted(test),
                              "command": " ".join(["python", "benchmarks/task_policy.py", *sys.argv[1:]])},
-                "steps_run": rep.steps, "train_seconds": train_s, "final_loss": rep.final_loss,
+                "ppt": ppt_report, "steps_run": rep.steps, "train_seconds": train_s, "final_loss": rep.final_loss,
                 "checkpoint": str(rep.checkpoint), "heldout": scores}, args.out)
 
 
