@@ -92,16 +92,20 @@ def make_task_demos(out: Path, episodes_per_task: int, seed: int = 0, tasks: Seq
         raise EpisodeError(f"none of the {len(results)} scripted demonstrations succeeded in physics; script "
                            f"success per task and bucket: {json.dumps(table)}", file=str(out))
     renderer = mujoco.Renderer(task_model((image_size, image_size)), image_size, image_size)
-    episodes = []
-    with progress.task("rendering head camera", total=len(kept)) as bar:
-        for r in kept:
-            frames = render_frames(r, renderer, HEAD_CAMERA, np.asarray(r.episode.timestamps))
-            episodes.append(dataclasses.replace(r.episode, cameras={"head": ArrayVideo(frames, f"{r.episode.episode_id}/head")}))
-            bar.advance(1)
-    renderer.close()
+
+    def rendered():  # one episode's frames in memory at a time, written as they are rendered
+        with progress.task("rendering head camera and writing episodes", total=len(kept)) as bar:
+            for r in kept:
+                frames = render_frames(r, renderer, HEAD_CAMERA, np.asarray(r.episode.timestamps))
+                yield dataclasses.replace(r.episode, cameras={"head": ArrayVideo(frames, f"{r.episode.episode_id}/head")})
+                bar.advance(1)
+
     cfg = ExportConfig(repo_id="trajbooster/g1_task_demos", cameras={"head": "ego_view"},
                        image_size=(image_size, image_size), robot_type="unitree_g1")
-    write_lerobot_dataset(episodes, Path(out), cfg)
+    try:
+        write_lerobot_dataset(rendered(), Path(out), cfg)
+    finally:
+        renderer.close()
     layouts_out = {r.episode.episode_id: r.layout.to_dict() for r in kept}
     (Path(out) / LAYOUTS_FILE).write_text(json.dumps({"summary": summary, "layouts": layouts_out}, indent=1))
     return summary
