@@ -121,3 +121,20 @@ def test_cli_refuses_a_blind_baseline_without_the_suites_tasks():
     assert "no demonstrations of" in res.output and "Put the carton on the blue disc" in res.output
     res = CliRunner().invoke(build_cli(), ["closed-loop", "configs/default.yaml"])
     assert res.exit_code == 2 and "nothing to score" in res.output
+
+
+def test_evaluate_rolls_out_in_slices_with_the_video_budget_of_the_first_episodes():
+    """Progress advances per slice of ``chunk`` layouts; the slices cover the task's layouts in order and ask
+    for frames of exactly the first ``video_per_task`` of them."""
+    calls = []
+
+    class Recording(ToySuite):
+        def rollout(self, actor, task, layouts, video=0):
+            calls.append(([lay.seed for lay in layouts], video))
+            return super().rollout(actor, task, layouts, video)
+
+    suite = Recording(ToySuiteConfig())
+    evaluate(suite, {"oracle": "oracle"}, episodes_per_cell=5, seed=3, video_per_task=4, chunk=3)
+    assert [len(c[0]) for c in calls] == [3, 3, 3, 1]
+    assert [s for c in calls for s in c[0]] == [lay.seed for lay in suite.layouts("reach", 10, 3)]
+    assert sum(min(len(seeds), v) for seeds, v in calls) == 4

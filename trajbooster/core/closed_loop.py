@@ -192,7 +192,7 @@ def video_grid(clips: Sequence[np.ndarray], columns: int = 4, labels: Sequence[s
 
 def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int, seed: int = 0,
              out_dir: Path | None = None, video_per_task: int = 0, fps: float = 30.0,
-             tasks: Sequence[str] | None = None) -> dict[str, Any]:
+             tasks: Sequence[str] | None = None, chunk: int = 8) -> dict[str, Any]:
     """Run every actor on the same unseen layouts of every task and summarise.
 
     Args:
@@ -204,6 +204,7 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
         video_per_task: Episodes per task with camera frames in the grid.
         fps: Frame rate of the grid video (Hz).
         tasks: Only these tasks (default: all of the suite's).
+        chunk: Layouts per ``suite.rollout`` call: progress advances after each (8, the G1 suite's batch).
 
     Returns:
         ``{"settings": ..., "actors": {name: {task: {bucket: cell}}}, "videos": {name: path}}``.
@@ -218,9 +219,10 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
         outcomes: list[TaskOutcome] = []
         with progress.task(f"closed loop: {name}", total=sum(len(v) for v in layouts.values())) as bar:
             for t in names:
-                got = suite.rollout(actor, t, layouts[t], video=video_per_task)
-                outcomes.extend(got)
-                bar.advance(len(got))
+                for s in range(0, len(layouts[t]), chunk):   # in slices, so that progress shows
+                    got = suite.rollout(actor, t, layouts[t][s:s + chunk], video=max(0, video_per_task - s))
+                    outcomes.extend(got)
+                    bar.advance(len(got))
         result["actors"][name] = summarize(outcomes, buckets)
         result["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
                                      "fell": o.fell, "time_to_success_s": o.time_to_success, **dict(o.info)}
