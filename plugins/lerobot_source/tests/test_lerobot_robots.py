@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from trajbooster_lerobot.kinematics import ArmKinematics
-from trajbooster_lerobot.robots import robot_names, robot_urdf
+from trajbooster.core.robot_descriptions import robot_names, robot_urdf
 
 ARMS = [  # robot, urdf_file, end-effector frame, a joint that moves it
     ("so_arm", "so101.urdf", "gripper_frame_link", "shoulder_pan"),

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from trajbooster_lerobot.config import FkPose
-from trajbooster_lerobot.robots import robot_urdf
+from trajbooster.core.robot_descriptions import robot_urdf
 
 
 def urdf_of(pose: FkPose) -> Path:

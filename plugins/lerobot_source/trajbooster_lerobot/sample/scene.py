@@ -12,7 +12,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from trajbooster_lerobot.robots import resolved_urdf_text, robot_urdf
+from trajbooster.core.robot_descriptions import resolved_urdf_text, robot_urdf
 
 ROBOT, URDF_FILE, EE_FRAME = "so_arm", "so101.urdf", "gripper_frame_link"
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex", "wrist_roll")

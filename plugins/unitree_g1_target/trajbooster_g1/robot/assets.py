@@ -1,38 +1,30 @@
 """Where the G1 URDF lives and what it says about each joint.
 
-The URDF and meshes come from the ``example-robot-data`` package (installed by cmeel under
-``<prefix>/cmeel.prefix/share/example-robot-data``). Joint metadata is read with yourdfpy.
+The URDF and meshes come from the ``example-robot-data`` package (found by
+:func:`trajbooster.core.robot_descriptions.share_dir`). Joint metadata is read with yourdfpy.
 """
 
 from __future__ import annotations
 
 import functools
-import sys
-import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
+from trajbooster.core.robot_descriptions import resolved_urdf_text, share_dir
+
 URDF_NAME = "g1_29dof_with_hand_rev_1_0.urdf"
-PACKAGE_PREFIX = "package://example-robot-data/robots/g1_description/meshes/"
-_REL = Path("cmeel.prefix/share/example-robot-data/robots/g1_description")
 
 
-@functools.cache
 def description_dir() -> Path:
     """The installed ``g1_description`` folder (holds ``urdf/`` and ``meshes/``).
 
     Raises:
-        FileNotFoundError: example-robot-data is not installed in this environment.
+        FileNotFoundError: example-robot-data (or its G1 URDF) is not installed in this environment.
     """
-    candidates = []
-    for key in ("purelib", "platlib"):
-        candidates.append(Path(sysconfig.get_paths()[key]) / _REL)
-    candidates += [Path(p) / _REL for p in sys.path if p]
-    for c in candidates:
-        if (c / "urdf" / URDF_NAME).is_file():
-            return c
-    raise FileNotFoundError(
-        f"{_REL}/urdf/{URDF_NAME} not found in site-packages; install the 'example-robot-data' package")
+    folder = share_dir() / "robots" / "g1_description"
+    if not (folder / "urdf" / URDF_NAME).is_file():
+        raise FileNotFoundError(f"{folder}/urdf/{URDF_NAME} not found; install the 'example-robot-data' package")
+    return folder
 
 
 def urdf_path() -> Path:
@@ -48,8 +40,7 @@ def mesh_dir() -> Path:
 @functools.cache
 def urdf_text_resolved() -> str:
     """URDF text with ``package://`` mesh URIs replaced by absolute file paths."""
-    text = urdf_path().read_text()
-    return text.replace(PACKAGE_PREFIX, str(mesh_dir()) + "/")
+    return resolved_urdf_text(urdf_path())
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,11 @@
 """Robot descriptions by name from the ``example-robot-data`` package, or a user's URDF file.
 
-``example-robot-data`` installs (through cmeel) ``<site-packages>/cmeel.prefix/share/example-robot-data/robots/
-<name>_description/`` (``urdf/*.urdf``, or ``robots/*.urdf`` for kinova, tiago, solo, ...; ``talos_data`` for
+Shared by every plugin that loads a URDF (the ``lerobot`` source's forward kinematics, the ``urdf_arms`` and
+G1 targets). ``example-robot-data`` installs (through cmeel) ``<site-packages>/cmeel.prefix/share/example-robot-data/
+robots/<name>_description/`` (``urdf/*.urdf``, or ``robots/*.urdf`` for kinova, tiago, solo, ...; ``talos_data`` for
 Talos) with meshes beside them; it ships no Python loader in this version, so the lookup by name is written here:
 ``so_arm`` -> ``so_arm_description``, and the URDF file is the only one in that folder or the one named by
-``urdf_file`` (the error lists them).
+``urdf_file`` (the error lists them). Nothing here imports the package, so the core does not depend on it.
 """
 
 from __future__ import annotations
