@@ -20,6 +20,8 @@ PACKAGES = {
     "trajbooster_agibot": ROOT / "plugins" / "agibot_source" / "trajbooster_agibot",
     "trajbooster_g1": ROOT / "plugins" / "unitree_g1_target" / "trajbooster_g1",
     "trajbooster_gr00t": ROOT / "plugins" / "gr00t_policy" / "trajbooster_gr00t",
+    "trajbooster_lerobot": ROOT / "plugins" / "lerobot_source" / "trajbooster_lerobot",
+    "trajbooster_urdf_arms": ROOT / "plugins" / "urdf_arms_target" / "trajbooster_urdf_arms",
 }
 
 

@@ -31,7 +31,7 @@ def test_no_plugin_imports_another_plugin():
     import ast
 
     packages = _plugin_packages()
-    assert len(packages) >= 4
+    assert len(packages) >= 5
     offences = []
     for folder in packages:
         others = set().union(*(p for f, p in packages.items() if f != folder))
