@@ -4,7 +4,8 @@ Per robot: the sample (13 episodes) -> ``agibot_to_target`` against the robot's 
 (``trajbooster urdf-arms-workspace``, shipped in ``trajbooster_urdf_arms/workspace/``) -> ``parallel_gripper`` ->
 ``urdf_arms`` IK. Reported per robot, over all frames of all episodes: position error (cm) and rotation error
 (deg) of the hands, mean and 95th percentile; the fraction of valid frames (hand within ``max_pos_err`` 5 cm);
-episodes with every frame valid; IK frames per second on this machine.
+episodes with every frame valid; IK frames per second on this machine. Self-collision is checked (the default).
+How the Baxter mapping was chosen: docs/experiments/urdf_arms.md.
 
     python benchmarks/urdf_arms.py            # writes benchmarks/results/urdf_arms.json
 """
@@ -23,7 +24,7 @@ OUT = Path(__file__).with_name("results") / "urdf_arms.json"
 STATS = Path(__file__).resolve().parents[1] / "plugins" / "urdf_arms_target" / "trajbooster_urdf_arms" / "workspace"
 GRIPPER_IN_FLANGE = [0.70710678, 0.0, 0.0, -0.70710678]  # z out of the gripper, fingers along y (both robots)
 ROBOTS = {  # mapper settings per robot: height band the hands are clipped to (m), y scale
-    "baxter": {"z_min": 0.75, "z_max": 1.4, "beta": 1.0},
+    "baxter": {"z_min": 0.85, "z_max": 1.4, "beta": 1.6},  # configs/agibot_to_baxter.yaml
     "panda_pair": {"z_min": 0.8, "z_max": 1.3, "beta": 0.8},
 }
 

@@ -1,6 +1,6 @@
 # The bundled Agibot-World sample onto Rethink Baxter (example-robot-data), kinematic retargeting, no policy.
 #   bundled Agibot-World sample (13 episodes, 4 tasks)
-#   -> Agibot -> Baxter workspace (x z-scored against Baxter's reachable tabletop workspace, y unscaled,
+#   -> Agibot -> Baxter workspace (x z-scored against Baxter's reachable tabletop workspace, y x 1.6,
 #      z clipped to the band Baxter reaches in front of it)
 #   -> parallel gripper mapping -> Pinocchio IK of both arms (urdf_arms) -> LeRobot v3 triplets
 # Baxter's workspace statistics: `trajbooster urdf-arms-workspace --robot baxter --z-min 0.75 --z-max 1.4
@@ -16,8 +16,12 @@ source:
 workspace_mapper:
   type: agibot_to_target
   target_stats: plugins/urdf_arms_target/trajbooster_urdf_arms/workspace/baxter.json
-  beta: 1.0               # Baxter's arms are about as long as Agibot's (~0.9-1.0 m); no y scaling
-  z_min: 0.75             # Baxter's base stands 0.924 m high: hands below ~0.75 m need it to bend over its pedestal
+  # Baxter's shoulders are wide (s1 at y = +-0.31 m; its reachable tabletop hands average y = +-0.59 m): Agibot's
+  # hands (y ~ +-0.24 m) scaled by 1.6, and kept at or above 0.85 m (Baxter's base stands 0.924 m high), keep the
+  # forearms off the torso. Chosen on the sample (docs/experiments/urdf_arms.md): 100 % valid frames; with
+  # beta 1.0 and z_min 0.75 the right forearm touches the torso on 44 % of the frames.
+  beta: 1.6
+  z_min: 0.85
   z_max: 1.4
   # Baxter's gripper frame (z out of the gripper, fingers along y) in the Agibot flange frame (z approach,
   # x jaw axis): a -90 deg turn about z

@@ -1,7 +1,7 @@
-"""configs/agibot_to_baxter.yaml end to end on three episodes of the bundled Agibot sample: retarget onto Baxter
+"""configs/agibot_to_baxter.yaml end to end on one episode per task of the bundled Agibot sample: retarget onto Baxter
 with urdf_arms and export; the triplets load in LeRobot with Baxter's URDF joint names, and the exported joints put
-Baxter's grippers (forward kinematics by Pinocchio straight from the URDF, not through the plugin) on the mapped
-targets."""
+Baxter's grippers (forward kinematics by Pinocchio straight from the URDF, not through the plugin) where the run
+says they are, on the mapped targets."""
 
 from __future__ import annotations
 
@@ -26,19 +26,17 @@ def test_agibot_sample_retargets_onto_baxter_and_exports(tmp_path):
     env = {**os.environ, "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     res = subprocess.run([EXE, "validate", str(CONFIG)], cwd=REPO, env=env, capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
-    res = subprocess.run([EXE, "run", str(CONFIG), "--set", f"output_dir={out}", "--set", "execution.max_episodes=3",
+    res = subprocess.run([EXE, "run", str(CONFIG), "--set", f"output_dir={out}", "--set", "source.episodes_per_task=1",
                           "--set", "export.image_size=[64,64]", "--stage", "retarget", "--stage", "export"],
                          cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, (res.stdout + res.stderr)[-3000:]
     records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
     retargeted = {r["episode_id"]: r for r in records if r["stage"] == "retarget"}
-    assert len(retargeted) == 3
-    # measured: 0.001 / 0.001 / 0.50 cm; the third has 13 frames past 5 cm with the right elbow at its limit
+    assert len(retargeted) == 5  # the sample's 4 tasks, one of them with gripper and hand episodes
+    # measured: every frame valid, 0.001-0.09 cm mean position error. The workspace fit sees these 5 episodes:
+    # fitted on the first 3 (one task) instead, the mapped hands sit closer in and the forearm meets the torso
     ok = [r for r in retargeted.values() if r["status"] == "ok"]
-    assert len(ok) >= 2 and all(r["pos_err_mean_cm"] < 1.0 for r in ok), retargeted
-    for r in retargeted.values():
-        if r["status"] != "ok":
-            assert "clip time" in r["reason"] and "max_pos_err" in r["reason"], r
+    assert len(ok) == 5 and all(r["pos_err_mean_cm"] < 1.0 for r in ok), retargeted
 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -62,10 +60,11 @@ def test_agibot_sample_retargets_onto_baxter_and_exports(tmp_path):
     model = pin.buildModelFromUrdf(str(robot_urdf("baxter")))
     data = model.createData()
     first = ok[0]["episode_id"]
-    target = np.load(out / "retargeted" / f"{first}.npz")["ee_target_pos"]
+    saved = np.load(out / "retargeted" / f"{first}.npz")
+    target, achieved = saved["ee_target_pos"], saved["ee_pos"]
     ep0 = ds.meta.episodes[0]
     rows = range(ep0["dataset_from_index"], ep0["dataset_to_index"])
-    errs = []
+    errs, to_target = [], []
     for t, row in enumerate(rows):
         state = ds.hf_dataset[row]["observation.state"].numpy().astype(float)
         q = pin.neutral(model)
@@ -74,6 +73,8 @@ def test_agibot_sample_retargets_onto_baxter_and_exports(tmp_path):
         pin.framesForwardKinematics(model, data, q)
         for h, frame in enumerate(("left_gripper", "right_gripper")):
             p = data.oMf[model.getFrameId(frame)].translation + [0.0, 0.0, BAXTER_BASE_HEIGHT]
-            errs.append(np.linalg.norm(p - target[t, h]))
+            errs.append(np.linalg.norm(p - achieved[t, h]))
+            to_target.append(np.linalg.norm(p - target[t, h]))
     assert len(errs) == 2 * target.shape[0]
-    assert max(errs) < 0.01, max(errs)  # float32 export of joints; the IK itself is within 0.1 mm
+    assert max(errs) < 1e-4, max(errs)  # the exported joints (float32) are the pose the run reports as achieved
+    assert np.mean(to_target) < 0.01 and max(to_target) < 0.05, (np.mean(to_target), max(to_target))

@@ -87,3 +87,21 @@ def test_gripper_inverse_and_bad_config():
         ParallelGripper(ParallelGripperConfig(robot=None, left={"a": (0.0, 0.0)}, right={"b": (0.0, 1.0)}))
     problems = UrdfArmsRetarget.check_config(UrdfArmsConfig(robot="nao"))
     assert problems and "presets are" in problems[0][1]
+
+
+def test_hands_driven_into_each_other_collide():
+    # both grippers reach for the same point 0.75 m ahead: by the end the two arms must pass through each other
+    model = UrdfArmsRetarget(UrdfArmsConfig(robot="baxter"))
+    ep = model.contract_episode()
+    t, start = ep.num_frames, np.asarray(ep.ee_pos[0])
+    s = np.linspace(0, 1, t)[:, None, None]
+    ep = ep.replace(ee_pos=start[None] + (np.array([0.75, 0.0, 1.05]) - start[None]) * s,
+                    ee_quat=np.repeat(np.asarray(ep.ee_quat[:1]), t, 0))
+    hands = ParallelGripper(ParallelGripperConfig(robot="baxter")).map(np.zeros((t, 2)))
+    out = model.retarget([ep], [hands], [0])[0]
+    assert out.pos_err.max() < 1e-3  # the IK reaches both targets: only the collision makes frames invalid
+    assert out.valid[0] and not out.valid[-1]
+    assert out.reason.startswith("self-collision: ") and "clip time" in out.reason
+    assert "left_" in out.reason and "right_" in out.reason
+    free = UrdfArmsRetarget(UrdfArmsConfig(robot="baxter", self_collision=False)).retarget([ep], [hands], [0])[0]
+    assert free.ok

@@ -86,6 +86,8 @@ class UrdfArmsConfig(ComponentConfig):
                                                                   "makes the frame invalid, deg; None: no limit")
     limit_tolerance: float = Field(1e-3, ge=0, description="a joint this close to a limit counts as at the limit "
                                                            "when an invalid frame's cause is named, rad")
+    self_collision: bool = Field(True, description="also invalidate frames where the robot's collision meshes touch "
+                                                   "each other (Pinocchio + coal, ~0.2 ms a frame for Baxter)")
     robot_type: str | None = Field(None, description="LeRobot robot_type of the export; None: the preset's name")
 
     @model_validator(mode="after")

@@ -12,8 +12,9 @@ is the pose solved for frame ``t``; ``action[t]`` the pose of frame ``t + 1`` (t
 the arm there; the last frame repeats itself), the convention of teleoperation datasets.
 
 A frame is invalid when a hand ends more than ``max_pos_err`` from its target (or turned more than
-``max_rot_err_deg``); the reason names the cause (joints at their limits, by name, or a target out of reach),
-the hand, the error, the limit and the clip time. Self-collision is not checked (see the README).
+``max_rot_err_deg``), or, with ``self_collision`` (default on), when two collision bodies of the robot touch
+(:mod:`.collision`); the reason names the cause (joints at their limits, by name, a target out of reach, or the
+touching bodies), the hand, the error, the limit and the clip time.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from trajbooster.core.errors import EpisodeError
 from trajbooster.core.interfaces import RetargetModel
 from trajbooster.core.rotations import matrix_to_quat, normalize, quat_angle_error, quat_to_matrix
 from trajbooster.core.types import HANDS, Group, JointTrajectory, Layout, SourceEpisode, TargetEpisode
-from trajbooster_urdf_arms.arm import ArmModel, build_arm
+from trajbooster_urdf_arms.arm import ArmModel, build_arm, urdf_of
 from trajbooster_urdf_arms.config import UrdfArmsConfig
 from trajbooster_urdf_arms.ik import solve_trajectory
 from trajbooster_urdf_arms.presets import arms_of
@@ -63,6 +64,12 @@ class UrdfArmsRetarget(RetargetModel):
         groups = [Group(f"{a.name}_arm", a.names) for a in self.arms]
         groups += [Group(f"{a.name}_gripper", g) for a, g in zip(self.arms, self._grippers, strict=True) if g]
         self._layout = Layout(tuple(groups))
+        self._collision = None
+        if config.self_collision:
+            from trajbooster_urdf_arms.collision import SelfCollision
+
+            cfgs = arms_of(config.robot, config.left, config.right)
+            self._collision = SelfCollision(self.arms, [urdf_of(a) for a in cfgs], [a.joint_prefix for a in cfgs])
 
     @classmethod
     def check_config(cls, config: UrdfArmsConfig) -> list[tuple[str, str]]:
@@ -110,8 +117,12 @@ class UrdfArmsRetarget(RetargetModel):
         bad = pos_err > self.config.max_pos_err
         if self.config.max_rot_err_deg is not None:
             bad |= np.degrees(rot_err) > self.config.max_rot_err_deg
-        valid = ~bad.any(1)
-        reason = None if valid.all() else self._reason(ep, sols, pos_err, rot_err, bad, valid)
+        contacts: list[str | None] = [None] * ep.num_frames
+        if self._collision is not None:
+            contacts = [self._collision.first_contact([s.q[t] for s in sols]) for t in range(ep.num_frames)]
+        collide = np.array([c is not None for c in contacts], dtype=bool)
+        valid = ~(bad.any(1) | collide)
+        reason = None if valid.all() else self._reason(ep, sols, pos_err, rot_err, bad, contacts, valid)
         return TargetEpisode(
             episode_id=ep.episode_id, task_id=ep.task_id, instruction=ep.instruction, fps=ep.fps,
             timestamps=np.asarray(ep.timestamps), state=state.astype(np.float32), action=action.astype(np.float32),
@@ -125,10 +136,12 @@ class UrdfArmsRetarget(RetargetModel):
             return np.zeros((hands.positions.shape[0], 0))
         return hands.select(names)
 
-    def _reason(self, ep, sols, pos_err, rot_err, bad, valid) -> str:
+    def _reason(self, ep, sols, pos_err, rot_err, bad, contacts, valid) -> str:
         i = int(np.argmax(~valid))
         clip_t = float(np.asarray(ep.timestamps)[i] - np.asarray(ep.timestamps)[0])
         where = f"at clip time {clip_t:.2f} s, frame {i} ({int((~valid).sum())} of {valid.size} frames invalid)"
+        if not bad[i].any():
+            return f"self-collision: {contacts[i]} {where}"
         h = int(np.argmax(np.where(bad[i], pos_err[i], -1.0)))
         arm, q = self.arms[h], sols[h].q[i]
         tol = self.config.limit_tolerance
