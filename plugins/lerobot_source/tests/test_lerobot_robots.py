@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from trajbooster_lerobot.kinematics import ArmKinematics
 from trajbooster.core.robot_descriptions import robot_names, robot_urdf
+from trajbooster_lerobot.kinematics import ArmKinematics
 
 ARMS = [  # robot, urdf_file, end-effector frame, a joint that moves it
     ("so_arm", "so101.urdf", "gripper_frame_link", "shoulder_pan"),

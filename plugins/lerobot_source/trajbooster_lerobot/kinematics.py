@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trajbooster_lerobot.config import FkPose
 from trajbooster.core.robot_descriptions import robot_urdf
+from trajbooster_lerobot.config import FkPose
 
 
 def urdf_of(pose: FkPose) -> Path:
