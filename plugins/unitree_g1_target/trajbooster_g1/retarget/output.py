@@ -141,8 +141,9 @@ def to_target_episode(episode: SourceEpisode, ref: Reference, trace: Trace, dt: 
         h = int(np.argmax(pos_err[i]))
         what = "joint limits" if limited[i] else "target too far"
         clip_t = float(np.asarray(episode.timestamps)[i] - np.asarray(episode.timestamps)[0])
-        reason = (f"{what}: {names.SIDES[h]} wrist {pos_err[i, h] * 100:.1f} cm from its target at clip time "
-                  f"{clip_t:.2f} s, frame {i} ({int((~valid).sum())} of {valid.size} frames invalid)")
+        reason = (f"{what}: {names.SIDES[h]} wrist {pos_err[i, h] * 100:.1f} cm from its target (limit max_pos_err "
+                  f"{max_pos_err * 100:.1f} cm) at clip time {clip_t:.2f} s, frame {i} ({int((~valid).sum())} of "
+                  f"{valid.size} frames invalid)")
     extras = {"command": cmd, "base_lin_vel": _interp(t_obs, trace.base_lin_vel, t), "waist": waist_q}
     state_layout, action_layout = layouts(waist, action_waist)
     return TargetEpisode(
