@@ -115,7 +115,8 @@ def test_no_field_documentation_is_longer_than_the_limit():
     assert not long, f"field docs longer than {MAX_DOC_LINES} lines (move measurements to docs/experiments/): {long}"
 
 
-PACKAGES = ("trajbooster", "trajbooster_agibot", "trajbooster_g1", "trajbooster_gr00t", "trajbooster_lerobot")
+PACKAGES = ("trajbooster", "trajbooster_agibot", "trajbooster_g1", "trajbooster_gr00t", "trajbooster_lerobot",
+            "trajbooster_urdf_arms")
 
 
 def test_no_model_field_in_the_packages_is_documented_at_length():
