@@ -12,7 +12,8 @@ Where a number comes from:
 * ``talos``: PAL Talos with a fixed pelvis (the URDF root ``base_link``, 1.083 m above the floor, from its
   ``left_sole_link`` with straight legs); legs and torso stay at 0, the IK moves the 7 arm joints. Hand frame
   ``gripper_*_base_link`` (points down at the zero pose); gripper joint ``gripper_*_joint`` 0 (open) to -0.96
-  (closed, its limit).
+  (closed, its limit). The right gripper frame is the left one turned half a turn about z (as in the URDF), so
+  only positions mirror between the hands.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from trajbooster_urdf_arms.config import ArmConfig, Placement
 _BAXTER_POSTURE = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 1.2, "w0": 0.0, "w1": 0.9, "w2": 0.0}
 _PANDA_READY = {"panda_joint1": 0.0, "panda_joint2": -0.785, "panda_joint3": 0.0, "panda_joint4": -2.356,
                 "panda_joint5": 0.0, "panda_joint6": 1.571, "panda_joint7": 0.785}
-_TALOS_POSTURE = {"1": 0.3, "2": 0.3, "3": 0.0, "4": -1.2, "5": 0.0, "6": 0.0, "7": 0.0}
+_TALOS_POSTURE = {"1": -0.25, "2": 0.0, "3": 0.0, "4": -1.1, "5": 0.0, "6": 0.0, "7": 0.0}  # hand ~(0.36, 0.21, 0.98) m
 
 
 def _baxter(side: str) -> ArmConfig:
@@ -48,7 +49,7 @@ def _talos(side: str) -> ArmConfig:
     return ArmConfig(robot="talos", urdf_file="talos_full_v2.urdf", ee_frame=f"gripper_{side}_base_link",
                      base=Placement(position=(0.0, 0.0, 1.083)),
                      gripper={f"gripper_{side}_joint": (0.0, -0.959931)},
-                     posture={f"arm_{side}_{k}_joint": (v * sign if k in ("2", "3", "5", "7") else v)
+                     posture={f"arm_{side}_{k}_joint": (v if k == "4" else v * sign)  # mirrors the hand position
                               for k, v in _TALOS_POSTURE.items()})
 
 
