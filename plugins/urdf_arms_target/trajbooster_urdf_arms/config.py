@@ -97,6 +97,15 @@ class UrdfArmsConfig(ComponentConfig):
         return self
 
 
+class UrdfArmsKinematicsConfig(ComponentConfig):
+    """Kinematics ``urdf_arms``: the hands of the same robot description as the retarget model's."""
+
+    type: Literal["urdf_arms"] = "urdf_arms"
+    robot: str | None = Field("baxter", description="preset name (baxter, panda_pair, talos); None: left and right")
+    left: ArmConfig | None = Field(None, description="left arm (replaces the preset's)")
+    right: ArmConfig | None = Field(None, description="right arm (replaces the preset's)")
+
+
 class ParallelGripperConfig(ComponentConfig):
     """Hand mapper ``parallel_gripper``: closure 0 (open) .. 1 (closed) -> gripper joints, linearly."""
 

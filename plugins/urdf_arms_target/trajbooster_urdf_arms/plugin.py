@@ -12,10 +12,11 @@ _PKG = "trajbooster_urdf_arms"
 
 @hookimpl
 def trajbooster_register(registry) -> None:
-    """Register the retarget model ``urdf_arms`` and the hand mapper ``parallel_gripper``."""
-    from trajbooster_urdf_arms.config import ParallelGripperConfig, UrdfArmsConfig
+    """Register the retarget model ``urdf_arms``, its kinematics and the hand mapper ``parallel_gripper``."""
+    from trajbooster_urdf_arms.config import ParallelGripperConfig, UrdfArmsConfig, UrdfArmsKinematicsConfig
 
     registry.add_retarget("urdf_arms", f"{_PKG}.model:UrdfArmsRetarget", UrdfArmsConfig)
+    registry.add("kinematics", "urdf_arms", f"{_PKG}.kinematics:UrdfArmsKinematics", UrdfArmsKinematicsConfig)
     registry.add_ee_mapper("parallel_gripper", f"{_PKG}.gripper:ParallelGripper", ParallelGripperConfig)
 
 
