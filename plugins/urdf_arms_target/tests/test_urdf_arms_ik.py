@@ -105,3 +105,17 @@ def test_hands_driven_into_each_other_collide():
     assert "left_" in out.reason and "right_" in out.reason
     free = UrdfArmsRetarget(UrdfArmsConfig(robot="baxter", self_collision=False)).retarget([ep], [hands], [0])[0]
     assert free.ok
+
+
+def test_targets_past_a_joint_limit_keep_every_joint_within_its_limits():
+    # poses made with the left elbow bent 0.3 rad past its upper limit (2.618 rad)
+    t = np.linspace(0, 1, 10)[:, None]
+    q_left = np.array([0.0, -0.4, 0.0, 2.618, 0.0, 0.5, 0.0]) + t * [0, 0, 0, 0.3, 0, 0, 0]
+    pos, quat = _baxter_targets(q_left, np.tile([0.0, -0.55, 0.0, 1.2, 0.0, 0.9, 0.0], (10, 1)))
+    model = UrdfArmsRetarget(UrdfArmsConfig(robot="baxter", self_collision=False))
+    hands = ParallelGripper(ParallelGripperConfig(robot="baxter")).map(np.zeros((10, 2)))
+    out = model.retarget([_episode(pos, quat)], [hands], [0])[0]
+    arm = model.arms[0]
+    q = out.state[:, out.state_layout.slice("left_arm")].astype(float)
+    assert (q >= arm.lower - 1e-6).all() and (q <= arm.upper + 1e-6).all(), q.max(0) - arm.upper
+    assert out.pos_err[-1, 0] > 1e-3 or out.rot_err[-1, 0] > 1e-2  # that pose needs the elbow past its limit
