@@ -119,14 +119,21 @@ def test_report_has_figures(tmp_path, toy_registry):
 
 @pytest.mark.slow
 def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
+    """Local run against a pool of two Ray actors: same records (timing aside), same arrays, one record for
+    the episode that fails to load and one for the episode that crashes in retarget, whose traceback
+    reaches the driver's run.log from the worker."""
     import numpy as np
 
     from trajbooster.core.episode_io import load_target_episode
 
+    crash = tmp_path / "crash.txt"
+    crash.write_text("toy_002\n")
     results = {}
     for backend in ("local", "ray"):
         run = tmp_path / backend
-        cfg = toy_config(run, execution={"backend": backend, "num_workers": 2})
+        cfg = toy_config(run, execution={"backend": backend, "num_workers": 2},
+                         source={"type": "toy_source", "num_episodes": 9, "bad": [1]},
+                         retarget={"type": "toy_tracker", "crash_list": str(crash)})
         cfg_path = tmp_path / f"{backend}.yaml"
         cfg_path.write_text(yaml.safe_dump(cfg))
         proc = _spawn(cfg_path, toy_site)
@@ -135,13 +142,43 @@ def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
         recs = {}
         for line in (run / "episodes.jsonl").read_text().splitlines():
             r = json.loads(line)
-            recs[r["episode_id"]] = (r["status"], r.get("stage"), r.get("num_frames"))
+            if r.get("stage") != "export":
+                recs[r["episode_id"]] = {k: v for k, v in r.items() if k not in ("seconds", "time")}
         results[backend] = recs
-        assert [r["episode_id"] for r in read_manifest(run / "dataset")] == ["toy_000", "toy_002", "toy_003", "toy_004"]
+        assert [r["episode_id"] for r in read_manifest(run / "dataset")] == [
+            f"toy_{i:03d}" for i in (0, 3, 4, 5, 6, 7, 8)]
     assert results["ray"] == results["local"]
-    a = load_target_episode(tmp_path / "local" / "retargeted" / "toy_003.npz")
-    b = load_target_episode(tmp_path / "ray" / "retargeted" / "toy_003.npz")
-    np.testing.assert_array_equal(a.action, b.action)
+    assert len(results["ray"]) == 9
+    assert results["ray"]["toy_001"]["status"] == "skipped"
+    assert results["ray"]["toy_002"]["status"] == "failed"
+    assert "simulated environment failure for toy_002" in (tmp_path / "ray" / "logs" / "run.log").read_text()
+    for eid in ("toy_003", "toy_008"):
+        a = load_target_episode(tmp_path / "local" / "retargeted" / f"{eid}.npz")
+        b = load_target_episode(tmp_path / "ray" / "retargeted" / f"{eid}.npz")
+        np.testing.assert_array_equal(a.action, b.action)
+        np.testing.assert_array_equal(a.ee_pos, b.ee_pos)
+
+
+def test_ray_config_paths_are_made_absolute_against_the_driver_directory(tmp_path, toy_registry):
+    from trajbooster.core.ray_backend import absolute_paths
+
+    cfg = parse_run_config(toy_config(Path("runs/x"), training={"post_train_dataset": "data/demos"}), toy_registry)
+    found = dict(absolute_paths(cfg, tmp_path))
+    assert cfg.output_dir == tmp_path / "runs" / "x"
+    assert cfg.training.post_train_dataset == tmp_path / "data" / "demos"
+    assert found["output_dir"] == tmp_path / "runs" / "x"
+    assert found["training.post_train_dataset"] == tmp_path / "data" / "demos"
+    assert parse_run_config(cfg.model_dump(mode="json"), toy_registry).output_dir == tmp_path / "runs" / "x"
+
+
+def test_ray_worker_names_the_path_its_node_cannot_see(tmp_path, toy_registry):
+    from trajbooster.core.errors import ConfigError
+    from trajbooster.core.ray_backend import RetargetWorker
+
+    cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry).model_dump(mode="json")
+    gone = tmp_path / "not-mounted-here"
+    with pytest.raises(ConfigError, match=r"source\.root: .*not-mounted-here exists on the driver but not on node"):
+        RetargetWorker(cfg, str(tmp_path / "run"), str(tmp_path), [("source.root", str(gone))])
 
 
 def test_policy_that_cannot_take_the_action_stops_the_run_before_retargeting(tmp_path, toy_registry):

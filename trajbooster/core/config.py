@@ -147,7 +147,10 @@ class ExecutionConfig(_Strict):
 
     backend: Literal["local", "ray"] = Field("local", description="local: in this process; ray: episodes spread over Ray tasks")
     ray_address: str | None = Field(None, description="Ray cluster address; None starts a local runtime")
-    num_workers: int = Field(1, ge=1, description="parallel Ray tasks")
+    ray_runtime_env: dict[str, Any] | None = Field(
+        None, description="Ray runtime_env for the workers (env_vars, working_dir, pip, ...; see Ray's docs); "
+                          "None: the workers use the environment Ray was started in")
+    num_workers: int = Field(1, ge=1, description="Ray retarget workers (long-lived actors of one CPU each)")
     max_episodes: int | None = Field(None, ge=1, description="stop after this many source episodes")
 
 

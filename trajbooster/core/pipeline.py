@@ -98,12 +98,19 @@ class Pipeline:
             earlier = json.loads(self.paths.summary.read_text())
             self.policy_metrics = dict(earlier.get("policy", {}))
             self.workspace_fit = dict(earlier.get("workspace_fit", {}))
+        pool = None
         if "retarget" in stages:
             self.state.record(self.cfg, "retarget")   # before the fit: its statistics are an output too
-        if "retarget" in stages or "report" in stages:
-            self.prepare_mapper(comps, ids)
-        if "retarget" in stages:
-            self._timed("retarget", self.retarget, comps, ids)
+            if self.cfg.execution.backend == "ray" and self.pending(ids):
+                pool = self._ray_pool()   # the workers import and build while the driver fits the mapping
+        try:
+            if "retarget" in stages or "report" in stages:
+                self.prepare_mapper(comps, ids)
+            if "retarget" in stages:
+                self._timed("retarget", self.retarget, comps, ids, pool)
+        finally:
+            if pool is not None:
+                pool.close()
         if "export" in stages and self.cfg.export.enabled:
             self._timed("export", self.export, comps, ids)
         if "train" in stages and self.cfg.policy is not None:
@@ -181,21 +188,37 @@ class Pipeline:
                 out.append(eid)
         return out
 
-    def retarget(self, comps: Components, ids: Sequence[str]) -> None:
-        """Retarget every pending episode (locally or on Ray); the mapper is already prepared."""
+    def _ray_pool(self) -> Any:
+        from trajbooster.core.ray_backend import RetargetPool
+
+        with progress.task(f"starting {self.cfg.execution.num_workers} Ray workers"):
+            return RetargetPool(self.cfg, self.paths)
+
+    def retarget(self, comps: Components, ids: Sequence[str], pool: Any = None) -> None:
+        """Retarget every pending episode (locally, or on Ray: on ``pool`` when given, a
+        :class:`~trajbooster.core.ray_backend.RetargetPool`); the mapper is already prepared."""
         todo = self.pending(ids)
         log.info("%d episodes to retarget (%d already done)", len(todo), len(ids) - len(todo))
         if not todo:
             return
+        own = pool is None and self.cfg.execution.backend == "ray"
+        if own:
+            pool = self._ray_pool()
+        try:
+            self._retarget(comps, todo, pool)
+        finally:
+            if own:
+                pool.close()
+
+    def _retarget(self, comps: Components, todo: list[str], pool: Any) -> None:
         with progress.task("retargeting", total=len(todo)) as bar:
             def emit(rec: Record) -> None:
                 self.records.append(rec)
                 bar.advance(1, status=rec["status"])
 
-            if self.cfg.execution.backend == "ray":
-                from trajbooster.core.ray_backend import retarget_on_ray
-
-                retarget_on_ray(self.cfg, self.paths, todo, emit, comps.retarget.batch_size)
+            if pool is not None:
+                fitted = "fittable" in comps.mapper.capabilities
+                pool.run(todo, emit, comps.retarget.batch_size, comps.mapper.state_dict() if fitted else None)
             else:
                 RetargetRunner(comps, self.paths, self.cfg.seed, emit).run(todo)
 
