@@ -145,7 +145,7 @@ class TrainingConfig(_Strict):
 class ExecutionConfig(_Strict):
     """Where and how retargeting runs."""
 
-    backend: Literal["local", "ray"] = Field("local", description="local: in this process; ray: episodes spread over Ray tasks")
+    backend: Literal["local", "ray"] = Field("local", description="local: in this process; ray: episodes spread over a pool of Ray workers")
     ray_address: str | None = Field(None, description="Ray cluster address; None starts a local runtime")
     ray_runtime_env: dict[str, Any] | None = Field(
         None, description="Ray runtime_env for the workers (env_vars, working_dir, pip, ...; see Ray's docs); "

@@ -110,6 +110,7 @@ class Pipeline:
                 self._timed("retarget", self.retarget, comps, ids, pool)
         finally:
             if pool is not None:
+                self.timings.update(pool.timings)
                 pool.close()
         if "export" in stages and self.cfg.export.enabled:
             self._timed("export", self.export, comps, ids)

@@ -153,15 +153,23 @@ class RetargetPool:
             import ray
         except ImportError:
             raise RuntimeError("execution.backend 'ray' needs Ray: pip install 'trajbooster[ray]'") from None
+        import time
+
         self.ray, ex = ray, cfg.execution
         self._started = False
+        self.timings: dict[str, float] = {}
+        """Seconds spent starting or connecting to Ray (``ray_init``) and waiting, once the driver needed
+        them, for the workers to finish building (``ray_workers_wait``)."""
+        t0 = time.perf_counter()
         if not ray.is_initialized():
             kw: dict[str, Any] = {"runtime_env": ex.ray_runtime_env} if ex.ray_runtime_env else {}
             if ex.ray_address:
                 ray.init(address=ex.ray_address, **kw)
             else:
-                ray.init(num_cpus=ex.num_workers, include_dashboard=False, **kw)
+                # "local": a runtime of our own, even where `ray start` left a cluster behind on this machine
+                ray.init(address="local", num_cpus=ex.num_workers, include_dashboard=False, **kw)
             self._started = True
+        self.timings["ray_init"] = time.perf_counter() - t0
         try:
             cfg = cfg.model_copy(deep=True)
             cwd = Path.cwd()
@@ -217,8 +225,13 @@ class RetargetPool:
         """
         from ray.exceptions import RayActorError
 
+        import time
+
+        t0 = time.perf_counter()
         try:
-            return self.ray.get([a.ready.remote() for a in self.actors])
+            nodes = self.ray.get([a.ready.remote() for a in self.actors])
+            self.timings.setdefault("ray_workers_wait", time.perf_counter() - t0)
+            return nodes
         except RayActorError as exc:
             raise RuntimeError(f"the Ray retarget workers could not start: {exc}") from None
 

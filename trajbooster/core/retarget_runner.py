@@ -1,6 +1,6 @@
 """Load -> map -> end-effector map -> retarget -> save, for a list of episode ids.
 
-Used by the local pipeline and, unchanged, inside each Ray task (:mod:`.ray_backend`). Every episode
+Used by the local pipeline and, unchanged, inside each Ray worker (:mod:`.ray_backend`). Every episode
 ends with exactly one record; a bad episode is recorded and skipped, never fatal.
 """
 
