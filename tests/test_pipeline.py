@@ -159,6 +159,27 @@ def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
         np.testing.assert_array_equal(a.ee_pos, b.ee_pos)
 
 
+@pytest.mark.slow
+def test_ray_worker_that_dies_costs_only_its_episode(tmp_path, toy_site):
+    """A worker process that dies mid-shard (here at toy_003) is restarted; its shard is redone episode by
+    episode, so its shard-mate toy_002 is retargeted and only toy_003 is recorded as failed."""
+    gone = tmp_path / "exit.txt"
+    gone.write_text("toy_003\n")
+    run = tmp_path / "run"
+    cfg = toy_config(run, execution={"backend": "ray", "num_workers": 2}, export={"enabled": False},
+                     retarget={"type": "toy_tracker", "exit_list": str(gone)})
+    (tmp_path / "ray.yaml").write_text(yaml.safe_dump(cfg))
+    proc = _spawn(tmp_path / "ray.yaml", toy_site)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err.decode()[-3000:]
+    recs = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
+    assert sorted(r["episode_id"] for r in recs) == [f"toy_{i:03d}" for i in range(5)]
+    status = {r["episode_id"]: r["status"] for r in recs}
+    assert status == {"toy_000": "ok", "toy_001": "skipped", "toy_002": "ok", "toy_003": "failed", "toy_004": "ok"}
+    assert "Ray worker process died" in next(r["reason"] for r in recs if r["episode_id"] == "toy_003")
+    assert sorted(p.stem for p in (run / "retargeted").glob("*.npz")) == ["toy_000", "toy_002", "toy_004"]
+
+
 def test_ray_config_paths_are_made_absolute_against_the_driver_directory(tmp_path, toy_registry):
     from trajbooster.core.ray_backend import absolute_paths
 

@@ -199,10 +199,14 @@ class RetargetPool:
                 running[a.run.remote(ids_, state)] = (a, ids_, splittable)
             done, _ = ray.wait(list(running), num_returns=1)
             a, ids_, splittable = running.pop(done[0])
-            idle.append(a)
             try:
                 records, lines = ray.get(done[0])
+                idle.append(a)
             except RayActorError as exc:  # the process died (a segfault, out of memory): isolate the episode
+                if self._revive(a):
+                    idle.append(a)
+                elif not idle and not running:
+                    raise RuntimeError(f"every Ray retarget worker died; the last error: {exc}") from None
                 if splittable and len(ids_) > 1:
                     log.warning("a Ray worker died on a shard of %d episodes (%s); retrying them one by one",
                                 len(ids_), type(exc).__name__)
@@ -215,6 +219,26 @@ class RetargetPool:
                 logging.getLogger(name).log(level, "[ray worker] %s", text)
             for rec in records:
                 emit(rec)
+
+    def _revive(self, actor: Any, timeout_s: float = 300.0) -> bool:
+        """Wait for Ray to restart a dead actor (it rebuilds its components); False if it does not come back."""
+        import time
+
+        from ray.exceptions import ActorUnavailableError, GetTimeoutError, RayActorError
+
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < timeout_s:
+            try:
+                self.ray.get(actor.ready.remote(), timeout=timeout_s)
+                return True
+            except ActorUnavailableError:   # being restarted
+                time.sleep(0.5)
+            except RayActorError as exc:    # gone for good (its constructor failed on restart)
+                log.error("a Ray retarget worker is gone for good: %s", exc)
+                return False
+            except GetTimeoutError:
+                break
+        return False
 
     def wait_ready(self) -> list[str]:
         """Wait until every actor has built its components; the node names.

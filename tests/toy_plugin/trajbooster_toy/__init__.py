@@ -6,6 +6,7 @@ are installed only by the tests, into a temporary folder.
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Literal
@@ -124,6 +125,8 @@ class ToyTrackerConfig(ComponentConfig):
     crash_list: str | None = None
     """A file naming episode ids (one a line) that crash in retarget while listed: a stand-in for an
     environment failure (a lost device, a full disk) that a user fixes without changing the config."""
+    exit_list: str | None = None
+    """A file naming episode ids whose retarget ends the whole process at once (a stand-in for a segfault)."""
 
 
 class ToyTracker(RetargetModel):
@@ -155,6 +158,9 @@ class ToyTracker(RetargetModel):
             listed = self.config.crash_list
             if listed and Path(listed).is_file() and ep.episode_id in Path(listed).read_text().split():
                 raise RuntimeError(f"simulated environment failure for {ep.episode_id}")
+            gone = self.config.exit_list
+            if gone and Path(gone).is_file() and ep.episode_id in Path(gone).read_text().split():
+                os._exit(3)
             rng = np.random.default_rng(seed)
             achieved = np.empty_like(ep.ee_pos)
             achieved[0] = ep.ee_pos[0]
