@@ -247,9 +247,9 @@ class RetargetPool:
             RuntimeError: an actor could not start (a path a node cannot see, a missing plugin), with the
                 worker's error.
         """
-        from ray.exceptions import RayActorError
-
         import time
+
+        from ray.exceptions import RayActorError
 
         t0 = time.perf_counter()
         try:
