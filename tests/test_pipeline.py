@@ -192,10 +192,11 @@ def test_ray_config_paths_are_made_absolute_against_the_driver_directory(tmp_pat
     assert parse_run_config(cfg.model_dump(mode="json"), toy_registry).output_dir == tmp_path / "runs" / "x"
 
 
-def test_ray_worker_names_the_path_its_node_cannot_see(tmp_path, toy_registry):
+def test_ray_worker_names_the_path_its_node_cannot_see(tmp_path, toy_registry, monkeypatch):
     from trajbooster.core.errors import ConfigError
     from trajbooster.core.ray_backend import RetargetWorker
 
+    monkeypatch.chdir(tmp_path)   # the worker changes to the driver's directory: restored after the test
     cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry).model_dump(mode="json")
     gone = tmp_path / "not-mounted-here"
     with pytest.raises(ConfigError, match=r"source\.root: .*not-mounted-here exists on the driver but not on node"):
