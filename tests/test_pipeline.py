@@ -119,14 +119,21 @@ def test_report_has_figures(tmp_path, toy_registry):
 
 @pytest.mark.slow
 def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
+    """Local run against a pool of two Ray actors: same records (timing aside), same arrays, one record for
+    the episode that fails to load and one for the episode that crashes in retarget, whose traceback
+    reaches the driver's run.log from the worker."""
     import numpy as np
 
     from trajbooster.core.episode_io import load_target_episode
 
+    crash = tmp_path / "crash.txt"
+    crash.write_text("toy_002\n")
     results = {}
     for backend in ("local", "ray"):
         run = tmp_path / backend
-        cfg = toy_config(run, execution={"backend": backend, "num_workers": 2})
+        cfg = toy_config(run, execution={"backend": backend, "num_workers": 2},
+                         source={"type": "toy_source", "num_episodes": 9, "bad": [1]},
+                         retarget={"type": "toy_tracker", "crash_list": str(crash)})
         cfg_path = tmp_path / f"{backend}.yaml"
         cfg_path.write_text(yaml.safe_dump(cfg))
         proc = _spawn(cfg_path, toy_site)
@@ -135,13 +142,65 @@ def test_ray_backend_gives_the_same_records_as_local(tmp_path, toy_site):
         recs = {}
         for line in (run / "episodes.jsonl").read_text().splitlines():
             r = json.loads(line)
-            recs[r["episode_id"]] = (r["status"], r.get("stage"), r.get("num_frames"))
+            if r.get("stage") != "export":
+                recs[r["episode_id"]] = {k: v for k, v in r.items() if k not in ("seconds", "time")}
         results[backend] = recs
-        assert [r["episode_id"] for r in read_manifest(run / "dataset")] == ["toy_000", "toy_002", "toy_003", "toy_004"]
+        assert [r["episode_id"] for r in read_manifest(run / "dataset")] == [
+            f"toy_{i:03d}" for i in (0, 3, 4, 5, 6, 7, 8)]
     assert results["ray"] == results["local"]
-    a = load_target_episode(tmp_path / "local" / "retargeted" / "toy_003.npz")
-    b = load_target_episode(tmp_path / "ray" / "retargeted" / "toy_003.npz")
-    np.testing.assert_array_equal(a.action, b.action)
+    assert len(results["ray"]) == 9
+    assert results["ray"]["toy_001"]["status"] == "skipped"
+    assert results["ray"]["toy_002"]["status"] == "failed"
+    assert "simulated environment failure for toy_002" in (tmp_path / "ray" / "logs" / "run.log").read_text()
+    for eid in ("toy_003", "toy_008"):
+        a = load_target_episode(tmp_path / "local" / "retargeted" / f"{eid}.npz")
+        b = load_target_episode(tmp_path / "ray" / "retargeted" / f"{eid}.npz")
+        np.testing.assert_array_equal(a.action, b.action)
+        np.testing.assert_array_equal(a.ee_pos, b.ee_pos)
+
+
+@pytest.mark.slow
+def test_ray_worker_that_dies_costs_only_its_episode(tmp_path, toy_site):
+    """A worker process that dies mid-shard (here at toy_003) is restarted; its shard is redone episode by
+    episode, so its shard-mate toy_002 is retargeted and only toy_003 is recorded as failed."""
+    gone = tmp_path / "exit.txt"
+    gone.write_text("toy_003\n")
+    run = tmp_path / "run"
+    cfg = toy_config(run, execution={"backend": "ray", "num_workers": 2}, export={"enabled": False},
+                     retarget={"type": "toy_tracker", "exit_list": str(gone)})
+    (tmp_path / "ray.yaml").write_text(yaml.safe_dump(cfg))
+    proc = _spawn(tmp_path / "ray.yaml", toy_site)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err.decode()[-3000:]
+    recs = [json.loads(line) for line in (run / "episodes.jsonl").read_text().splitlines()]
+    assert sorted(r["episode_id"] for r in recs) == [f"toy_{i:03d}" for i in range(5)]
+    status = {r["episode_id"]: r["status"] for r in recs}
+    assert status == {"toy_000": "ok", "toy_001": "skipped", "toy_002": "ok", "toy_003": "failed", "toy_004": "ok"}
+    assert "Ray worker process died" in next(r["reason"] for r in recs if r["episode_id"] == "toy_003")
+    assert sorted(p.stem for p in (run / "retargeted").glob("*.npz")) == ["toy_000", "toy_002", "toy_004"]
+
+
+def test_ray_config_paths_are_made_absolute_against_the_driver_directory(tmp_path, toy_registry):
+    from trajbooster.core.ray_backend import absolute_paths
+
+    cfg = parse_run_config(toy_config(Path("runs/x"), training={"post_train_dataset": "data/demos"}), toy_registry)
+    found = dict(absolute_paths(cfg, tmp_path))
+    assert cfg.output_dir == tmp_path / "runs" / "x"
+    assert cfg.training.post_train_dataset == tmp_path / "data" / "demos"
+    assert found["output_dir"] == tmp_path / "runs" / "x"
+    assert found["training.post_train_dataset"] == tmp_path / "data" / "demos"
+    assert parse_run_config(cfg.model_dump(mode="json"), toy_registry).output_dir == tmp_path / "runs" / "x"
+
+
+def test_ray_worker_names_the_path_its_node_cannot_see(tmp_path, toy_registry, monkeypatch):
+    from trajbooster.core.errors import ConfigError
+    from trajbooster.core.ray_backend import RetargetWorker
+
+    monkeypatch.chdir(tmp_path)   # the worker changes to the driver's directory: restored after the test
+    cfg = parse_run_config(toy_config(tmp_path / "run"), toy_registry).model_dump(mode="json")
+    gone = tmp_path / "not-mounted-here"
+    with pytest.raises(ConfigError, match=r"source\.root: .*not-mounted-here exists on the driver but not on node"):
+        RetargetWorker(cfg, str(tmp_path / "run"), str(tmp_path), [("source.root", str(gone))])
 
 
 def test_policy_that_cannot_take_the_action_stops_the_run_before_retargeting(tmp_path, toy_registry):
