@@ -15,7 +15,10 @@ export PYOPENGL_PLATFORM ?= egl
 $(VENV)/.installed: pyproject.toml $(PLUGINS) constraints.txt
 	@$(UV) --version >/dev/null 2>&1 || $(PYTHON) -m pip install --quiet "uv>=0.5"
 	$(UV) venv --allow-existing --python $(PYTHON) $(VENV)
-	$(UV) pip install --python $(PY) -c constraints.txt $(EDITABLES)
+	$(UV) pip install --python $(PY) --compile-bytecode -c constraints.txt $(EDITABLES)
+	@# bytecode for the project's own (editable) sources too: with PYTHONDONTWRITEBYTECODE set, as on these
+	@# machines, every process would otherwise recompile them (seconds per CLI call, test and Ray worker)
+	$(PY) -m compileall -q -j 0 trajbooster plugins benchmarks tests >/dev/null
 	touch $@
 
 install: $(VENV)/.installed
