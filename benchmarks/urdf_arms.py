@@ -5,6 +5,8 @@ Per robot: the sample (13 episodes) -> ``agibot_to_target`` against the robot's 
 ``urdf_arms`` IK. Reported per robot, over all frames of all episodes: position error (cm) and rotation error
 (deg) of the hands, mean and 95th percentile; the fraction of valid frames (hand within ``max_pos_err`` 5 cm);
 episodes with every frame valid; IK frames per second on this machine. Self-collision is checked (the default).
+The episodes with every frame valid are then exported as a LeRobot v3 dataset (head camera at 64 px) and read
+back with LeRobot's ``LeRobotDataset`` (``lerobot_export``: episodes and frames read, joint names as exported).
 How the Baxter mapping was chosen: docs/experiments/urdf_arms.md.
 
     python benchmarks/urdf_arms.py            # writes benchmarks/results/urdf_arms.json
@@ -12,6 +14,7 @@ How the Baxter mapping was chosen: docs/experiments/urdf_arms.md.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -40,6 +43,7 @@ def run(robot: str, mapper: dict) -> dict:
     episodes = [source.load(e) for e in source.episode_ids()]
     wm.fit(episodes)
     pos, rot, valid, whole, frames, secs = [], [], [], 0, 0, 0.0
+    exported = []
     for ep in episodes:
         m = wm.map(ep)
         t0 = time.perf_counter()
@@ -50,6 +54,8 @@ def run(robot: str, mapper: dict) -> dict:
         valid.append(out.valid)
         whole += bool(out.ok)
         frames += out.num_frames
+        if out.ok:
+            exported.append(dataclasses.replace(out, cameras=ep.cameras))
     p, r, v = np.concatenate(pos) * 100, np.degrees(np.concatenate(rot)), np.concatenate(valid)
     res = {"episodes": len(episodes), "frames": frames, "episodes_all_valid": whole,
            "valid_fraction": float(v.mean()), "pos_err_mean_cm": float(p.mean()),
@@ -58,7 +64,31 @@ def run(robot: str, mapper: dict) -> dict:
     for h, name in enumerate(HANDS):
         res[f"{name}_pos_err_mean_cm"] = float(p[:, h].mean())
     res["mapper"] = mapper
+    res["lerobot_export"] = export_and_read(exported, robot)
     return res
+
+
+def export_and_read(episodes: list, robot: str) -> dict:
+    """Write ``episodes`` as a LeRobot dataset in a temporary folder and read it back with LeRobot."""
+    import os
+    import tempfile
+
+    os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from trajbooster.core.config import ExportConfig
+    from trajbooster.core.exporter import write_lerobot_dataset
+
+    cfg = ExportConfig(repo_id=f"trajbooster/agibot_to_{robot}", cameras={"head": "ego_view"}, image_size=(64, 64),
+                       robot_type=robot)
+    with tempfile.TemporaryDirectory(prefix="tb-urdf-arms-") as tmp:
+        root = write_lerobot_dataset(episodes, Path(tmp) / robot, cfg)
+        ds = LeRobotDataset(f"local/{robot}", root=root, video_backend="pyav")
+        last = ds[len(ds) - 1]
+        names = ds.meta.features["action"]["names"]
+        return {"episodes": ds.meta.total_episodes, "frames": len(ds), "expected_frames": sum(e.num_frames for e in episodes),
+                "action_names_as_exported": list(names) == list(episodes[0].action_layout.names),
+                "image_shape": list(last["observation.images.ego_view"].shape)}
 
 
 if __name__ == "__main__":
@@ -73,4 +103,6 @@ if __name__ == "__main__":
     print(f"{'robot':12s} " + " ".join(f"{c:>18s}" for c in cols))
     for robot, res in results.items():
         print(f"{robot:12s} " + " ".join(f"{res[c]:18.4g}" for c in cols))
+    for robot, res in results.items():
+        print(f"{robot}: LeRobot read back {res['lerobot_export']}")
     write_json(results, OUT)
