@@ -45,6 +45,7 @@ def main() -> None:
     ap.add_argument("--image", type=int, nargs=2, default=(64, 64))
     ap.add_argument("--heldout", type=float, default=0.1, help="held-out fraction of each task's episodes")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--state-dropout", type=float, default=0.0, help="gr00t_flow state_dropout (1: images and text only)")
     ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
     ap.add_argument("--ppt", type=Path, help="post-pre-train on this LeRobot dataset (retargeted triplets) first")
     ap.add_argument("--ppt-steps", type=int, default=1000)
@@ -64,7 +65,7 @@ def main() -> None:
         n = max(1, int(round(len(eps) * args.heldout)))
         train += eps[:-n]
         test += eps[-n:]
-    cfg = {"type": "gr00t_flow", "seed": args.seed, "image_size": list(args.image), "eval_stride": 4,
+    cfg = {"type": "gr00t_flow", "seed": args.seed, "state_dropout": args.state_dropout, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
                                              "log_every": 100, "episodes": sorted(train)},
            "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100}}
@@ -87,7 +88,8 @@ def main() -> None:
     if rep.steps != args.steps:
         sys.exit(f"task_policy: training ran {rep.steps} steps, not {args.steps}: {out_dir} holds an earlier run; "
                  f"give --work a fresh folder")
-    metrics = policy.evaluate(args.dataset, sorted(test), train_episodes=sorted(train))
+    with progress_display():
+        metrics = policy.evaluate(args.dataset, sorted(test), train_episodes=sorted(train))
     scores = {k: float(metrics[k]) for k in METRICS if k in metrics}
     print(f"trained {rep.steps} steps in {train_s:.0f} s, final loss {rep.final_loss:.4f}; checkpoint {rep.checkpoint}")
     for k, v in scores.items():

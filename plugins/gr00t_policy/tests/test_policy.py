@@ -162,3 +162,31 @@ def test_closed_loop_actor_keeps_its_noise_unless_asked(ppt_run):
     assert not np.array_equal(first, second)
     assert np.array_equal(first, pol.predict(obs, seed=5))        # seed + query number
     assert same.state_names == pol.spec.state_names and same.action_names[-4:] == ("vx", "vy", "vyaw", "height")
+
+
+def test_state_dropout_zeroes_whole_rows_at_its_rate():
+    from trajbooster_gr00t.training import drop_state
+
+    x = torch.rand(2000, 5) + 0.5          # no zero entries of its own
+    assert torch.equal(drop_state(x, 0.0), x)
+    assert not drop_state(x, 1.0).any()
+    torch.manual_seed(0)
+    y = drop_state(x, 0.3)
+    zero = (y == 0).all(1)
+    assert torch.equal(y[~zero], x[~zero])              # a kept row is untouched, a dropped one entirely zero
+    assert 0.26 < zero.float().mean().item() < 0.34
+
+
+def test_a_policy_trained_without_the_state_ignores_it_after_loading(ppt_run, tmp_path):
+    """``state_dropout: 1`` survives save and load; predictions then do not depend on the state (with 0 they do)."""
+    pol, _, _ = ppt_run
+    a, b = observation(seed=1), observation(seed=1)
+    b["observation.state"] = -a["observation.state"]
+    assert not np.allclose(pol.predict(a, seed=2), pol.predict(b, seed=2))
+    blind = make_policy(state_dropout=1.0)
+    blind.model, blind.spec = pol.model, pol.spec
+    blind.save(tmp_path / "ck")
+    back = make_policy()
+    back.load(tmp_path / "ck")
+    assert back.config.state_dropout == 1.0
+    np.testing.assert_array_equal(back.predict(a, seed=2), back.predict(b, seed=2))

@@ -143,7 +143,10 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         """``(B, H, A)`` normalised chunks from prepared tensors (used by predict and evaluate)."""
         model, spec = self._require()
         model.eval()
-        out = model.sample(images, texts, self.norm_state(state_raw), self.embodiment(len(texts)), seed=seed)
+        state_n = self.norm_state(state_raw)
+        if self.config.state_dropout >= 1.0:   # trained without the state: it never saw one
+            state_n = torch.zeros_like(state_n)
+        out = model.sample(images, texts, state_n, self.embodiment(len(texts)), seed=seed)
         slots = spec.action_slots
         if len(slots) == spec.action.dim:
             return out[..., : spec.action.dim]
@@ -184,7 +187,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         if any(getattr(cfg, k) != getattr(self.config, k) for k in arch) or self.model is None:
             self.config = self.config.model_copy(update={k: getattr(cfg, k) for k in arch})
             self.model = self.build_model()
-        self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps})
+        self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps,
+                                                     "state_dropout": cfg.state_dropout})
         self.model.head.num_inference_timesteps = cfg.num_inference_steps
         checkpoint.load_into(self.model, Path(path))
         self.spec = DataSpec.from_json(meta["spec"])

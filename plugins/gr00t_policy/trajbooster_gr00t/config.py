@@ -77,6 +77,10 @@ class Gr00tFlowConfig(ComponentConfig):
     ppt: StageConfig = Field(default_factory=StageConfig, description="post-pre-training on the exported triplets")
     post_train: StageConfig = Field(default_factory=lambda: StageConfig(steps=200, lr=5e-4),
                                     description="post-training on target-domain data, from the PPT checkpoint")
+    state_dropout: float = Field(0.0, ge=0, le=1, description="share of training samples whose state is replaced by "
+                                 "zeros (mid-range once normalised), so the policy must read the image and the "
+                                 "instruction; 1: the state is never used, in training or at inference. 0 by default, "
+                                 "as GR00T trains")
     seed: int = Field(0, description="seed of the initial weights, batch order and evaluation samples")
     threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
                          "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")

@@ -71,6 +71,14 @@ def _save(policy: Gr00tFlowPolicy, model, path: Path) -> None:
     checkpoint.write(path, model, {"config": policy.config.model_dump(mode="json"), "spec": policy.spec.to_json()})
 
 
+def drop_state(state_n: torch.Tensor, p: float) -> torch.Tensor:
+    """``state_n`` ``(B, S)`` (normalised) with each row zeroed with probability ``p`` (``state_dropout``)."""
+    if p <= 0.0:
+        return state_n
+    keep = (torch.rand(state_n.shape[0], 1, device=state_n.device) >= p).to(state_n.dtype)
+    return state_n * keep
+
+
 def run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_dir: Path,
               init_from: Path | None) -> TrainReport:
     """Train ``policy`` in place for one stage; see the module docstring for what is written.
@@ -151,7 +159,7 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
             model.train()
             for m in frozen:
                 m.eval()
-            state_n = policy.norm_state(batch["state"].to(acc.device))
+            state_n = drop_state(policy.norm_state(batch["state"].to(acc.device)), policy.config.state_dropout)
             action_n, mask = policy.norm_action(batch["action"].to(acc.device), batch["action_is_pad"].to(acc.device))
             images = batch["images"].to(acc.device)
             with acc.autocast():
