@@ -159,6 +159,23 @@ class EndEffectorMapper(Component):
     def map(self, closure: np.ndarray) -> JointTrajectory:
         """``(T, 2)`` closure (left, right) -> ``(T, J)`` joint positions named :attr:`joint_names`."""
 
+    @staticmethod
+    def checked_closure(closure: np.ndarray) -> np.ndarray:
+        """``closure`` as a float ``(T, 2)`` array in ``[0, 1]``, for :meth:`map` implementations.
+
+        Raises:
+            ValueError: not ``(T, 2)``, NaN or inf, or outside ``[0, 1]`` by more than rounding (1e-6; that
+                much is clipped).
+        """
+        c = np.asarray(closure, float)
+        if c.ndim != 2 or c.shape[1] != 2:
+            raise ValueError(f"closure must be (T, 2) [left, right], got {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError("closure holds NaN or inf")
+        if np.any(c < -1e-6) or np.any(c > 1 + 1e-6):
+            raise ValueError(f"closure must lie in [0, 1], got range [{c.min():.4g}, {c.max():.4g}]")
+        return np.clip(c, 0.0, 1.0)
+
     @abstractmethod
     def inverse(self, joints: JointTrajectory) -> np.ndarray:
         """Joint positions (any superset of :attr:`joint_names`, matched by name) -> ``(T, 2)`` closure."""

@@ -80,14 +80,7 @@ class Dex3Mapper(EndEffectorMapper):
         return tuple(f"{side}_hand_{s}_joint" for side in names.SIDES for s in SHORT)
 
     def map(self, closure: np.ndarray) -> JointTrajectory:
-        c = np.asarray(closure, float)
-        if c.ndim != 2 or c.shape[1] != 2:
-            raise ValueError(f"closure must be (T, 2) [left, right], got {c.shape}")
-        if not np.all(np.isfinite(c)):
-            raise ValueError("closure holds NaN or inf")
-        if np.any(c < -1e-6) or np.any(c > 1 + 1e-6):
-            raise ValueError(f"closure must lie in [0, 1], got range [{c.min():.4g}, {c.max():.4g}]")
-        c = np.clip(c, 0.0, 1.0)  # only rounding noise is left to clip
+        c = self.checked_closure(closure)
         q = self.open[None] + c[:, :, None] * (self.closed - self.open)[None]
         return JointTrajectory(self.joint_names, q.reshape(len(c), 14))
 

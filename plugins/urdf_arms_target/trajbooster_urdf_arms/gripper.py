@@ -58,14 +58,7 @@ class ParallelGripper(EndEffectorMapper):
         return self._names
 
     def map(self, closure: np.ndarray) -> JointTrajectory:
-        c = np.asarray(closure, float)
-        if c.ndim != 2 or c.shape[1] != 2:
-            raise ValueError(f"closure must be (T, 2) [left, right], got {c.shape}")
-        if not np.all(np.isfinite(c)):
-            raise ValueError("closure holds NaN or inf")
-        if np.any(c < -1e-6) or np.any(c > 1 + 1e-6):
-            raise ValueError(f"closure must lie in [0, 1], got range [{c.min():.4g}, {c.max():.4g}]")
-        c = np.clip(c, 0.0, 1.0)
+        c = self.checked_closure(closure)
         cols = [o[None] + c[:, h, None] * (k - o)[None] for h, (o, k) in enumerate(zip(self._open, self._closed,
                                                                                           strict=True))]
         return JointTrajectory(self._names, np.concatenate(cols, 1))
