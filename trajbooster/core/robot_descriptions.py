@@ -75,6 +75,19 @@ def robot_urdf(name: str, urdf_file: str | None = None) -> Path:
     return files[urdf_file]
 
 
+def urdf_path(urdf: str | Path | None, robot: str | None, urdf_file: str | None = None) -> Path:
+    """A config's URDF: the user's file ``urdf`` when given, else example-robot-data robot ``robot``.
+
+    Raises:
+        ValueError: a missing user URDF, or an unknown robot or file (:func:`robot_urdf`).
+    """
+    if urdf is not None:
+        if not Path(urdf).is_file():
+            raise ValueError(f"URDF {urdf} does not exist")
+        return Path(urdf)
+    return robot_urdf(robot, urdf_file)
+
+
 def resolved_urdf_text(path: Path) -> str:
     """URDF text with ``package://example-robot-data/`` mesh URIs turned into absolute paths."""
     text = Path(path).read_text()

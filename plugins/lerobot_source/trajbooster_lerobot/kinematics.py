@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trajbooster.core.robot_descriptions import robot_urdf
+from trajbooster.core.robot_descriptions import urdf_path
 from trajbooster_lerobot.config import FkPose
 
 
@@ -17,11 +17,7 @@ def urdf_of(pose: FkPose) -> Path:
     Raises:
         ValueError: unknown robot, file or missing user URDF.
     """
-    if pose.urdf is not None:
-        if not Path(pose.urdf).is_file():
-            raise ValueError(f"URDF {pose.urdf} does not exist")
-        return Path(pose.urdf)
-    return robot_urdf(pose.robot, pose.urdf_file)
+    return urdf_path(pose.urdf, pose.robot, pose.urdf_file)
 
 
 @functools.cache

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from trajbooster.core.robot_descriptions import robot_urdf
+from trajbooster.core.robot_descriptions import urdf_path
 from trajbooster.core.rotations import quat_to_matrix
 from trajbooster_urdf_arms.config import ArmConfig
 
@@ -20,11 +20,7 @@ def urdf_of(arm: ArmConfig) -> Path:
     Raises:
         ValueError: unknown robot or file (the message lists the choices), or a missing user URDF.
     """
-    if arm.urdf is not None:
-        if not Path(arm.urdf).is_file():
-            raise ValueError(f"URDF {arm.urdf} does not exist")
-        return Path(arm.urdf)
-    return robot_urdf(arm.robot, arm.urdf_file)
+    return urdf_path(arm.urdf, arm.robot, arm.urdf_file)
 
 
 @functools.cache
