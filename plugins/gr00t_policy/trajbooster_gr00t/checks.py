@@ -24,15 +24,20 @@ class Gr00tFlowChecks(PolicyBackend):
         """The head takes at most 64 state dimensions. The action's width is checked when the data is known:
         a layout wider than 32 fits if no more than 32 of its columns vary (e.g. base velocities a standing
         worker never commands), which only the dataset's statistics tell."""
-        return width_problems(state.dim, min(action.dim, MAX_ACTION_DIM))
+        return state_width_problems(state.dim)
+
+
+def state_width_problems(state_dim: int) -> list[str]:
+    """A state wider than the head's padded 64 dimensions."""
+    if state_dim > MAX_STATE_DIM:
+        return [f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}"]
+    return []
 
 
 def width_problems(state_dim: int, action_dim: int, varying: int | None = None) -> list[str]:
     """What does not fit the head's padded widths (``varying``: how many action dimensions are not constant in
     the data, when known; a wider action fits if no more than 32 of them vary)."""
-    out = []
-    if state_dim > MAX_STATE_DIM:
-        out.append(f"observation.state has {state_dim} dimensions; the head takes at most {MAX_STATE_DIM}")
+    out = state_width_problems(state_dim)
     if action_dim > MAX_ACTION_DIM and (varying is None or varying > MAX_ACTION_DIM):
         what = f"{action_dim} dimensions" + (f", {varying} of them varying" if varying is not None else "")
         out.append(f"action has {what}; the head takes at most {MAX_ACTION_DIM}")

@@ -145,8 +145,7 @@ class Rollout:
             tracks[:, s + 1] = [scene.object_pose(d) for d in sim.datas]
             for i, d in enumerate(sim.datas):
                 if not done[i]:
-                    gap = np.linalg.norm(scene.grasp_centres(d) - tracks[i, s + 1, :3], axis=1).min()
-                    closest[i] = min(closest[i], gap)
+                    closest[i] = min(closest[i], scene.hand_gap(d))
         renderer.close()
         out = []
         for i, lay in enumerate(layouts):

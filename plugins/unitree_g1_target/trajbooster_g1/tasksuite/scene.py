@@ -118,6 +118,11 @@ class SceneState:
         middle link origins, where a carton sits when the hand closes on it."""
         return np.array([data.xpos[ids].mean(axis=0) for ids in self.finger_bodies.values()])
 
+    def hand_gap(self, data: mujoco.MjData) -> float:
+        """Distance (m) from the object's centre to the nearer grasp centre, at ``data``'s kinematics."""
+        obj = data.qpos[self.obj_q:self.obj_q + 3]
+        return float(np.linalg.norm(self.grasp_centres(data) - obj, axis=1).min())
+
     def closest_approach(self, qpos: np.ndarray) -> float:
         """Nearest any grasp centre came to the object's centre (m) over recorded configurations ``(S, nq)``."""
         d = mujoco.MjData(self.model)
@@ -125,7 +130,7 @@ class SceneState:
         for q in qpos:
             d.qpos[:] = q
             mujoco.mj_kinematics(self.model, d)
-            best = min(best, float(np.linalg.norm(self.grasp_centres(d) - q[self.obj_q:self.obj_q + 3], axis=1).min()))
+            best = min(best, self.hand_gap(d))
         return best
 
     def object_pose(self, data: mujoco.MjData) -> np.ndarray:
