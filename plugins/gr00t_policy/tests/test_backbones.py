@@ -3,7 +3,7 @@ import torch
 
 from trajbooster.core.plugins import get_registry
 from trajbooster_gr00t.backbones.base import BackboneUnavailableError
-from trajbooster_gr00t.backbones.small import encode_bytes
+from trajbooster_gr00t.backbones.small import encode_bytes, spatial_softmax
 
 
 def test_small_backbone_tokens():
@@ -14,6 +14,25 @@ def test_small_backbone_tokens():
     # the instruction changes the text tokens only
     t2, _ = mod(torch.rand(4, 2, 3, 32, 32), ["zzz"] * 4)
     assert not torch.allclose(tokens[:, -2:], t2[:, -2:])
+
+
+def test_keypoint_tokens_follow_the_camera_count():
+    bb = get_registry().create("gr00t.backbone", {"type": "small", "grid": 2, "keypoints": 3, "text_tokens": 1})
+    mod = bb.build(32, ("ego_view", "wrist"), (32, 32))
+    tokens, _ = mod(torch.rand(2, 2, 3, 32, 32), ["a", "b"])
+    assert tokens.shape == (2, 2 * (4 + 3) + 1, 32)
+
+
+def test_spatial_softmax_finds_the_peak_cell():
+    # a 4 x 5 map whose channel 0 peaks at row 1, column 3 and channel 1 at row 3, column 0: cell centres in
+    # [-1, 1] are -1 + (2 i + 1) / n, i.e. x = -1 + 7/5 = 0.4, y = -1 + 3/4 = -0.25 and x = -0.8, y = 0.75
+    feat = torch.zeros(1, 2, 4, 5)
+    feat[0, 0, 1, 3] = 50.0
+    feat[0, 1, 3, 0] = 50.0
+    out = spatial_softmax(feat, torch.tensor(1.0))
+    torch.testing.assert_close(out, torch.tensor([[0.4, -0.8, -0.25, 0.75]]), atol=1e-4, rtol=0)
+    # a flat map averages to the centre
+    torch.testing.assert_close(spatial_softmax(torch.zeros(1, 1, 3, 3), torch.tensor(1.0)), torch.zeros(1, 2))
 
 
 def test_byte_encoding_pads_and_cuts():

@@ -18,6 +18,10 @@ class SmallBackboneConfig(ComponentConfig):
     type: Literal["small"] = "small"
     channels: tuple[int, int, int] = Field((16, 32, 64), description="CNN widths (three stride-2 layers)")
     grid: int = Field(4, ge=1, le=16, description="image tokens per camera = grid * grid")
+    keypoints: int = Field(0, ge=0, le=16, description="extra tokens per camera from a spatial softmax: each CNN "
+                           "channel's expected (x, y) image position, projected to this many tokens. Pooling to a "
+                           "grid keeps where a feature is only to the cell (16 px of a 64 px image at grid 4); "
+                           "the expected position keeps it below a pixel. 0: off, as before")
     text_dim: int = Field(64, ge=8, description="byte embedding width")
     text_tokens: int = Field(4, ge=1, description="tokens for the instruction")
     max_text_bytes: int = Field(128, ge=8, description="instructions are cut to this many UTF-8 bytes")
