@@ -36,6 +36,15 @@ METRICS = ("mse", "mse_mean_of_k", "mean_baseline_mse", "copy_state_mse", "repea
            "nearest_neighbour_mse")
 
 
+def corrective_start(root: Path) -> int:
+    """Index of a DAgger dataset's first corrective episode (its demonstrations come first); a large number
+    for a plain demonstration dataset."""
+    import json
+
+    side = root / "meta" / "trajbooster_dagger.json"
+    return int(json.loads(side.read_text())["demo_episodes"]) if side.is_file() else 10 ** 9
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dataset", type=Path, required=True, help="a g1-make-task-demos dataset")
@@ -46,6 +55,8 @@ def main() -> None:
     ap.add_argument("--heldout", type=float, default=0.1, help="held-out fraction of each task's episodes")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--state-dropout", type=float, default=0.0, help="gr00t_flow state_dropout (1: images and text only)")
+    ap.add_argument("--keypoints", type=int, default=0, help="small backbone: spatial-softmax keypoint tokens per camera")
+    ap.add_argument("--init", type=Path, help="post-train from this checkpoint (e.g. the previous DAgger round's)")
     ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
     ap.add_argument("--ppt", type=Path, help="post-pre-train on this LeRobot dataset (retargeted triplets) first")
     ap.add_argument("--ppt-steps", type=int, default=1000)
@@ -60,12 +71,16 @@ def main() -> None:
     by_task: dict[str, list[int]] = defaultdict(list)
     for i, t in zip(meta.episodes["episode_index"], meta.episodes["tasks"], strict=True):
         by_task[str(t[0])].append(int(i))
+    # a DAgger dataset (g1-task-dagger) holds the demonstrations first: only they are split; its corrective
+    # episodes come from training layouts and always train
+    n_demo = corrective_start(args.dataset)
     train, test = [], []
     for _, eps in sorted(by_task.items()):
-        n = max(1, int(round(len(eps) * args.heldout)))
-        train += eps[:-n]
-        test += eps[-n:]
-    cfg = {"type": "gr00t_flow", "seed": args.seed, "state_dropout": args.state_dropout, "image_size": list(args.image), "eval_stride": 4,
+        demo = [e for e in eps if e < n_demo]
+        n = max(1, int(round(len(demo) * args.heldout)))
+        train += demo[:-n] + [e for e in eps if e >= n_demo]
+        test += demo[-n:]
+    cfg = {"type": "gr00t_flow", "seed": args.seed, "backbone": {"type": "small", "keypoints": args.keypoints}, "state_dropout": args.state_dropout, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
                                              "log_every": 100, "episodes": sorted(train)},
            "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100}}
@@ -74,7 +89,7 @@ def main() -> None:
     from trajbooster.core.cli import progress_display
 
     t0 = time.perf_counter()
-    init, ppt_report = None, None
+    init, ppt_report = args.init, None
     with progress_display():
         if args.ppt is not None:
             ppt = policy.train(args.ppt, stage="ppt", output_dir=out_dir / "ppt_stage")

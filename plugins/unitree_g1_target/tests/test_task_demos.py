@@ -97,3 +97,87 @@ def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
     later = [f for f in seen if 0 < f < len(states)]
     assert len(later) > 10
     assert max(np.abs(seen[f] - states[f]).max() for f in later) < 0.25
+
+
+def test_dagger_labels_the_policy_states_with_the_demonstration_actions(demos, tmp_path):
+    """A DAgger round with two actors on the demonstrations' layouts: one that stands still (states far from
+    the demonstrations') and, in a second round, one that replays each layout's own demonstration. Every
+    corrective frame carries the demonstration's action of the same frame (read back from both datasets'
+    parquet files), the still actor's states stay at the start pose while the labels move, the replaying
+    actor's states are the demonstration's, and the joined dataset loads in LeRobot with the demonstrations
+    first. Labels shifted by one frame, or the corrective states taken from the demonstration, fail it."""
+    import pandas as pd
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from trajbooster_g1.tasksuite.dagger import DAGGER_FILE, make_dagger_dataset, read_demos
+
+    out, _ = demos
+    demo_eps = read_demos(out)
+    info = json.loads((out / "meta" / "info.json").read_text())
+    names = info["features"]["action"]["names"]
+
+    def parquet(root):
+        df = pd.concat([pd.read_parquet(f) for f in sorted((root / "data").rglob("*.parquet"))])
+        return {int(e): g.sort_values("frame_index") for e, g in df.groupby("episode_index")}
+
+    class Still:
+        action_names = names
+
+        def __call__(self, obs):
+            n = len(obs["task"])
+            return np.tile(demo_eps[0]["action"][0], (n, 16, 1)).astype(np.float32)
+
+    class Replay:
+        action_names = names
+
+        def __call__(self, obs):
+            f = int(obs["frame_index"][0])
+            return np.stack([d["action"][np.minimum(f + np.arange(16), len(d["action"]) - 1)]
+                             for d in demo_eps[:len(obs["task"])]]).astype(np.float32)
+
+    demo_rows = parquet(out)
+    n_demo = len(demo_rows)
+    for actor, name in ((Still(), "still"), (Replay(), "replay")):
+        joined = tmp_path / name
+        side = make_dagger_dataset(out, actor, joined, episodes=[0, 1])
+        assert side["demo_episodes"] == n_demo and side["rolled_out"] == [0, 1]
+        assert json.loads((joined / DAGGER_FILE).read_text())["demo_episodes"] == n_demo
+        rows = parquet(joined)
+        assert len(rows) == n_demo + 2
+        for k in range(2):
+            demo, corr = demo_rows[k], rows[n_demo + k]
+            a_demo, a_corr = np.stack(demo["action"].to_numpy()), np.stack(corr["action"].to_numpy())
+            s_demo, s_corr = np.stack(demo["observation.state"].to_numpy()), np.stack(corr["observation.state"].to_numpy())
+            t = len(a_corr)
+            assert t > 100
+            np.testing.assert_array_equal(a_corr, a_demo[:t])
+            # the demonstrations themselves are copied unchanged
+            np.testing.assert_array_equal(np.stack(rows[k]["action"].to_numpy()), a_demo)
+            arms = slice(0, 14)
+            if name == "still":
+                assert np.abs(s_corr[:, arms] - s_corr[0, arms]).max() < 0.15   # it did not move
+                assert np.abs(s_corr[t // 2, arms] - s_demo[t // 2, arms]).max() > 0.3   # the demonstration did
+            else:
+                assert np.abs(s_corr[:, arms] - s_demo[:t, arms]).max() < 0.25
+        ds = LeRobotDataset("local/dagger", root=joined, video_backend="pyav")
+        assert ds.meta.total_episodes == n_demo + 2
+        assert tuple(ds[int(ds.meta.episodes["dataset_from_index"][n_demo])]["observation.images.ego_view"].shape) \
+            == (3, 32, 32)
+
+
+def test_corrective_episode_stops_at_the_fall():
+    from trajbooster_g1.tasksuite.dagger import corrective_episode
+    from trajbooster_g1.tasksuite.layout import draw_layout
+    from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT, STATE_LAYOUT
+
+    demo = {"episode_id": "pick_place_1", "layout": draw_layout("pick_place", 1), "fps": 30.0,
+            "action": np.arange(20 * ACTION_LAYOUT.dim, dtype=np.float32).reshape(20, -1)}
+    frames = np.zeros((25, 8, 8, 3), np.uint8)
+    states = np.ones((25, STATE_LAYOUT.dim), np.float32)
+    ep = corrective_episode(demo, frames, states, stop=7)
+    assert ep.num_frames == 7 and np.array_equal(ep.action, demo["action"][:7])
+    assert corrective_episode(demo, frames, states, stop=99).num_frames == 20   # the demonstration's end
+    from trajbooster.core.errors import EpisodeError
+
+    with pytest.raises(EpisodeError, match="pick_place_1"):
+        corrective_episode(demo, frames, states, stop=1)

@@ -53,6 +53,7 @@ def trajbooster_cli(cli) -> None:
     cli.add_command(g1_render)
     cli.add_command(g1_make_demos)
     cli.add_command(g1_calibrate_worker)
-    from trajbooster_g1.tasksuite.cli import g1_make_task_demos
+    from trajbooster_g1.tasksuite.cli import g1_make_task_demos, g1_task_dagger
 
     cli.add_command(g1_make_task_demos)
+    cli.add_command(g1_task_dagger)

@@ -77,9 +77,19 @@ class Rollout:
         self.execute, self.fps = int(execute), float(fps)
         self.hold_s = float(model.config.hold_s)
 
-    def run(self, actor: Any, layouts: Sequence[TaskLayout], duration: float, video: int = 0) -> list[TaskOutcome]:
-        """Run ``actor`` on every layout (all side by side) for ``duration`` seconds after the hold."""
+    def run(self, actor: Any, layouts: Sequence[TaskLayout], duration: float, video: int = 0,
+            record: bool = False) -> list[TaskOutcome]:
+        """Run ``actor`` on every layout (all side by side) for ``duration`` seconds after the hold.
+
+        Args:
+            video: Keep the head-camera frames of the first ``video`` episodes (``TaskOutcome.frames``).
+            record: Also keep, for every episode, every frame's image and full state (:data:`STATE_LAYOUT`):
+                ``frames`` and :attr:`states` ``(T, S)``, and :attr:`stopped` (the first frame after a fall,
+                or T), for corrective demonstrations (:mod:`.dagger`).
+        """
         n = len(layouts)
+        if record:
+            video = n
         env = self.model.make_env(n, sim_model=task_model((self.image_size, self.image_size)))
         sim = env.sim
         scene = SceneState(sim.model)
@@ -114,6 +124,8 @@ class Rollout:
         fell = np.zeros(n, bool)
         chunk, chunk_frame = None, -10 ** 9
         last_frame = -1
+        states: list[list[np.ndarray]] = [[] for _ in range(n if record else 0)]
+        stopped = np.full(n, -1)
         for s in range(steps):
             target, cmd = hold, command
             if s >= steps_hold:
@@ -124,6 +136,12 @@ class Rollout:
                     images = np.stack([self._render(renderer, d) for d in sim.datas]) if query else None
                     for i in range(len(frames)):
                         frames[i].append(images[i] if query else self._render(renderer, sim.datas[i]))
+                    if record:
+                        rows = state_vector(obs)
+                        for i in range(n):
+                            states[i].append(rows[i])
+                            if done[i] and stopped[i] < 0:
+                                stopped[i] = f
                     if query:
                         ob = {"observation.state": state_vector(obs)[:, state_idx], "task": instructions,
                               "frame_index": np.full(n, f, np.int64), f"observation.images.{self.camera_key}": images}
@@ -147,6 +165,9 @@ class Rollout:
                 if not done[i]:
                     closest[i] = min(closest[i], scene.hand_gap(d))
         renderer.close()
+        if record:
+            self.states = [np.stack(st) for st in states]
+            self.stopped = np.where(stopped < 0, [len(st) for st in states], stopped)
         out = []
         for i, lay in enumerate(layouts):
             j = judge(tracks[i, steps_hold:], lay, env.dt, bool(fell[i]))
