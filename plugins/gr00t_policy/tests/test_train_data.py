@@ -42,6 +42,18 @@ def test_cache_budget_keeps_what_fits_and_decodes_the_rest(lr_ds):
     assert torch.equal(full.frames(rows), part.frames(rows)) and torch.equal(full.frames(rows), off.frames(rows))
 
 
+def test_cache_fill_shows_progress_per_episode(lr_ds):
+    import io
+
+    from trajbooster.core import progress
+
+    out = io.StringIO()
+    with progress.LineReporter(out, every=60.0) as rep, progress.use_reporter(rep):
+        TrainSamples(lr_ds, ["ego_view"], (32, 32), augment=False)
+    text = out.getvalue()
+    assert "frame cache" in text and "finished 3/3" in text
+
+
 def test_stored_size_is_the_smallest_whose_crop_is_the_image():
     assert stored_size((128, 128), (64, 64)) == (67, 67)  # round(0.95 * 67) = 64, round(0.95 * 66) = 63
     assert stored_size((32, 48), (32, 32)) == (32, 34)  # never upsampled beyond the source

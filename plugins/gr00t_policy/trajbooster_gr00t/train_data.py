@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torchvision.transforms.v2 import functional as F  # noqa: N812
 
+from trajbooster.core import progress
 from trajbooster.core.errors import EpisodeError
 from trajbooster_gr00t.augment import augment_batch, stored_size
 from trajbooster_gr00t.data import ACTION_KEY, STATE_KEY, image_key
@@ -147,17 +148,20 @@ class TrainSamples(torch.utils.data.Dataset):
                         len(taken), len(episodes))
         self._frames = torch.empty((slots, len(self.cameras), 3, *self.frame_size), dtype=torch.uint8)
         slot = 0
-        for ep in taken:
-            rows = torch.nonzero(good & (self.episode_index == ep)).flatten()
-            try:
-                frames = self._episode_frames(ep, rows)
-            except EpisodeError as exc:
-                log.warning("%s; episode %d is left out of training", exc, ep)
-                good = good & (self.episode_index != ep)
-                continue
-            self._frames[slot:slot + len(rows)] = frames
-            self._slot[rows] = torch.arange(slot, slot + len(rows))
-            slot += len(rows)
+        # decoding is most of a large run's set-up (20 min for 400 episodes on a busy 2-core machine)
+        with progress.task("decoding episode videos into the frame cache", total=len(taken)) as bar:
+            for ep in taken:
+                rows = torch.nonzero(good & (self.episode_index == ep)).flatten()
+                bar.advance(1)
+                try:
+                    frames = self._episode_frames(ep, rows)
+                except EpisodeError as exc:
+                    log.warning("%s; episode %d is left out of training", exc, ep)
+                    good = good & (self.episode_index != ep)
+                    continue
+                self._frames[slot:slot + len(rows)] = frames
+                self._slot[rows] = torch.arange(slot, slot + len(rows))
+                slot += len(rows)
         self._frames = self._frames[:slot]
         return good
 
