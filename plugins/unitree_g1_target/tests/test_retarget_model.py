@@ -291,3 +291,35 @@ def test_velocity_feedforward_settings_are_checked():
         with pytest.raises(ValueError, match="velocity_"):
             HierarchicalEnv(1, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls"}),
                             reg.create("g1.worker", {"type": "test_stand_still"}), **kw)
+
+
+def test_targets_follow_each_reference_by_name_and_clamp_at_its_end():
+    """Wrist and hand targets of three environments: a short reference that sets two hand joints, a longer one
+    without hands, and none (wrists held where they are, hands kept); steps past a reference's end hold its
+    last step; a new reference for an environment is picked up."""
+    from trajbooster_g1.retarget.env import HierarchicalEnv
+    from trajbooster_g1.retarget.reference import Reference
+    from trajbooster_g1.sim import SimConfig
+
+    reg = registry()
+    env = HierarchicalEnv(3, SimConfig(**FIXED), reg.create("g1.arm_ik", {"type": "dls"}),
+                          reg.create("g1.worker", {"type": "test_stand_still"}))
+    env.reset([0, 1, 2], [0, 1, 2])
+    rng = np.random.default_rng(0)
+    hand = (names.HAND_JOINTS[3], names.HAND_JOINTS[9])
+    short = Reference(dt=env.dt, pos=rng.normal(size=(5, 2, 3)), quat=rng.normal(size=(5, 2, 4)),
+                      hands=rng.normal(size=(5, 2)), hand_names=hand, traj_start=0, source_times=np.zeros(5))
+    long = wrist_reference(rng.normal(size=(9, 2, 3)), rng.normal(size=(9, 2, 4)), env.dt)
+    env.begin([0, 1], [short, long])
+    env.hand_target[:] = rng.normal(size=env.hand_target.shape)
+    pos, quat, hands = env.targets(np.array([7, 7, 7]))
+    assert np.array_equal(pos[0], short.pos[4]) and np.array_equal(quat[0], short.quat[4])   # clamped
+    assert np.array_equal(pos[1], long.pos[7]) and np.array_equal(quat[1], long.quat[7])
+    assert np.array_equal(pos[2], env.obs.ee_pos[2]) and np.array_equal(quat[2], env.obs.ee_quat[2])
+    cols = [names.HAND_JOINTS.index(j) for j in hand]
+    expected = env.hand_target.copy()
+    expected[0, cols] = short.hands[4]
+    assert np.array_equal(hands, expected)
+    env.begin([0], [long])                                                                  # a new reference
+    pos, _, hands = env.targets(np.array([2, 2, 2]))
+    assert np.array_equal(pos[0], long.pos[2]) and np.array_equal(hands[0], env.hand_target[0])

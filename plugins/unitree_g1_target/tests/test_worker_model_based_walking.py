@@ -401,6 +401,42 @@ def test_attitude_feedback_turns_only_the_supporting_hip():
     assert np.allclose(out[0, 6:], 0.0)                     # the swing leg is left alone
 
 
+def test_attitude_feedback_of_many_envs_matches_pinocchio_per_env():
+    """The batched attitude correction equals, env by env, the hip offsets from Pinocchio's own rotation log of
+    the measured pelvis against the IK's, in each env's heading frame; standing envs get none."""
+    import dataclasses
+
+    import pinocchio as pin
+
+    from trajbooster.core.rotations import quat_to_matrix
+    from trajbooster_g1.workers.model_based.leg_ik import rot_z
+
+    n, rng = 4, np.random.default_rng(2)
+    sim = VecSim(n)
+    obs = sim.reset()
+    w = ModelBasedWorker(ModelBasedConfig(walking=True))
+    w.reset(n, obs=obs)
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    obs = dataclasses.replace(obs, base_quat=quat)
+    for i in range(n):
+        w.ik.q[i, 3:7] = pin.Quaternion(pin.exp3(rng.normal(0.0, 0.3, 3))).coeffs()   # xyzw
+    w.heading[:] = rng.uniform(-np.pi, np.pi, n)
+    w.loco.walking[:] = [True, False, True, True]
+    on = np.array([[True, False], [True, True], [False, True], [True, True]])
+    out = w._attitude_correction(obs, on)
+    c = w.config
+    hips = [[names.LEG_JOINTS.index(f"{s}_hip_{a}_joint") for a in ("pitch", "roll", "yaw")] for s in names.SIDES]
+    for i in range(n):
+        expected = np.zeros(12)
+        if w.loco.walking[i]:
+            r_ik = pin.XYZQUATToSE3(w.ik.q[i, :7]).rotation
+            e = rot_z(w.heading[i]).T @ pin.log3(quat_to_matrix(quat[i]) @ r_ik.T)
+            for s in range(2):
+                expected[hips[s]] = (c.attitude_gain if on[i, s] else c.attitude_swing_gain) * e[[1, 0, 2]]
+        assert np.allclose(out[i], expected, atol=1e-12), i
+
+
 def test_counter_rotation_rate_and_tilt_in_the_heading_frame():
     from trajbooster_g1.workers.model_based.counter_rotation import counter_rotation_rate, tilted
     from trajbooster_g1.workers.model_based.leg_ik import rot_z

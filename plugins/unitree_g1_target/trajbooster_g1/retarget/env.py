@@ -23,6 +23,7 @@ One control step of environment ``i`` at reference step ``k``:
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Sequence
 
 import numpy as np
@@ -45,6 +46,38 @@ def world_to_pelvis(pos: np.ndarray, quat: np.ndarray, base_pos: np.ndarray, bas
     rel = np.einsum("nji,nhj->nhi", rot, pos - base_pos[:, None])
     q = quat_multiply((base_quat * _CONJ)[:, None], quat)
     return rel, q
+
+
+@dataclasses.dataclass(frozen=True)
+class _StackedRefs:
+    """Every environment's reference padded to the longest: ``pos`` ``(N, K, 2, 3)``, ``quat`` ``(N, K, 2, 4)``,
+    ``hands`` ``(N, K, J)`` (full hand width; ``hand_set`` ``(N, J)`` marks the columns a reference sets),
+    ``last`` ``(N,)`` its last step, ``has`` ``(N,)`` whether the environment has one."""
+
+    pos: np.ndarray
+    quat: np.ndarray
+    hands: np.ndarray
+    hand_set: np.ndarray
+    last: np.ndarray
+    has: np.ndarray
+
+    @classmethod
+    def of(cls, refs: Sequence[Reference | None], hand_cols: Sequence[np.ndarray], num_hand: int) -> _StackedRefs:
+        n = len(refs)
+        k = max([r.num_steps for r in refs if r is not None], default=1)
+        pos, quat = np.zeros((n, k, 2, 3)), np.zeros((n, k, 2, 4))
+        quat[..., 0] = 1.0
+        hands, hand_set = np.zeros((n, k, num_hand)), np.zeros((n, num_hand), bool)
+        last, has = np.zeros(n, np.int64), np.zeros(n, bool)
+        for i, r in enumerate(refs):
+            if r is None:
+                continue
+            m = r.num_steps
+            pos[i, :m], quat[i, :m], last[i], has[i] = r.pos, r.quat, m - 1, True
+            if r.hands.shape[1]:
+                hands[i, :m][:, hand_cols[i]] = r.hands
+                hand_set[i, hand_cols[i]] = True
+        return cls(pos, quat, hands, hand_set, last, has)
 
 
 class HierarchicalEnv:
@@ -110,6 +143,8 @@ class HierarchicalEnv:
         self.terminate_distance = terminate_distance
         n = num_envs
         self.refs: list[Reference | None] = [None] * n
+        self._stack: _StackedRefs | None = None
+        self._stack_of: tuple[Reference | None, ...] = ()
         self._hand_cols: list[np.ndarray] = [np.zeros(0, np.int64)] * n
         self.k = np.zeros(n, np.int64)
         self.done = np.ones(n, bool)
@@ -194,18 +229,24 @@ class HierarchicalEnv:
 
     def targets(self, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World wrist targets ``(N, 2, 3)``, ``(N, 2, 4)`` and hand targets ``(N, J)`` at steps ``k``."""
-        n = self.num_envs
-        pos, quat = np.empty((n, 2, 3)), np.empty((n, 2, 4))
-        hands = self.hand_target.copy()
-        for i, r in enumerate(self.refs):
-            if r is None:
-                pos[i], quat[i] = self.obs.ee_pos[i], self.obs.ee_quat[i]
-                continue
-            kk = min(int(k[i]), r.num_steps - 1)
-            pos[i], quat[i] = r.pos[kk], r.quat[kk]
-            if r.hands.shape[1]:
-                hands[i, self._hand_cols[i]] = r.hands[kk]
+        st = self._stacked_refs()
+        kk = np.minimum(np.asarray(k, np.int64), st.last)
+        rows = np.arange(self.num_envs)
+        pos, quat = st.pos[rows, kk], st.quat[rows, kk]
+        if not st.has.all():   # environments without a reference hold their wrists where they are
+            pos[~st.has], quat[~st.has] = self.obs.ee_pos[~st.has], self.obs.ee_quat[~st.has]
+        hands = np.where(st.hand_set, st.hands[rows, kk], self.hand_target)
         return pos, quat, hands
+
+    def _stacked_refs(self) -> _StackedRefs:
+        """The references of all environments padded into ``(N, K_max, ...)`` arrays, rebuilt when one changes
+        (one gather per step instead of a Python loop over the environments)."""
+        # compared by identity; the cache holds the references it was built from, so none is freed meanwhile
+        if self._stack is None or len(self._stack_of) != len(self.refs) or not all(
+                map(operator.is_, self._stack_of, self.refs)):
+            self._stack = _StackedRefs.of(self.refs, self._hand_cols, len(self.hand_names))
+            self._stack_of = tuple(self.refs)
+        return self._stack
 
     @property
     def command_limits(self) -> CommandLimits:
@@ -312,8 +353,9 @@ class HierarchicalEnv:
         fallen, reasons = sim.fallen(obs)
         tpos, _, _ = self.targets(self.k)
         far = np.linalg.norm(obs.ee_pos - tpos, axis=-1).max(axis=1) > self.terminate_distance
-        for i in np.flatnonzero(running):
-            r = self.refs[i]
+        st = self._stacked_refs()
+        finished = st.has & (self.k >= st.last)
+        for i in np.flatnonzero(running & (fallen | far | finished)):
             if fallen[i]:
                 self.done[i], self.fell[i] = True, True
                 self.end_reason[i] = f"fall at {self.when(i)}: {reasons[i]}"
@@ -321,6 +363,6 @@ class HierarchicalEnv:
                 self.done[i] = True
                 self.end_reason[i] = (f"target too far: a wrist is more than {self.terminate_distance} m from "
                                       f"its target at {self.when(i)}")
-            elif r is not None and self.k[i] >= r.num_steps - 1:
+            else:
                 self.done[i] = True
         return obs

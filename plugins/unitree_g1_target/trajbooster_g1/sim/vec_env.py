@@ -313,14 +313,13 @@ class VecSim:
         obs = obs if obs is not None else self.observe()
         low = obs.base_pos[:, 2] < self.config.fall_height
         tilt = np.linalg.norm(obs.projected_gravity[:, :2], axis=1) > self.config.fall_gravity_xy
-        reasons: list[str | None] = []
-        for i in range(obs.num_envs):
+        fell = low | tilt | obs.torso_contact
+        reasons: list[str | None] = [None] * obs.num_envs
+        for i in np.flatnonzero(fell):
             if obs.torso_contact[i]:
-                reasons.append("torso contact")
+                reasons[i] = "torso contact"
             elif tilt[i]:
-                reasons.append(f"tilted: |gravity_xy| > {self.config.fall_gravity_xy}")
-            elif low[i]:
-                reasons.append(f"pelvis below {self.config.fall_height} m")
+                reasons[i] = f"tilted: |gravity_xy| > {self.config.fall_gravity_xy}"
             else:
-                reasons.append(None)
-        return low | tilt | obs.torso_contact, reasons
+                reasons[i] = f"pelvis below {self.config.fall_height} m"
+        return fell, reasons

@@ -106,7 +106,7 @@ def _rot2(yaw: float) -> np.ndarray:
 
 def _is_moving(command: np.ndarray) -> bool:
     """Whether a ``(vx, vy, vyaw)`` command asks for any motion."""
-    return bool(np.any(np.abs(command[:3]) > 1e-6))
+    return abs(command[0]) > 1e-6 or abs(command[1]) > 1e-6 or abs(command[2]) > 1e-6
 
 
 def _wrap(a: float) -> float:
@@ -299,8 +299,9 @@ class EnvGait:
             return
         rot = _rot2(ph.target[2])
         local = rot.T @ offset
-        local = local - np.clip(local, -np.array(p.ankle_share), p.ankle_share)  # the ankles take the rest
-        local = np.clip(local, -np.array(p.max_adjust), p.max_adjust)
+        share, limit = np.array(p.ankle_share), np.array(p.max_adjust)   # (np.clip's wrapper costs more here)
+        local = local - np.minimum(np.maximum(local, -share), share)      # the ankles take the rest
+        local = np.minimum(np.maximum(local, -limit), limit)
         step = p.adjust_filter * (rot @ local - self._adjust)
         if p.adjust_rate is not None:   # the re-aimed swing still accelerates ~ change / remaining time^2
             step *= min(1.0, p.adjust_rate * p.dt / max(float(np.hypot(*step)), 1e-12))

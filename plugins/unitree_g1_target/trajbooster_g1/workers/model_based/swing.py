@@ -20,19 +20,36 @@ def quintic_to_rest(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarr
     """Position, velocity, acceleration at ``t`` of the quintic from ``(p0, v0, a0)`` to ``p1`` at rest.
 
     Args:
-        p0, v0, a0: State at time 0 (any shape, elementwise).
-        p1: End position, reached with zero velocity and acceleration at ``duration``.
+        p0, v0, a0: State at time 0 (arrays of one shape, elementwise).
+        p1: End position (the same shape), reached with zero velocity and acceleration at ``duration``.
         duration: Segment length (s), > 0.
         t: Evaluation time in ``[0, duration]`` (s).
     """
-    T = duration
-    d = p1 - p0
-    c3 = (20.0 * d - 12.0 * v0 * T - 3.0 * a0 * T * T) / (2.0 * T ** 3)
-    c4 = (-30.0 * d + 16.0 * v0 * T + 3.0 * a0 * T * T) / (2.0 * T ** 4)
-    c5 = (12.0 * d - 6.0 * v0 * T - a0 * T * T) / (2.0 * T ** 5)
-    p = p0 + v0 * t + 0.5 * a0 * t * t + c3 * t ** 3 + c4 * t ** 4 + c5 * t ** 5
-    v = v0 + a0 * t + 3.0 * c3 * t * t + 4.0 * c4 * t ** 3 + 5.0 * c5 * t ** 4
-    a = a0 + 6.0 * c3 * t + 12.0 * c4 * t * t + 20.0 * c5 * t ** 3
+    # The state at t is linear in (p0, v0, a0, p1); its weights are scalars, so they are formed in plain floats
+    # and applied in one small matrix product (the same quintic as the textbook coefficients
+    # c3 = (20 d - 12 v0 T - 3 a0 T^2) / 2T^3, c4 = (-30 d + 16 v0 T + 3 a0 T^2) / 2T^4,
+    # c5 = (12 d - 6 v0 T - a0 T^2) / 2T^5 with d = p1 - p0, at a fraction of the numpy calls).
+    T = float(duration)
+    t = float(t)
+    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
+    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
+    # c_k = cd_k d + cv_k v0 + ca_k a0
+    cd3, cv3, ca3 = 10.0 / T3, -6.0 / T2, -1.5 / T
+    cd4, cv4, ca4 = -15.0 / T4, 8.0 / T3, 1.5 / T2
+    cd5, cv5, ca5 = 6.0 / T5, -3.0 / T4, -0.5 / T3
+    # position, velocity, acceleration weights of d, v0 and a0 (p0 enters through p = p0 + ... and d)
+    pd = cd3 * t3 + cd4 * t4 + cd5 * t5
+    pv = t + cv3 * t3 + cv4 * t4 + cv5 * t5
+    pa = 0.5 * t2 + ca3 * t3 + ca4 * t4 + ca5 * t5
+    vd = 3.0 * cd3 * t2 + 4.0 * cd4 * t3 + 5.0 * cd5 * t4
+    vv = 1.0 + 3.0 * cv3 * t2 + 4.0 * cv4 * t3 + 5.0 * cv5 * t4
+    va = t + 3.0 * ca3 * t2 + 4.0 * ca4 * t3 + 5.0 * ca5 * t4
+    ad = 6.0 * cd3 * t + 12.0 * cd4 * t2 + 20.0 * cd5 * t3
+    av = 6.0 * cv3 * t + 12.0 * cv4 * t2 + 20.0 * cv5 * t3
+    aa = 1.0 + 6.0 * ca3 * t + 12.0 * ca4 * t2 + 20.0 * ca5 * t3
+    weights = np.array([[1.0 - pd, pv, pa, pd], [-vd, vv, va, vd], [-ad, av, aa, ad]])
+    x = np.array([p0, v0, a0, p1], dtype=float)
+    p, v, a = (weights @ x.reshape(4, -1)).reshape((3,) + x.shape[1:])
     return p, v, a
 
 

@@ -31,9 +31,8 @@ from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
-import pinocchio as pin
 
-from trajbooster.core.rotations import quat_to_matrix, to_heading_frame
+from trajbooster.core.rotations import matrix_to_rotvec, quat_to_matrix, to_heading_frame, xyzw_to_wxyz
 from trajbooster_g1.robot import names
 from trajbooster_g1.sim.observation import Observation
 from trajbooster_g1.workers.base import CommandError, CommandLimits, WorkerBase, WorkerNeeds, WorkerOutput
@@ -329,12 +328,15 @@ class ModelBasedWorker(WorkerBase):
         """
         out = np.zeros((obs.num_envs, 12))
         gain = np.where(on, self.config.attitude_gain, self.config.attitude_swing_gain)          # (N, 2)
-        for i in np.flatnonzero(self.loco.walking):
-            r_meas = quat_to_matrix(obs.base_quat[i])
-            r_ik = pin.XYZQUATToSE3(self.ik.q[i, :7]).rotation
-            e = rot_z(self.heading[i]).T @ pin.log3(r_meas @ r_ik.T)
-            for s in range(2):
-                out[i, _HIP[s]] = gain[i, s] * e[[1, 0, 2]]
+        w = np.flatnonzero(self.loco.walking)
+        if not len(w):
+            return out
+        r_meas = quat_to_matrix(obs.base_quat[w])
+        r_ik = quat_to_matrix(xyzw_to_wxyz(self.ik.q[w, 3:7]))    # Pinocchio's base quaternion is xyzw
+        world = matrix_to_rotvec(r_meas @ np.swapaxes(r_ik, -1, -2))                             # (k, 3)
+        e = np.einsum("kji,kj->ki", rot_z(self.heading[w]), world)[:, [1, 0, 2]]                 # heading frame
+        for s in range(2):
+            out[w[:, None], _HIP[s]] = gain[w, s, None] * e
         return out
 
     def _tracking_feedforward(self, tau: np.ndarray) -> np.ndarray:
@@ -374,10 +376,9 @@ class ModelBasedWorker(WorkerBase):
         feet, lift, support = loco.feet()
         self.stance_pos[w, :, :2] = feet[w, :, :2]
         self.stance_pos[w, :, 2] = self.floor[w, None] + lift[w]
-        for i in np.flatnonzero(w):
-            for s in range(2):
-                self.stance_rot[i, s] = rot_z(feet[i, s, 2])
-            self.heading[i] = _mean_angle(feet[i, 0, 2], feet[i, 1, 2])
+        self.stance_rot[w] = rot_z(feet[w, :, 2])
+        yaw = feet[w, :, 2]
+        self.heading[w] = np.arctan2(np.sin(yaw).sum(axis=1), np.cos(yaw).sum(axis=1))   # mean of the two yaws
         self.support[w] = support[w]
         self.com_ref[w] = loco.lip[w, :, 0]
         self.com_vel_ref[w] = loco.lip[w, :, 1]
