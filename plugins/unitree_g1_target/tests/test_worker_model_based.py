@@ -131,3 +131,46 @@ def test_reset_subset_and_without_observation():
     assert worker.h_ref[0] < 0.72
     fallen, z, _ = _run(sim, worker, obs, 1.5, np.array([0.7, 0.7]))
     assert not fallen.any() and np.abs(z[-1] - 0.7).max() < 0.01
+
+
+def test_leg_ik_linearisation_matches_pinocchio():
+    """The batched task Jacobians and errors of :class:`LegIK` equal, env by env, Pinocchio's own frame,
+    joint and CoM Jacobians (local world aligned) and rotation logs; a subset of environments in another order
+    gives the same rows."""
+    import pinocchio as pin
+    from scipy.spatial.transform import Rotation
+
+    from trajbooster_g1.workers.model_based.leg_ik import LegIK, rot_z
+
+    n, rng = 3, np.random.default_rng(4)
+    ik = LegIK(n, np.ones(18))
+    m = ik.model
+    for i in range(n):
+        ik.q[i] = pin.integrate(m, ik.q0, rng.normal(0.0, 0.3, m.nv))
+    foot_pos, com_xy, pelvis_z = rng.normal(size=(n, 2, 3)), rng.normal(size=(n, 2)), rng.normal(size=n)
+    foot_rot = Rotation.random(2 * n, random_state=5).as_matrix().reshape(n, 2, 3, 3)
+    pelvis_rot = Rotation.random(n, random_state=6).as_matrix()
+    jac, err = ik._linearise(np.arange(n), slice(None), foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
+    for i in range(n):
+        d = m.createData()
+        pin.computeJointJacobians(m, d, ik.q[i])
+        pin.framesForwardKinematics(m, d, ik.q[i])
+        for s, fid in enumerate(ik.sole_ids):
+            o = d.oMf[fid]
+            ref = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, ik.cols]
+            assert np.allclose(jac[i, 6 * s:6 * s + 6], ref, atol=1e-12)
+            assert np.allclose(err[i, 6 * s:6 * s + 3], foot_pos[i, s] - o.translation, atol=1e-12)
+            assert np.allclose(err[i, 6 * s + 3:6 * s + 6], pin.log3(foot_rot[i, s] @ o.rotation.T), atol=1e-9)
+        jcom = pin.jacobianCenterOfMass(m, d, ik.q[i])
+        assert np.allclose(jac[i, 12:14], jcom[:2, ik.cols], atol=1e-12)
+        assert np.allclose(err[i, 12:14], com_xy[i] - d.com[0][:2], atol=1e-12)
+        pelvis = d.oMi[1]
+        jp = pin.getJointJacobian(m, d, 1, pin.LOCAL_WORLD_ALIGNED)[:, ik.cols]
+        assert np.allclose(jac[i, 14], jp[2], atol=1e-12)
+        assert np.isclose(err[i, 14], pelvis_z[i] - pelvis.translation[2], atol=1e-12)
+        heading = rot_z(np.arctan2(pelvis_rot[i, 1, 0], pelvis_rot[i, 0, 0])).T
+        assert np.allclose(jac[i, 15:18], heading @ jp[3:], atol=1e-12)
+        assert np.allclose(err[i, 15:18], heading @ pin.log3(pelvis_rot[i] @ pelvis.rotation.T), atol=1e-9)
+    sub = np.array([2, 0])
+    jac2, err2 = ik._linearise(sub, sub, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
+    assert np.allclose(jac2, jac[sub], atol=1e-12) and np.allclose(err2, err[sub], atol=1e-12)

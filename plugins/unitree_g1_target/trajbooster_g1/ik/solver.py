@@ -131,11 +131,15 @@ class BatchedArmSolver:
         k, m = len(rows), self.model
         pose = np.empty((k, 2, 4, 4))
         jac = np.empty((k, 6, m.nv))
-        self.q_full[np.ix_(rows, self.iq)] = self.q[rows]
+        if k == self.num_envs and np.array_equal(rows, np.arange(k)):   # all rows: no gathered copies
+            self.q_full[:, self.iq] = self.q
+        else:
+            self.q_full[np.ix_(rows, self.iq)] = self.q[rows]
+        q_full = self.q_full
         left, right = self.ee_frame_ids
         for r, i in enumerate(rows):
             d = self.datas[i]
-            pin.computeJointJacobians(m, d, self.q_full[i])
+            pin.computeJointJacobians(m, d, q_full[i])
             pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
             pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous
             jac[r] = d.J
@@ -161,35 +165,38 @@ class BatchedArmSolver:
         Returns:
             ``(k,)`` weighted task error norms before the step.
         """
+        all_rows = rows is None
         rows = np.arange(self.num_envs) if rows is None else rows
         k, n = len(rows), len(self.iq)
         pos, rot, jw = self._kinematics(rows)
-        e = np.concatenate([target_pos[rows] - pos, matrix_to_rotvec(target_rot[rows] @ np.swapaxes(rot, -1, -2))],
+        at = slice(None) if all_rows else rows   # a slice makes views instead of gathered copies
+        e = np.concatenate([target_pos[at] - pos, matrix_to_rotvec(target_rot[at] @ np.swapaxes(rot, -1, -2))],
                            axis=-1).reshape(k, 12)
         jac = point_jacobians(jw, pos, self.supports).reshape(k, 12, n)
         e *= self.w
         jac *= self.w[:, None]
         err = np.linalg.norm(e, axis=1)
         lam = (self.damping + self.error_damping * err ** 2)[:, None, None] * np.eye(12)
-        q = self.q[rows]
+        q = self.q[at]
         post = self.posture_gain * (self.posture - q)
-        free = np.ones((k, n), bool) if hold is None else ~np.asarray(hold, bool)[rows]
+        free = np.ones((k, n), bool) if hold is None else ~np.asarray(hold, bool)[at]
         dq = np.zeros((k, n))
         todo = np.arange(k)  # rows whose step is not final yet
-        for _ in range(n):  # active set: freeze joints that would pass a limit, re-solve the others
-            jf = jac[todo] * free[todo, None, :]
-            pf = post[todo] * free[todo]
+        for it in range(n):  # active set: freeze joints that would pass a limit, re-solve the others
+            sel = slice(None) if it == 0 else todo   # every row takes the first pass
+            jf = jac[sel] * free[sel, None, :]
+            pf = post[sel] * free[sel]
             jft = np.swapaxes(jf, 1, 2)
-            a = jf @ jft + lam[todo]
-            rhs = np.concatenate([e[todo, :, None], jf @ pf[..., None]], axis=-1)
+            a = jf @ jft + lam[sel]
+            rhs = np.concatenate([e[sel, :, None], jf @ pf[..., None]], axis=-1)
             sol = jft @ np.linalg.solve(a, rhs)
             step = sol[..., 0] + pf - sol[..., 1]
             peak = np.abs(step).max(axis=1)
             scale = np.where(peak > self.max_step, self.max_step / np.maximum(peak, 1e-300), 1.0)
             step *= scale[:, None]
-            dq[todo] = step
-            q_new = q[todo] + step
-            out = free[todo] & ((q_new < self.lower) | (q_new > self.upper))
+            dq[sel] = step
+            q_new = q[sel] + step
+            out = free[sel] & ((q_new < self.lower) | (q_new > self.upper))
             hit = out.any(axis=1)
             if not hit.any():
                 break
@@ -204,7 +211,7 @@ class BatchedArmSolver:
             todo = todo[free[todo].any(axis=1)]
             if not len(todo):
                 break
-        self.q[rows] = np.clip(q + dq, self.lower, self.upper)
+        self.q[at] = np.clip(q + dq, self.lower, self.upper)
         return err
 
     def filtered(self) -> np.ndarray:

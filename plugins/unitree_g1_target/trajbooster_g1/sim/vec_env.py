@@ -74,6 +74,7 @@ class VecSim:
         self.substeps = self.config.substeps
         self.model = compiled_model(self.config.model) if model is None else model
         self.datas = [mujoco.MjData(self.model) for _ in range(num_envs)]
+        self._field_views: dict[str, list[np.ndarray]] | None = None
         m = self.model
         self.joint_names = names.ALL_JOINTS
         self._column = {n: i for i, n in enumerate(self.joint_names)}
@@ -233,22 +234,24 @@ class VecSim:
         n = self.num_envs
         # Fields are gathered with one np.stack over per-environment views of the MjData buffers (they
         # never move): per-environment element reads from Python cost ~1 us each and dominated this method.
-        qpos, qvel = np.stack([d.qpos for d in self.datas]), np.stack([d.qvel for d in self.datas])
-        xmat = np.stack([d.xmat[self._pelvis] for d in self.datas])
-        site_xpos = np.stack([d.site_xpos for d in self.datas])
-        sensors = np.stack([d.sensordata for d in self.datas])
+        # The views themselves are made once (each attribute access builds a new array object).
+        v = self._views()
+        qpos, qvel = np.stack(v["qpos"]), np.stack(v["qvel"])
+        xmat = np.stack(v["xmat"])
+        site_xpos = np.stack(v["site_xpos"])
+        sensors = np.stack(v["sensordata"])
         out = {"time": np.array([d.time for d in self.datas]),
                "gyro": sensors[:, self._gyro_adr:self._gyro_adr + 3],
                "projected_gravity": -xmat[:, 6:9],  # R^T @ (0, 0, -1)
                "joint_pos": qpos[:, self._qadr], "joint_vel": qvel[:, self._vadr],
                "ee_pos": site_xpos[:, self._ee], "foot_pos": site_xpos[:, self._feet_sites],
                "ee_quat": sensors[:, self._ee_quat_adr[:, None] + np.arange(4)],
-               "com_pos": np.stack([d.subtree_com[1] for d in self.datas]),
+               "com_pos": np.stack(v["com"]),
                "com_vel": sensors[:, self._com_vel_adr:self._com_vel_adr + 3],
                "joint_target": self.q_target.copy()}
         if self.fixed_base:
-            out["base_pos"] = np.stack([d.xpos[self._pelvis] for d in self.datas])
-            out["base_quat"] = np.stack([d.xquat[self._pelvis] for d in self.datas])
+            out["base_pos"] = np.stack(v["base_pos"])
+            out["base_quat"] = np.stack(v["base_quat"])
             out["base_lin_vel"], out["base_ang_vel"] = np.zeros((n, 3)), np.zeros((n, 3))
         else:
             out["base_pos"], out["base_quat"] = qpos[:, :3], qpos[:, 3:7]
@@ -256,6 +259,17 @@ class VecSim:
             out["base_ang_vel"] = qvel[:, 3:6]  # free joint angular velocity is in the body frame
         out["foot_contact"], out["foot_force"], out["torso_contact"] = self._contacts()
         return Observation(joint_names=self.joint_names, **out)
+
+    def _views(self) -> dict[str, list[np.ndarray]]:
+        """Per-environment views of the MjData fields :meth:`observe` reads (built on first use)."""
+        if self._field_views is None:
+            p = self._pelvis
+            self._field_views = {
+                "qpos": [d.qpos for d in self.datas], "qvel": [d.qvel for d in self.datas],
+                "xmat": [d.xmat[p] for d in self.datas], "site_xpos": [d.site_xpos for d in self.datas],
+                "sensordata": [d.sensordata for d in self.datas], "com": [d.subtree_com[1] for d in self.datas],
+                "base_pos": [d.xpos[p] for d in self.datas], "base_quat": [d.xquat[p] for d in self.datas]}
+        return self._field_views
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Floor contacts of every environment: ``(N, 2)`` foot contact flags, ``(N, 2)`` foot normal forces

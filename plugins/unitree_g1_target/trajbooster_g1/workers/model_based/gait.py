@@ -23,6 +23,7 @@ real landing away from the planned one; the plan (ZMP reference, walking centre)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -107,6 +108,25 @@ def _rot2(yaw: float) -> np.ndarray:
 def _is_moving(command: np.ndarray) -> bool:
     """Whether a ``(vx, vy, vyaw)`` command asks for any motion."""
     return abs(command[0]) > 1e-6 or abs(command[1]) > 1e-6 or abs(command[2]) > 1e-6
+
+
+def _ramps(phases: list[Phase]) -> np.ndarray:
+    """The ZMP of every tick of ``phases``, each a linear ramp from ``zmp0`` (excluded) to ``zmp1``: the values of
+    ``np.linspace(zmp0, zmp1, ticks + 1)[1:]`` per phase, formed for all phases at once (one linspace call per
+    phase was half of a re-plan's cost)."""
+    ticks = np.array([ph.ticks for ph in phases])
+    z0 = np.array([ph.zmp0 for ph in phases], dtype=float)
+    z1 = np.array([ph.zmp1 for ph in phases], dtype=float)
+    which = np.repeat(np.arange(len(phases)), ticks)
+    j = (np.arange(ticks.sum()) - np.repeat(np.cumsum(ticks) - ticks, ticks) + 1.0)[:, None]   # 1 .. ticks
+    div = ticks[:, None].astype(float)
+    delta = z1 - z0
+    step = delta / div
+    # linspace's own arithmetic: j * step + start, or (j / div) * delta where a component of the step is zero
+    flat = (step == 0).any(axis=1)[which, None]
+    out = np.where(flat, (j / div[which]) * delta[which], j * step[which]) + z0[which]
+    out[np.cumsum(ticks) - 1] = z1          # each ramp ends exactly on its end point
+    return out
 
 
 def _wrap(a: float) -> float:
@@ -218,9 +238,8 @@ class EnvGait:
             swing = stance
         self.phases = phases
         self.tick = 0
-        chunks = [np.linspace(ph.zmp0, ph.zmp1, ph.ticks + 1)[1:] for ph in phases]
         tail = np.repeat(phases[-1].zmp1[None], p.horizon + 1, axis=0)
-        self._zmp = np.concatenate(chunks + [tail])
+        self._zmp = np.concatenate([_ramps(phases), tail])
         self._zmp_pos = 0
 
     def start(self, command: np.ndarray) -> None:
@@ -297,12 +316,15 @@ class EnvGait:
         ph, p = self.phases[0], self.params
         if self.tick > p.adjust_until * ph.ticks:
             return
-        rot = _rot2(ph.target[2])
-        local = rot.T @ offset
-        share, limit = np.array(p.ankle_share), np.array(p.max_adjust)   # (np.clip's wrapper costs more here)
-        local = local - np.minimum(np.maximum(local, -share), share)      # the ankles take the rest
-        local = np.minimum(np.maximum(local, -limit), limit)
-        step = p.adjust_filter * (rot @ local - self._adjust)
+        # plain floats (2-vectors, once per env and control period: numpy's call overhead dominated)
+        c, s = math.cos(ph.target[2]), math.sin(ph.target[2])
+        ox, oy = float(offset[0]), float(offset[1])
+        local = [c * ox + s * oy, -s * ox + c * oy]                       # heading frame of the landing
+        for k in range(2):
+            local[k] -= min(max(local[k], -p.ankle_share[k]), p.ankle_share[k])   # the ankles take the rest
+            local[k] = min(max(local[k], -p.max_adjust[k]), p.max_adjust[k])
+        lx, ly = local
+        step = p.adjust_filter * (np.array([c * lx - s * ly, s * lx + c * ly]) - self._adjust)
         if p.adjust_rate is not None:   # the re-aimed swing still accelerates ~ change / remaining time^2
             step *= min(1.0, p.adjust_rate * p.dt / max(float(np.hypot(*step)), 1e-12))
         self._adjust = self._adjust + step
@@ -321,11 +343,14 @@ class EnvGait:
 
     def _keep_width(self, xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float) -> np.ndarray:
         """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
-        rot = _rot2(yaw)
-        rel = rot.T @ (xy - stance[:2])
+        # plain floats: the 2-vector numpy version cost ~10 us per call, once per env and control period
+        c, s = math.cos(yaw), math.sin(yaw)
+        sx, sy = float(stance[0]), float(stance[1])
+        dx, dy = float(xy[0]) - sx, float(xy[1]) - sy
+        rx, ry = c * dx + s * dy, -s * dx + c * dy           # R(yaw)^T (xy - stance)
         side = 1.0 if swing == _LEFT else -1.0
-        rel[1] = side * max(side * rel[1], self.params.min_width)
-        return stance[:2] + rot @ rel
+        ry = side * max(side * ry, self.params.min_width)
+        return np.array([sx + (c * rx + -s * ry), sy + (s * rx + c * ry)])
 
     def transform(self, rot: np.ndarray, shift: np.ndarray) -> None:
         """Apply the planar rigid motion ``p -> rot p + shift`` (``rot`` ``(2, 2)``) to the feet and centre."""

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from trajbooster.core.rotations import matrix_to_rotvec
+from trajbooster.core.rotations import matrix_to_rotvec, quat_to_matrix, xyzw_to_wxyz
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.mj_model import FOOT_BOX_CENTER
 from trajbooster_g1.robot.pin_model import pinocchio_model, point_jacobians
@@ -181,13 +181,16 @@ class LegIK:
             pelvis_rot: ``(N, 3, 3)`` pelvis orientation targets; only their roll and yaw are enforced
                 strongly, pitch weakly.
         """
-        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        jac, err = self._linearise(envs, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
-        q_leg = self.q[np.ix_(envs, self.leg_q)]
+        envs, rows = self._rows(envs)
+        jac, err = self._linearise(envs, rows, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
+        q_leg = self.q[rows][:, self.leg_q]
         free = np.ones((len(envs), NCOLS), bool)
         fixed = np.zeros((len(envs), NCOLS))
-        for _ in range(3):
-            dq = fixed + self._solve(jac, err - (jac @ fixed[..., None])[..., 0], free)
+        for it in range(3):
+            if it == 0:   # nothing frozen yet
+                dq = self._solve(jac, err, None)
+            else:
+                dq = fixed + self._solve(jac, err - (jac @ fixed[..., None])[..., 0], free)
             new = q_leg + dq[:, 6:]
             over = (new > self.upper) | (new < self.lower)
             if not over.any():
@@ -197,22 +200,37 @@ class LegIK:
             free[:, 6:] &= ~over
         norm = np.abs(dq[:, 6:]).max(axis=1, keepdims=True)
         dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-12))
-        self.at_limit[envs] = ~free[:, 6:]
+        self.at_limit[rows] = ~free[:, 6:]
         dv = np.zeros((len(envs), self.model.nv))
         dv[:, self.cols] = dq
-        for k, i in enumerate(envs):
-            self.q[i] = pin.integrate(self.model, self.q[i], dv[k])
-        self.q[np.ix_(envs, self.leg_q)] = np.clip(self.q[np.ix_(envs, self.leg_q)], self.lower, self.upper)
+        q = self.q[rows]
+        for k in range(len(envs)):
+            q[k] = pin.integrate(self.model, q[k], dv[k])
+        q[:, self.leg_q] = np.clip(q[:, self.leg_q], self.lower, self.upper)
+        self.q[rows] = q
 
-    def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray) -> np.ndarray:
-        jm = jac * free[:, None, :]
+    def _rows(self, envs: np.ndarray | None) -> tuple[np.ndarray, slice | np.ndarray]:
+        """``envs`` as an index array, and as the index to use on ``(N, ...)`` arrays: a slice when it is every
+        environment in order (the common case; a slice makes views instead of gathered copies)."""
+        n = self.num_envs
+        if envs is None:
+            return np.arange(n), slice(None)
+        envs = np.asarray(envs)
+        if len(envs) == n and np.array_equal(envs, np.arange(n)):
+            return envs, slice(None)
+        return envs, envs
+
+    def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray | None) -> np.ndarray:
+        """Weighted damped least squares of every row, columns not ``free`` held (``free`` None: all free)."""
+        jm = jac if free is None else jac * free[:, None, :]
         jwt = np.swapaxes(jm * self.weights[None, :, None], 1, 2)
         a = jwt @ jm
         a += np.eye(NCOLS) * self.damping
-        a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
+        if free is not None:
+            a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
         return np.linalg.solve(a, jwt @ err[..., None])[..., 0]
 
-    def _linearise(self, envs: np.ndarray, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot
+    def _linearise(self, envs: np.ndarray, rows, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot
                    ) -> tuple[np.ndarray, np.ndarray]:
         """Task Jacobians ``(k, 18, 18)`` and errors ``(k, 18)`` of ``envs`` (the sole rows also go into
         :attr:`_jc`, the CoM into :attr:`com`).
@@ -225,33 +243,35 @@ class LegIK:
         m, k = self.model, len(envs)
         jw = np.empty((k, 6, m.nv))         # world joint Jacobians
         jcom = np.empty((k, 3, m.nv))
-        pose = np.empty((k, 3, 4, 4))       # left sole, right sole, pelvis
+        pose = np.empty((k, 2, 4, 4))       # left sole, right sole
         com = np.empty((k, 3))
         left, right = self.sole_ids
+        q = self.q[rows]
         for r, i in enumerate(envs):
             d = self.datas[i]
-            pin.computeJointJacobians(m, d, self.q[i])
+            pin.computeJointJacobians(m, d, q[r])
             jcom[r] = pin.jacobianCenterOfMass(m, d, False)
             com[r] = d.com[0]
             pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
             pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous
-            pose[r, 2] = d.oMi[1].homogeneous
             jw[r] = d.J
         jw, jcom = jw[:, :, self.cols], jcom[:, :2, self.cols]   # columns: base twist, 12 leg joints
-        self.com[envs] = com
-        pos, rot = pose[:, :, :3, 3], pose[:, :, :3, :3]
+        self.com[rows] = com
+        # the pelvis (free-flyer joint) placement is q's own base pose: position, quaternion xyzw
+        pos = np.concatenate([pose[:, :, :3, 3], q[:, None, :3]], axis=1)
+        rot = np.concatenate([pose[:, :, :3, :3], quat_to_matrix(xyzw_to_wxyz(q[:, 3:7]))[:, None]], axis=1)
         points = point_jacobians(jw, pos, self._supports)                     # (k, 3 points, 6, 18)
         jac = np.empty((k, NROWS, NCOLS))
         err = np.empty((k, NROWS))
         jac[:, 0:12] = points[:, :2].reshape(k, 12, NCOLS)
-        err[:, 0:12] = np.concatenate([foot_pos[envs] - pos[:, :2], matrix_to_rotvec(
-            foot_rot[envs] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
-        self._jc[envs] = jac[:, 0:12]
+        err[:, 0:12] = np.concatenate([foot_pos[rows] - pos[:, :2], matrix_to_rotvec(
+            foot_rot[rows] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
+        self._jc[rows] = jac[:, 0:12]
         jac[:, 12:14] = jcom
-        err[:, 12:14] = com_xy[envs] - com[:, :2]
+        err[:, 12:14] = com_xy[rows] - com[:, :2]
         jac[:, 14] = points[:, 2, 2]
-        err[:, 14] = pelvis_z[envs] - pos[:, 2, 2]
-        target = pelvis_rot[envs]
+        err[:, 14] = pelvis_z[rows] - pos[:, 2, 2]
+        target = pelvis_rot[rows]
         heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
         jac[:, 15:18] = heading @ points[:, 2, 3:]
         err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
@@ -296,12 +316,14 @@ class LegIK:
         """Update :attr:`v` / :attr:`a`: the IK configuration's velocity and acceleration (Pinocchio tangent
         space) by finite differences over one control period ``dt``; the upper body's are left at zero unless
         ``upper_body`` (then they come from the upper-body joints the caller wrote into :attr:`q`)."""
+        v = np.empty_like(self.v)
         for i in range(self.num_envs):
-            v = pin.difference(self.model, self._q_prev[i], self.q[i]) / dt
-            if not upper_body:
-                v[self._upper_v] = 0.0
-            self.a[i] = np.clip((v - self.v[i]) / dt, -max_acc, max_acc)
-            self.v[i] = v
+            v[i] = pin.difference(self.model, self._q_prev[i], self.q[i])
+        v /= dt
+        if not upper_body:
+            v[:, self._upper_v] = 0.0
+        self.a = np.clip((v - self.v) / dt, -max_acc, max_acc)
+        self.v = v
         self._q_prev[:] = self.q
 
     def feedforward(self, support: np.ndarray, envs: np.ndarray | None = None,
@@ -323,7 +345,7 @@ class LegIK:
         Returns:
             ``(len(envs), 12)`` feed-forward torques (Nm), :data:`names.LEG_JOINTS` order.
         """
-        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
+        envs, rows = self._rows(envs)
         g = np.empty((len(envs), self.model.nv))
         grav = self.model.gravity.linear.copy()
         try:
@@ -337,8 +359,8 @@ class LegIK:
         finally:
             self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
-        share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
-        jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, 18)
+        share = np.repeat(np.clip(support[rows], 0.0, 1.0), 6, axis=1)          # (n, 12)
+        jc = self._jc[rows] * (share > 1e-3)[:, :, None]                          # (n, 12, 18)
         qinv = share / cost
         a = np.swapaxes(jc[:, :, :6], 1, 2)                                        # (n, 6, 12)
         normal = np.einsum("nrc,nc,nsc->nrs", a, qinv, a) + 1e-9 * np.eye(6)

@@ -75,14 +75,16 @@ class Locomotion:
         zmp = np.zeros((len(self.gaits), 2, h))
         moved = []
         omega_all = np.sqrt(GRAVITY / np.maximum(self.com_height, 0.1))
+        capture = capture_gain > 0 and com_meas is not None
+        if capture:   # DCM error of every env at once (the loop below changes an env's lip only after its use)
+            w = omega_all[:, None]
+            dcm_err = (com_meas[:, 0] + com_meas[:, 1] / w) - (self.lip[:, :, 0] + self.lip[:, :, 1] / w)
         for i, g in enumerate(self.gaits):
             was = g.walking
             swing = g.swing_phase()
-            if capture_gain > 0 and com_meas is not None and swing is not None:
-                w = omega_all[i]
-                err = (com_meas[i, 0] + com_meas[i, 1] / w) - (self.lip[i, :, 0] + self.lip[i, :, 1] / w)
+            if capture and swing is not None:
                 t_left = min(swing[1] + 0.5 * self.params.double_support, capture_horizon)
-                g.steer(capture_gain * err * np.exp(w * t_left))
+                g.steer(capture_gain * dcm_err[i] * np.exp(omega_all[i] * t_left))
             g.advance(command[i])
             if g.touchdown is not None:
                 if measure_sole is not None:
