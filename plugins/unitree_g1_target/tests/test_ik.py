@@ -61,7 +61,6 @@ def test_state_is_per_environment():
     ik2.step(moved, quat)
     assert np.allclose(ik2.solver.q[0], q0)
     assert not np.allclose(ik2.solver.q[1], ik.solver.q[1])
-    assert ik.solver.datas[0] is not ik.solver.datas[1]
 
 
 def test_unreachable_target_stays_within_limits_and_reports():
@@ -102,7 +101,9 @@ def test_batched_jacobian_matches_pinocchio_frame_jacobian():
         s.q[:] = np.random.default_rng(5).uniform(s.lower, s.upper, s.q.shape)
         pos, rot, jw = s._kinematics(np.arange(3))
         for i in range(3):
-            d = s.datas[i]
+            d = s.model.createData()   # Pinocchio's own numbers, from scratch
+            pin.computeJointJacobians(s.model, d, s.q_full[i])
+            pin.updateFramePlacements(s.model, d)
             for h, fid in enumerate(s.ee_frame_ids):
                 ref = pin.getFrameJacobian(s.model, d, fid, pin.LOCAL_WORLD_ALIGNED)[:, s.iv]
                 ang = jw[i, 3:] * s.supports[h]

@@ -308,8 +308,8 @@ def test_momentum_term_keeps_the_zmp_under_the_com_when_an_arm_accelerates():
     ik.a[0, shoulder] = 30.0                 # rad/s^2, from rest
     q = ik.q[0]
     dl = ik.angular_momentum_rate(np.array([0]))[0]
-    com = pin.centerOfMass(m, ik.datas[0], q)
-    floor = min(pin.updateFramePlacement(m, ik.datas[0], f).translation[2] for f in ik.sole_ids)
+    com = pin.centerOfMass(m, ik.data, q)
+    floor = min(pin.updateFramePlacement(m, ik.data, f).translation[2] for f in ik.sole_ids)
     z = com[2] - floor
     assert abs(dl[1]) > 1.0                  # the arm's pitch swing is a real moment (Nm)
 
@@ -317,14 +317,14 @@ def test_momentum_term_keeps_the_zmp_under_the_com_when_an_arm_accelerates():
         grav = m.gravity.linear.copy()
         m.gravity.linear = grav - np.array([acc_xy[0], acc_xy[1], 0.0])
         try:
-            tau = pin.rnea(m, ik.datas[0], q, np.zeros(m.nv), ik.a[0])
+            tau = pin.rnea(m, ik.data, q, np.zeros(m.nv), ik.a[0])
         finally:
             m.gravity.linear = grav
         f, n = tau[:3], tau[3:6]              # base wrench (the base frame is aligned with the world here)
         o = q[:3] - np.array([0.0, 0.0, floor])
         return np.array([o[0] - (n[1] + o[2] * f[0]) / f[2], o[1] + (n[0] - o[2] * f[1]) / f[2]])
 
-    com_acc = ik.datas[0].dhg.linear / ik.mass                          # left by angular_momentum_rate
+    com_acc = ik.data.dhg.linear / ik.mass                          # left by angular_momentum_rate
     linear = com[:2] - z / 9.81 * com_acc[:2]
     shift = momentum_acceleration(dl[None], ik.mass, np.array([z]))[0]
     moment_part = np.linalg.norm(zmp(np.zeros(2)) - linear)

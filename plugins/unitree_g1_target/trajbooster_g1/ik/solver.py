@@ -9,7 +9,7 @@ cost, and it does not stall at a limit the way plain clamping does.
 Why batched by hand: Pinocchio's Python API computes one configuration per call, and at this problem size the
 per-call overhead of numpy dominates (measured: Pinocchio took ~9 us of a per-environment solver's 224 us
 per control step, the rest was small numpy calls). So Pinocchio computes each environment's joint Jacobians
-and the two frame placements (one ``pin.Data`` per environment), and every linear-algebra step runs once for
+and the two frame placements (in one scratch ``pin.Data``), and every linear-algebra step runs once for
 all environments as stacked ``(N, ...)`` arrays. Each row of every array belongs to one environment; rows never mix.
 
 Per iteration at configuration ``q`` (pelvis fixed at the origin, so all poses are pelvis-relative):
@@ -38,7 +38,7 @@ from trajbooster_g1.robot.pin_model import G1Pinocchio, point_jacobians
 
 
 class BatchedArmSolver:
-    """IK state of ``num_envs`` environments: one ``pin.Data``, warm start and smoothing history per row.
+    """IK state of ``num_envs`` environments: warm start and smoothing history per row.
 
     Args:
         num_envs: Number of environments (rows).
@@ -56,7 +56,7 @@ class BatchedArmSolver:
     Attributes:
         q: ``(N, n)`` current solutions (rad).
         q_full: ``(N, nq)`` Pinocchio configurations (held joints, e.g. a measured waist, live here).
-        datas: One ``pin.Data`` per environment.
+        data: The scratch ``pin.Data`` every row's kinematics are computed in (nothing is kept there).
         lower, upper: ``(n,)`` joint bounds including the margin.
     """
 
@@ -83,6 +83,7 @@ class BatchedArmSolver:
         arms = (names.LEFT_ARM, names.RIGHT_ARM)
         self.supports = np.array([[j in arm or j in names.WAIST_JOINTS for j in self.joint_names] for arm in arms])
         self.ee_frame_ids = self.robot.ee_frame_ids
+        self.data = self.model.createData()
         self.num_envs = 0
         self.resize(num_envs)
 
@@ -96,11 +97,9 @@ class BatchedArmSolver:
         q = np.empty((num_envs, n))
         q_full = np.empty((num_envs, self.model.nq))
         history = np.empty((num_envs, len(self.smoothing), n))
-        datas = [self.model.createData() for _ in range(num_envs - keep)]
         if keep:
             q[:keep], q_full[:keep], history[:keep] = self.q[:keep], self.q_full[:keep], self.history[:keep]
-            datas = self.datas[:keep] + datas
-        self.q, self.q_full, self.history, self.datas = q, q_full, history, datas
+        self.q, self.q_full, self.history = q, q_full, history
         self.num_envs = num_envs
         if num_envs > old:
             self.reset(range(old, num_envs))
@@ -137,8 +136,8 @@ class BatchedArmSolver:
             self.q_full[np.ix_(rows, self.iq)] = self.q[rows]
         q_full = self.q_full
         left, right = self.ee_frame_ids
+        d = self.data
         for r, i in enumerate(rows):
-            d = self.datas[i]
             pin.computeJointJacobians(m, d, q_full[i])
             pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
             pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -61,14 +62,8 @@ class Observation:
         """Number of environments ``N``."""
         return int(self.time.shape[0])
 
-    def _cols(self, names: Sequence[str]) -> list[int]:
-        idx = []
-        for n in names:
-            try:
-                idx.append(self.joint_names.index(n))
-            except ValueError:
-                raise KeyError(f"joint {n!r} not observed; joints are {list(self.joint_names)}") from None
-        return idx
+    def _cols(self, names: Sequence[str]) -> np.ndarray:
+        return _columns(tuple(self.joint_names), tuple(names))
 
     def q(self, names: Sequence[str]) -> np.ndarray:
         """``(N, len(names))`` joint positions picked by name."""
@@ -77,3 +72,17 @@ class Observation:
     def qd(self, names: Sequence[str]) -> np.ndarray:
         """``(N, len(names))`` joint velocities picked by name."""
         return self.joint_vel[:, self._cols(names)]
+
+
+@functools.lru_cache(maxsize=256)
+def _columns(joint_names: tuple[str, ...], names: tuple[str, ...]) -> np.ndarray:
+    """Column indices of ``names`` among ``joint_names`` (cached: the same few lookups repeat every step)."""
+    idx = []
+    for n in names:
+        try:
+            idx.append(joint_names.index(n))
+        except ValueError:
+            raise KeyError(f"joint {n!r} not observed; joints are {list(joint_names)}") from None
+    out = np.array(idx, dtype=np.int64)
+    out.flags.writeable = False
+    return out

@@ -66,7 +66,7 @@ def yaw_of(rot: np.ndarray) -> float:
 
 
 class LegIK:
-    """Batched (N environments), warm-started leg IK with per-environment Pinocchio data.
+    """Batched (N environments), warm-started leg IK (Pinocchio kinematics per environment, one scratch Data).
 
     Args:
         num_envs: Number of environments ``N``.
@@ -84,7 +84,9 @@ class LegIK:
     def __init__(self, num_envs: int, weights: np.ndarray, damping: float = 1e-6, max_step: float = 0.3):
         self.model = sole_model()
         m = self.model
-        self.datas = [m.createData() for _ in range(num_envs)]
+        # One scratch pin.Data for all environments: every method computes the kinematics it reads (one Data
+        # per environment kept state nobody read, cost ~3 ms each to build and crowded the caches).
+        self.data = m.createData()
         self.sole_ids = [m.getFrameId(f) for f in SOLE_FRAMES]
         self._jidx = {m.names[j]: j for j in range(2, m.njoints)}
         self.leg_q = np.array([m.joints[self._jidx[n]].idx_q for n in names.LEG_JOINTS])
@@ -120,7 +122,7 @@ class LegIK:
     @property
     def num_envs(self) -> int:
         """Number of environments."""
-        return len(self.datas)
+        return self.q.shape[0]
 
     def q_index(self, joint_names: tuple[str, ...]) -> np.ndarray:
         """Indices into :attr:`q` of the named joints."""
@@ -136,7 +138,7 @@ class LegIK:
 
     def sole_poses(self, env: int) -> tuple[np.ndarray, np.ndarray]:
         """``(2, 3)`` sole positions and ``(2, 3, 3)`` foot rotations of env ``env``'s configuration."""
-        d = self.datas[env]
+        d = self.data
         pin.framesForwardKinematics(self.model, d, self.q[env])
         return (np.stack([d.oMf[f].translation for f in self.sole_ids]),
                 np.stack([d.oMf[f].rotation for f in self.sole_ids]))
@@ -147,7 +149,7 @@ class LegIK:
         q = self.q[env].copy()
         w, x, y, z = base_quat_wxyz
         q[:3], q[3:7], q[q_idx] = base_pos, [x, y, z, w], joint_q
-        d = self.datas[env]
+        d = self.data
         pin.framesForwardKinematics(self.model, d, q)
         o = d.oMf[self.sole_ids[side]]
         return np.array([o.translation[0], o.translation[1], yaw_of(o.rotation)])
@@ -167,7 +169,7 @@ class LegIK:
 
     def com_of(self, env: int) -> np.ndarray:
         """``(3,)`` whole-body CoM of env ``env``'s configuration, world (m)."""
-        return pin.centerOfMass(self.model, self.datas[env], self.q[env]).copy()
+        return pin.centerOfMass(self.model, self.data, self.q[env]).copy()
 
     def step(self, foot_pos: np.ndarray, foot_rot: np.ndarray, com_xy: np.ndarray, pelvis_z: np.ndarray,
              pelvis_rot: np.ndarray, envs: np.ndarray | None = None) -> None:
@@ -235,7 +237,7 @@ class LegIK:
         """Task Jacobians ``(k, 18, 18)`` and errors ``(k, 18)`` of ``envs`` (the sole rows also go into
         :attr:`_jc`, the CoM into :attr:`com`).
 
-        Pinocchio evaluates each environment's kinematics (one ``pin.Data`` each); the frame Jacobians are
+        Pinocchio evaluates each environment's kinematics (in the shared scratch ``pin.Data``); the frame Jacobians are
         then formed for all environments at once from the world joint Jacobians ``J`` (:func:`point_jacobians`:
         ``J_lin(p) = J_lin + J_ang x p`` over the joints that support it), because per-environment Python
         calls to ``getFrameJacobian`` / ``log3`` cost several times the kinematics itself.
@@ -246,9 +248,8 @@ class LegIK:
         pose = np.empty((k, 2, 4, 4))       # left sole, right sole
         com = np.empty((k, 3))
         left, right = self.sole_ids
-        q = self.q[rows]
-        for r, i in enumerate(envs):
-            d = self.datas[i]
+        q, d = self.q[rows], self.data
+        for r in range(k):
             pin.computeJointJacobians(m, d, q[r])
             jcom[r] = pin.jacobianCenterOfMass(m, d, False)
             com[r] = d.com[0]
@@ -282,8 +283,8 @@ class LegIK:
         motion (:attr:`q`, :attr:`v`, :attr:`a` of :meth:`track_motion`)."""
         out = np.empty((len(envs), 3))
         for k, i in enumerate(envs):
-            pin.computeCentroidalMomentumTimeVariation(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
-            out[k] = self.datas[i].dhg.angular
+            pin.computeCentroidalMomentumTimeVariation(self.model, self.data, self.q[i], self.v[i], self.a[i])
+            out[k] = self.data.dhg.angular
         return out
 
     def upper_body_momentum(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -297,11 +298,11 @@ class LegIK:
         m = self.model
         momentum = np.empty((len(envs), 3))
         inertia = np.empty((len(envs), 3, 3))
-        v = np.zeros(m.nv)
+        v = np.zeros((len(envs), m.nv))
+        v[:, self._upper_v] = self.v[envs][:, self._upper_v]
         for k, i in enumerate(envs):
-            d = self.datas[i]
-            v[self._upper_v] = self.v[i, self._upper_v]
-            pin.ccrba(m, d, self.q[i], v)
+            d = self.data
+            pin.ccrba(m, d, self.q[i], v[k])
             momentum[k] = d.hg.angular
             inertia[k] = d.Ig.inertia
         return momentum, inertia
@@ -348,14 +349,17 @@ class LegIK:
         envs, rows = self._rows(envs)
         g = np.empty((len(envs), self.model.nv))
         grav = self.model.gravity.linear.copy()
+        if com_acc is not None:
+            shifted = np.repeat(grav[None], len(envs), axis=0)
+            shifted[:, :2] -= com_acc[envs, :2]
         try:
             for k, i in enumerate(envs):
                 if com_acc is not None:
-                    self.model.gravity.linear = grav - np.array([com_acc[i, 0], com_acc[i, 1], 0.0])
+                    self.model.gravity.linear = shifted[k]
                 if dynamic is not None and dynamic[i]:
-                    g[k] = pin.rnea(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
+                    g[k] = pin.rnea(self.model, self.data, self.q[i], self.v[i], self.a[i])
                 else:
-                    g[k] = pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i])
+                    g[k] = pin.computeGeneralizedGravity(self.model, self.data, self.q[i])
         finally:
             self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)

@@ -86,6 +86,7 @@ class ModelBasedWorker(WorkerBase):
         self._calibration = None
         self.loco: Locomotion | None = None
         self._obs_cols: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self._q_idx: dict[tuple[str, ...], np.ndarray] = {}
 
     @property
     def command_limits(self) -> CommandLimits:
@@ -194,6 +195,12 @@ class ModelBasedWorker(WorkerBase):
         self.com_vel_ref = np.zeros((n, 2))
         self.counter_rot = np.zeros((n, 3))   # pelvis tilt of the counter-rotation, heading frame (rad)
         self.loco = Locomotion(n, self.gait_params) if self.config.walking else None
+
+    def _q_index(self, joint_names: tuple[str, ...]) -> np.ndarray:
+        """IK ``q`` indices of observed joints (cached per joint tuple, looked up every step)."""
+        if joint_names not in self._q_idx:
+            self._q_idx[joint_names] = self.ik.q_index(joint_names)
+        return self._q_idx[joint_names]
 
     def _columns(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         """Observation columns and IK ``q`` indices of every observed joint that is not a leg joint."""
@@ -352,7 +359,7 @@ class ModelBasedWorker(WorkerBase):
     def _walk(self, command: np.ndarray) -> None:
         """Advance the gaits; walking environments take feet, support, heading and CoM reference from them."""
         loco, ik = self.loco, self.ik
-        q_idx = ik.q_index(self._obs.joint_names)
+        q_idx = self._q_index(self._obs.joint_names)
 
         def measure(i: int, side: int) -> np.ndarray:
             o = self._obs
