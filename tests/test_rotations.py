@@ -1,6 +1,7 @@
 """Rotation helpers of the core."""
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from trajbooster.core.rotations import matrix_to_rotvec, to_heading_frame
@@ -60,3 +61,25 @@ def test_quat_angle_error_is_the_rotation_angle_between():
     turns = from_rotation(Rotation.from_euler("x", [[30], [90], [180]], degrees=True))
     np.testing.assert_allclose(quat_angle_error(turns, ident), np.radians([30, 90, 180]), atol=1e-7)
     np.testing.assert_allclose(quat_angle_error(-turns, ident), np.radians([30, 90, 180]), atol=1e-7)  # q ~ -q
+
+
+def test_slerp_matches_scipy_slerp_including_sign_flips_and_equal_neighbours():
+    """Resampling equals scipy's ``Slerp`` on unnormalised tracks whose samples flip sign (q and -q) and some
+    of whose neighbours are (nearly) equal, at times inside, on and outside the knots (clamped)."""
+    from scipy.spatial.transform import Slerp
+
+    from trajbooster.core.rotations import from_rotation, slerp, to_rotation
+
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.01, 0.5, 40))
+    q = rng.normal(size=(40, 4)) * 1.7
+    q[10:20] = q[9] + rng.normal(0.0, 1e-7, (10, 4))     # nearly equal neighbours
+    q[25] = q[24]                                        # equal neighbours
+    q[1::3] *= -1.0                                      # the same rotations with the other sign
+    x = np.concatenate([rng.uniform(t[0] - 1.0, t[-1] + 1.0, 300), t])
+    ref = from_rotation(Slerp(t, to_rotation(q))(np.clip(x, t[0], t[-1])))
+    out = slerp(t, q, x)
+    assert out.shape == (len(x), 4) and np.all(out[:, 0] >= 0)
+    assert np.allclose(out, ref, atol=1e-12)
+    with pytest.raises(ValueError, match="strictly increasing"):
+        slerp(np.array([0.0, 0.0]), q[:2], x)

@@ -7,7 +7,7 @@ conversion lives here so no other module has to remember it.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
+from scipy.spatial.transform import Rotation
 
 
 def xyzw_to_wxyz(q: np.ndarray) -> np.ndarray:
@@ -85,10 +85,35 @@ def quat_angle_error(q: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
 
 
 def slerp(times: np.ndarray, quats_wxyz: np.ndarray, new_times: np.ndarray) -> np.ndarray:
-    """Spherical-linear resampling of a ``(T, 4)`` wxyz track at ``new_times`` (clamped to the range)."""
+    """Spherical-linear resampling of a ``(T, 4)`` wxyz track at ``new_times`` (clamped to the range).
+
+    The same interpolation as :class:`scipy.spatial.transform.Slerp` (the shortest rotation between
+    neighbouring samples, at constant angular rate), written out on quaternions: scipy's version composes
+    rotation objects twice per call and cost ~2 ms for a track of a thousand samples, several times the rest
+    of resampling an episode. Output: ``(M, 4)`` unit wxyz with non-negative w.
+    """
     t = np.asarray(times, float)
-    s = Slerp(t, to_rotation(quats_wxyz))
-    return from_rotation(s(np.clip(np.asarray(new_times, float), t[0], t[-1])))
+    q = np.asarray(quats_wxyz, float).reshape(-1, 4)
+    if t.ndim != 1 or len(t) < 2 or len(q) != len(t):
+        raise ValueError(f"slerp needs at least 2 times and one quaternion per time, got {t.shape} times and "
+                         f"{np.shape(quats_wxyz)} quaternions")
+    if not np.all(np.diff(t) > 0):
+        raise ValueError("slerp times must be strictly increasing")
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    x = np.clip(np.asarray(new_times, float).reshape(-1), t[0], t[-1])
+    i = np.clip(np.searchsorted(t, x, side="right") - 1, 0, len(t) - 2)
+    u = ((x - t[i]) / (t[i + 1] - t[i]))[:, None]
+    a, b = q[i], q[i + 1]
+    dot = np.einsum("ij,ij->i", a, b)[:, None]
+    b = np.where(dot < 0, -b, b)                      # q and -q are one rotation: take the shorter way
+    theta = np.arccos(np.clip(np.abs(dot), 0.0, 1.0))
+    sin = np.sin(theta)
+    near = sin < 1e-9                                  # (nearly) equal neighbours: the chord is the arc
+    safe = np.where(near, 1.0, sin)
+    out = (np.where(near, 1.0 - u, np.sin((1.0 - u) * theta) / safe) * a
+           + np.where(near, u, np.sin(u * theta) / safe) * b)
+    out /= np.linalg.norm(out, axis=-1, keepdims=True)
+    return out * np.where(out[:, :1] < 0, -1.0, 1.0)
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
