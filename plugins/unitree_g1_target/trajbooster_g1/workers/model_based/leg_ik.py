@@ -264,18 +264,20 @@ class LegIK:
         points = point_jacobians(jw, pos, self._supports)                     # (k, 3 points, 6, 18)
         jac = np.empty((k, NROWS, NCOLS))
         err = np.empty((k, NROWS))
+        target = pelvis_rot[rows]
+        # rotation errors of both feet and the pelvis in one call: log(R* R^T) of the three frames
+        goal = np.concatenate([foot_rot[rows], target[:, None]], axis=1)                # (k, 3, 3, 3)
+        rot_err = matrix_to_rotvec(goal @ np.swapaxes(rot, -1, -2))                     # (k, 3, 3)
         jac[:, 0:12] = points[:, :2].reshape(k, 12, NCOLS)
-        err[:, 0:12] = np.concatenate([foot_pos[rows] - pos[:, :2], matrix_to_rotvec(
-            foot_rot[rows] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
+        err[:, 0:12] = np.concatenate([foot_pos[rows] - pos[:, :2], rot_err[:, :2]], axis=-1).reshape(k, 12)
         self._jc[rows] = jac[:, 0:12]
         jac[:, 12:14] = jcom
         err[:, 12:14] = com_xy[rows] - com[:, :2]
         jac[:, 14] = points[:, 2, 2]
         err[:, 14] = pelvis_z[rows] - pos[:, 2, 2]
-        target = pelvis_rot[rows]
         heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
         jac[:, 15:18] = heading @ points[:, 2, 3:]
-        err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
+        err[:, 15:18] = (heading @ rot_err[:, 2, :, None])[..., 0]
         return jac, err
 
     def angular_momentum_rate(self, envs: np.ndarray) -> np.ndarray:
