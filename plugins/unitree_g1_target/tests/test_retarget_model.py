@@ -323,3 +323,24 @@ def test_targets_follow_each_reference_by_name_and_clamp_at_its_end():
     env.begin([0], [long])                                                                  # a new reference
     pos, _, hands = env.targets(np.array([2, 2, 2]))
     assert np.array_equal(pos[0], long.pos[2]) and np.array_equal(hands[0], env.hand_target[0])
+
+
+def test_world_to_pelvis_matches_scipy_rotations():
+    """Wrist poses in the pelvis frame: ``R_b^T (p - b)`` and ``R_b^-1 R``, against scipy's own composition."""
+    from scipy.spatial.transform import Rotation
+
+    from trajbooster.core.rotations import from_rotation, to_rotation
+    from trajbooster_g1.retarget.env import world_to_pelvis
+
+    rng = np.random.default_rng(3)
+    n = 5
+    base_pos, pos = rng.normal(size=(n, 3)), rng.normal(size=(n, 2, 3))
+    base_quat = from_rotation(Rotation.random(n, random_state=1))
+    quat = from_rotation(Rotation.random(2 * n, random_state=2)).reshape(n, 2, 4)
+    rel, rel_q = world_to_pelvis(pos, quat, base_pos, base_quat)
+    for i in range(n):
+        rb = to_rotation(base_quat[i])
+        for h in range(2):
+            assert np.allclose(rel[i, h], rb.inv().apply(pos[i, h] - base_pos[i])[0], atol=1e-12)
+            ref = (rb.inv() * to_rotation(quat[i, h])).as_matrix()[0]
+            assert np.allclose(to_rotation(rel_q[i, h]).as_matrix()[0], ref, atol=1e-12)

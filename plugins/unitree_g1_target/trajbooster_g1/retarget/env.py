@@ -43,7 +43,7 @@ def world_to_pelvis(pos: np.ndarray, quat: np.ndarray, base_pos: np.ndarray, bas
                     ) -> tuple[np.ndarray, np.ndarray]:
     """Express ``(N, 2, 3)`` / ``(N, 2, 4)`` world wrist poses in the pelvis frames ``(N, 3)`` / ``(N, 4)``."""
     rot = quat_to_matrix(base_quat)
-    rel = np.einsum("nji,nhj->nhi", rot, pos - base_pos[:, None])
+    rel = (pos - base_pos[:, None]) @ rot          # R^T (p - base) for each hand, as row vectors
     q = quat_multiply((base_quat * _CONJ)[:, None], quat)
     return rel, q
 
@@ -319,7 +319,7 @@ class HierarchicalEnv:
         sim = self.sim
         tau = np.zeros_like(upper)
         if self.gravity_compensation:
-            tau += np.stack([d.qfrc_bias for d in sim.datas])[:, self._ff_dofs]
+            tau += sim.bias_forces()[:, self._ff_dofs]
         if self.velocity_feedforward > 0:
             a = self.velocity_filter
             sent = sim.q_target[:, self._ff_cols]   # the targets of the last step (a reset: the joints)

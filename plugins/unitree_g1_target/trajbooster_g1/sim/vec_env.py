@@ -213,10 +213,11 @@ class VecSim:
                 their physics is not stepped and their observation repeats.
         """
         ctrl = self.q_target + self.tau_ff / self.kp
+        views = self._views()["ctrl"]
         for i, d in enumerate(self.datas):
             if skip is not None and skip[i]:
                 continue
-            d.ctrl[:] = ctrl[i]
+            views[i][:] = ctrl[i]
             mujoco.mj_step(self.model, d, nstep=self.substeps)
         return self.observe()
 
@@ -260,15 +261,21 @@ class VecSim:
         out["foot_contact"], out["foot_force"], out["torso_contact"] = self._contacts()
         return Observation(joint_names=self.joint_names, **out)
 
+    def bias_forces(self) -> np.ndarray:
+        """``(N, nv)`` MuJoCo bias forces ``qfrc_bias`` (gravity, Coriolis, centrifugal; N, N m) of every
+        environment, by DoF address."""
+        return np.stack(self._views()["qfrc_bias"])
+
     def _views(self) -> dict[str, list[np.ndarray]]:
-        """Per-environment views of the MjData fields :meth:`observe` reads (built on first use)."""
+        """Per-environment views of the MjData fields read or written every step (built on first use)."""
         if self._field_views is None:
             p = self._pelvis
             self._field_views = {
                 "qpos": [d.qpos for d in self.datas], "qvel": [d.qvel for d in self.datas],
                 "xmat": [d.xmat[p] for d in self.datas], "site_xpos": [d.site_xpos for d in self.datas],
                 "sensordata": [d.sensordata for d in self.datas], "com": [d.subtree_com[1] for d in self.datas],
-                "base_pos": [d.xpos[p] for d in self.datas], "base_quat": [d.xquat[p] for d in self.datas]}
+                "base_pos": [d.xpos[p] for d in self.datas], "base_quat": [d.xquat[p] for d in self.datas],
+                "ctrl": [d.ctrl for d in self.datas], "qfrc_bias": [d.qfrc_bias for d in self.datas]}
         return self._field_views
 
     def _contacts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
