@@ -139,3 +139,21 @@ def test_observation_reports_the_targets_in_force(sim):
     assert not np.allclose(obs.joint_pos[:, cols], arm)          # the arms are still on their way
     obs.joint_target[:] = 0.0                                     # a copy: the sim's targets stay
     assert np.allclose(sim.q_target[:, cols], arm)
+
+
+def test_bias_forces_are_each_envs_own_rne():
+    """``bias_forces`` row i is MuJoCo's inverse dynamics at zero acceleration (``mj_rne``) of environment i."""
+    import mujoco
+
+    sim = VecSim(3)
+    sim.reset()
+    sim.push([1, 2], np.array([[0.5, 0.0, 0.0], [0.0, -0.8, 0.0]]))   # three different states
+    sim.step()
+    for d in sim.datas:   # bring qfrc_bias and the kinematics to the stepped state (mj_step left both behind)
+        mujoco.mj_forward(sim.model, d)
+    got = sim.bias_forces()
+    for i, d in enumerate(sim.datas):
+        ref = np.zeros(sim.model.nv)
+        mujoco.mj_rne(sim.model, d, 0, ref)
+        assert np.allclose(got[i], ref, atol=1e-9)
+    assert not np.allclose(got[0], got[1]) and not np.allclose(got[0], got[2])
