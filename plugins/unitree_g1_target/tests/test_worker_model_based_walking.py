@@ -308,8 +308,8 @@ def test_momentum_term_keeps_the_zmp_under_the_com_when_an_arm_accelerates():
     ik.a[0, shoulder] = 30.0                 # rad/s^2, from rest
     q = ik.q[0]
     dl = ik.angular_momentum_rate(np.array([0]))[0]
-    com = pin.centerOfMass(m, ik.datas[0], q)
-    floor = min(pin.updateFramePlacement(m, ik.datas[0], f).translation[2] for f in ik.sole_ids)
+    com = pin.centerOfMass(m, ik.data, q)
+    floor = min(pin.updateFramePlacement(m, ik.data, f).translation[2] for f in ik.sole_ids)
     z = com[2] - floor
     assert abs(dl[1]) > 1.0                  # the arm's pitch swing is a real moment (Nm)
 
@@ -317,14 +317,14 @@ def test_momentum_term_keeps_the_zmp_under_the_com_when_an_arm_accelerates():
         grav = m.gravity.linear.copy()
         m.gravity.linear = grav - np.array([acc_xy[0], acc_xy[1], 0.0])
         try:
-            tau = pin.rnea(m, ik.datas[0], q, np.zeros(m.nv), ik.a[0])
+            tau = pin.rnea(m, ik.data, q, np.zeros(m.nv), ik.a[0])
         finally:
             m.gravity.linear = grav
         f, n = tau[:3], tau[3:6]              # base wrench (the base frame is aligned with the world here)
         o = q[:3] - np.array([0.0, 0.0, floor])
         return np.array([o[0] - (n[1] + o[2] * f[0]) / f[2], o[1] + (n[0] - o[2] * f[1]) / f[2]])
 
-    com_acc = ik.datas[0].dhg.linear / ik.mass                          # left by angular_momentum_rate
+    com_acc = ik.data.dhg.linear / ik.mass                          # left by angular_momentum_rate
     linear = com[:2] - z / 9.81 * com_acc[:2]
     shift = momentum_acceleration(dl[None], ik.mass, np.array([z]))[0]
     moment_part = np.linalg.norm(zmp(np.zeros(2)) - linear)
@@ -399,6 +399,42 @@ def test_attitude_feedback_turns_only_the_supporting_hip():
     hip_pitch = [names.LEG_JOINTS.index(f"{s}_hip_pitch_joint") for s in names.SIDES]
     assert out[0, hip_pitch[0]] == pytest.approx(w.config.attitude_gain * 0.1, abs=1e-6)
     assert np.allclose(out[0, 6:], 0.0)                     # the swing leg is left alone
+
+
+def test_attitude_feedback_of_many_envs_matches_pinocchio_per_env():
+    """The batched attitude correction equals, env by env, the hip offsets from Pinocchio's own rotation log of
+    the measured pelvis against the IK's, in each env's heading frame; standing envs get none."""
+    import dataclasses
+
+    import pinocchio as pin
+
+    from trajbooster.core.rotations import quat_to_matrix
+    from trajbooster_g1.workers.model_based.leg_ik import rot_z
+
+    n, rng = 4, np.random.default_rng(2)
+    sim = VecSim(n)
+    obs = sim.reset()
+    w = ModelBasedWorker(ModelBasedConfig(walking=True))
+    w.reset(n, obs=obs)
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    obs = dataclasses.replace(obs, base_quat=quat)
+    for i in range(n):
+        w.ik.q[i, 3:7] = pin.Quaternion(pin.exp3(rng.normal(0.0, 0.3, 3))).coeffs()   # xyzw
+    w.heading[:] = rng.uniform(-np.pi, np.pi, n)
+    w.loco.walking[:] = [True, False, True, True]
+    on = np.array([[True, False], [True, True], [False, True], [True, True]])
+    out = w._attitude_correction(obs, on)
+    c = w.config
+    hips = [[names.LEG_JOINTS.index(f"{s}_hip_{a}_joint") for a in ("pitch", "roll", "yaw")] for s in names.SIDES]
+    for i in range(n):
+        expected = np.zeros(12)
+        if w.loco.walking[i]:
+            r_ik = pin.XYZQUATToSE3(w.ik.q[i, :7]).rotation
+            e = rot_z(w.heading[i]).T @ pin.log3(quat_to_matrix(quat[i]) @ r_ik.T)
+            for s in range(2):
+                expected[hips[s]] = (c.attitude_gain if on[i, s] else c.attitude_swing_gain) * e[[1, 0, 2]]
+        assert np.allclose(out[i], expected, atol=1e-12), i
 
 
 def test_counter_rotation_rate_and_tilt_in_the_heading_frame():

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from trajbooster.core.rotations import matrix_to_rotvec
+from trajbooster.core.rotations import matrix_to_rotvec, quat_to_matrix, xyzw_to_wxyz
 from trajbooster_g1.robot import names
 from trajbooster_g1.robot.mj_model import FOOT_BOX_CENTER
 from trajbooster_g1.robot.pin_model import pinocchio_model, point_jacobians
@@ -66,7 +66,7 @@ def yaw_of(rot: np.ndarray) -> float:
 
 
 class LegIK:
-    """Batched (N environments), warm-started leg IK with per-environment Pinocchio data.
+    """Batched (N environments), warm-started leg IK (Pinocchio kinematics per environment, one scratch Data).
 
     Args:
         num_envs: Number of environments ``N``.
@@ -84,7 +84,9 @@ class LegIK:
     def __init__(self, num_envs: int, weights: np.ndarray, damping: float = 1e-6, max_step: float = 0.3):
         self.model = sole_model()
         m = self.model
-        self.datas = [m.createData() for _ in range(num_envs)]
+        # One scratch pin.Data for all environments: every method computes the kinematics it reads (one Data
+        # per environment kept state nobody read, cost ~3 ms each to build and crowded the caches).
+        self.data = m.createData()
         self.sole_ids = [m.getFrameId(f) for f in SOLE_FRAMES]
         self._jidx = {m.names[j]: j for j in range(2, m.njoints)}
         self.leg_q = np.array([m.joints[self._jidx[n]].idx_q for n in names.LEG_JOINTS])
@@ -120,7 +122,7 @@ class LegIK:
     @property
     def num_envs(self) -> int:
         """Number of environments."""
-        return len(self.datas)
+        return self.q.shape[0]
 
     def q_index(self, joint_names: tuple[str, ...]) -> np.ndarray:
         """Indices into :attr:`q` of the named joints."""
@@ -136,7 +138,7 @@ class LegIK:
 
     def sole_poses(self, env: int) -> tuple[np.ndarray, np.ndarray]:
         """``(2, 3)`` sole positions and ``(2, 3, 3)`` foot rotations of env ``env``'s configuration."""
-        d = self.datas[env]
+        d = self.data
         pin.framesForwardKinematics(self.model, d, self.q[env])
         return (np.stack([d.oMf[f].translation for f in self.sole_ids]),
                 np.stack([d.oMf[f].rotation for f in self.sole_ids]))
@@ -147,7 +149,7 @@ class LegIK:
         q = self.q[env].copy()
         w, x, y, z = base_quat_wxyz
         q[:3], q[3:7], q[q_idx] = base_pos, [x, y, z, w], joint_q
-        d = self.datas[env]
+        d = self.data
         pin.framesForwardKinematics(self.model, d, q)
         o = d.oMf[self.sole_ids[side]]
         return np.array([o.translation[0], o.translation[1], yaw_of(o.rotation)])
@@ -167,7 +169,7 @@ class LegIK:
 
     def com_of(self, env: int) -> np.ndarray:
         """``(3,)`` whole-body CoM of env ``env``'s configuration, world (m)."""
-        return pin.centerOfMass(self.model, self.datas[env], self.q[env]).copy()
+        return pin.centerOfMass(self.model, self.data, self.q[env]).copy()
 
     def step(self, foot_pos: np.ndarray, foot_rot: np.ndarray, com_xy: np.ndarray, pelvis_z: np.ndarray,
              pelvis_rot: np.ndarray, envs: np.ndarray | None = None) -> None:
@@ -181,13 +183,16 @@ class LegIK:
             pelvis_rot: ``(N, 3, 3)`` pelvis orientation targets; only their roll and yaw are enforced
                 strongly, pitch weakly.
         """
-        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
-        jac, err = self._linearise(envs, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
-        q_leg = self.q[np.ix_(envs, self.leg_q)]
+        envs, rows = self._rows(envs)
+        jac, err = self._linearise(envs, rows, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot)
+        q_leg = self.q[rows][:, self.leg_q]
         free = np.ones((len(envs), NCOLS), bool)
         fixed = np.zeros((len(envs), NCOLS))
-        for _ in range(3):
-            dq = fixed + self._solve(jac, err - (jac @ fixed[..., None])[..., 0], free)
+        for it in range(3):
+            if it == 0:   # nothing frozen yet
+                dq = self._solve(jac, err, None)
+            else:
+                dq = fixed + self._solve(jac, err - (jac @ fixed[..., None])[..., 0], free)
             new = q_leg + dq[:, 6:]
             over = (new > self.upper) | (new < self.lower)
             if not over.any():
@@ -197,27 +202,42 @@ class LegIK:
             free[:, 6:] &= ~over
         norm = np.abs(dq[:, 6:]).max(axis=1, keepdims=True)
         dq *= np.minimum(1.0, self.max_step / np.maximum(norm, 1e-12))
-        self.at_limit[envs] = ~free[:, 6:]
+        self.at_limit[rows] = ~free[:, 6:]
         dv = np.zeros((len(envs), self.model.nv))
         dv[:, self.cols] = dq
-        for k, i in enumerate(envs):
-            self.q[i] = pin.integrate(self.model, self.q[i], dv[k])
-        self.q[np.ix_(envs, self.leg_q)] = np.clip(self.q[np.ix_(envs, self.leg_q)], self.lower, self.upper)
+        q = self.q[rows]
+        for k in range(len(envs)):
+            q[k] = pin.integrate(self.model, q[k], dv[k])
+        q[:, self.leg_q] = np.clip(q[:, self.leg_q], self.lower, self.upper)
+        self.q[rows] = q
 
-    def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray) -> np.ndarray:
-        jm = jac * free[:, None, :]
+    def _rows(self, envs: np.ndarray | None) -> tuple[np.ndarray, slice | np.ndarray]:
+        """``envs`` as an index array, and as the index to use on ``(N, ...)`` arrays: a slice when it is every
+        environment in order (the common case; a slice makes views instead of gathered copies)."""
+        n = self.num_envs
+        if envs is None:
+            return np.arange(n), slice(None)
+        envs = np.asarray(envs)
+        if len(envs) == n and np.array_equal(envs, np.arange(n)):
+            return envs, slice(None)
+        return envs, envs
+
+    def _solve(self, jac: np.ndarray, err: np.ndarray, free: np.ndarray | None) -> np.ndarray:
+        """Weighted damped least squares of every row, columns not ``free`` held (``free`` None: all free)."""
+        jm = jac if free is None else jac * free[:, None, :]
         jwt = np.swapaxes(jm * self.weights[None, :, None], 1, 2)
         a = jwt @ jm
         a += np.eye(NCOLS) * self.damping
-        a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
+        if free is not None:
+            a[:, np.arange(NCOLS), np.arange(NCOLS)] += ~free
         return np.linalg.solve(a, jwt @ err[..., None])[..., 0]
 
-    def _linearise(self, envs: np.ndarray, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot
+    def _linearise(self, envs: np.ndarray, rows, foot_pos, foot_rot, com_xy, pelvis_z, pelvis_rot
                    ) -> tuple[np.ndarray, np.ndarray]:
         """Task Jacobians ``(k, 18, 18)`` and errors ``(k, 18)`` of ``envs`` (the sole rows also go into
         :attr:`_jc`, the CoM into :attr:`com`).
 
-        Pinocchio evaluates each environment's kinematics (one ``pin.Data`` each); the frame Jacobians are
+        Pinocchio evaluates each environment's kinematics (in the shared scratch ``pin.Data``); the frame Jacobians are
         then formed for all environments at once from the world joint Jacobians ``J`` (:func:`point_jacobians`:
         ``J_lin(p) = J_lin + J_ang x p`` over the joints that support it), because per-environment Python
         calls to ``getFrameJacobian`` / ``log3`` cost several times the kinematics itself.
@@ -225,36 +245,39 @@ class LegIK:
         m, k = self.model, len(envs)
         jw = np.empty((k, 6, m.nv))         # world joint Jacobians
         jcom = np.empty((k, 3, m.nv))
-        pose = np.empty((k, 3, 4, 4))       # left sole, right sole, pelvis
+        pose = np.empty((k, 2, 4, 4))       # left sole, right sole
         com = np.empty((k, 3))
         left, right = self.sole_ids
-        for r, i in enumerate(envs):
-            d = self.datas[i]
-            pin.computeJointJacobians(m, d, self.q[i])
+        q, d = self.q[rows], self.data
+        for r in range(k):
+            pin.computeJointJacobians(m, d, q[r])
             jcom[r] = pin.jacobianCenterOfMass(m, d, False)
             com[r] = d.com[0]
             pose[r, 0] = pin.updateFramePlacement(m, d, left).homogeneous
             pose[r, 1] = pin.updateFramePlacement(m, d, right).homogeneous
-            pose[r, 2] = d.oMi[1].homogeneous
             jw[r] = d.J
         jw, jcom = jw[:, :, self.cols], jcom[:, :2, self.cols]   # columns: base twist, 12 leg joints
-        self.com[envs] = com
-        pos, rot = pose[:, :, :3, 3], pose[:, :, :3, :3]
+        self.com[rows] = com
+        # the pelvis (free-flyer joint) placement is q's own base pose: position, quaternion xyzw
+        pos = np.concatenate([pose[:, :, :3, 3], q[:, None, :3]], axis=1)
+        rot = np.concatenate([pose[:, :, :3, :3], quat_to_matrix(xyzw_to_wxyz(q[:, 3:7]))[:, None]], axis=1)
         points = point_jacobians(jw, pos, self._supports)                     # (k, 3 points, 6, 18)
         jac = np.empty((k, NROWS, NCOLS))
         err = np.empty((k, NROWS))
+        target = pelvis_rot[rows]
+        # rotation errors of both feet and the pelvis in one call: log(R* R^T) of the three frames
+        goal = np.concatenate([foot_rot[rows], target[:, None]], axis=1)                # (k, 3, 3, 3)
+        rot_err = matrix_to_rotvec(goal @ np.swapaxes(rot, -1, -2))                     # (k, 3, 3)
         jac[:, 0:12] = points[:, :2].reshape(k, 12, NCOLS)
-        err[:, 0:12] = np.concatenate([foot_pos[envs] - pos[:, :2], matrix_to_rotvec(
-            foot_rot[envs] @ np.swapaxes(rot[:, :2], -1, -2))], axis=-1).reshape(k, 12)
-        self._jc[envs] = jac[:, 0:12]
+        err[:, 0:12] = np.concatenate([foot_pos[rows] - pos[:, :2], rot_err[:, :2]], axis=-1).reshape(k, 12)
+        self._jc[rows] = jac[:, 0:12]
         jac[:, 12:14] = jcom
-        err[:, 12:14] = com_xy[envs] - com[:, :2]
+        err[:, 12:14] = com_xy[rows] - com[:, :2]
         jac[:, 14] = points[:, 2, 2]
-        err[:, 14] = pelvis_z[envs] - pos[:, 2, 2]
-        target = pelvis_rot[envs]
+        err[:, 14] = pelvis_z[rows] - pos[:, 2, 2]
         heading = np.swapaxes(rot_z(np.arctan2(target[:, 1, 0], target[:, 0, 0])), -1, -2)
         jac[:, 15:18] = heading @ points[:, 2, 3:]
-        err[:, 15:18] = (heading @ matrix_to_rotvec(target @ np.swapaxes(rot[:, 2], -1, -2))[..., None])[..., 0]
+        err[:, 15:18] = (heading @ rot_err[:, 2, :, None])[..., 0]
         return jac, err
 
     def angular_momentum_rate(self, envs: np.ndarray) -> np.ndarray:
@@ -262,8 +285,8 @@ class LegIK:
         motion (:attr:`q`, :attr:`v`, :attr:`a` of :meth:`track_motion`)."""
         out = np.empty((len(envs), 3))
         for k, i in enumerate(envs):
-            pin.computeCentroidalMomentumTimeVariation(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
-            out[k] = self.datas[i].dhg.angular
+            pin.computeCentroidalMomentumTimeVariation(self.model, self.data, self.q[i], self.v[i], self.a[i])
+            out[k] = self.data.dhg.angular
         return out
 
     def upper_body_momentum(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -277,11 +300,11 @@ class LegIK:
         m = self.model
         momentum = np.empty((len(envs), 3))
         inertia = np.empty((len(envs), 3, 3))
-        v = np.zeros(m.nv)
+        v = np.zeros((len(envs), m.nv))
+        v[:, self._upper_v] = self.v[envs][:, self._upper_v]
         for k, i in enumerate(envs):
-            d = self.datas[i]
-            v[self._upper_v] = self.v[i, self._upper_v]
-            pin.ccrba(m, d, self.q[i], v)
+            d = self.data
+            pin.ccrba(m, d, self.q[i], v[k])
             momentum[k] = d.hg.angular
             inertia[k] = d.Ig.inertia
         return momentum, inertia
@@ -296,12 +319,14 @@ class LegIK:
         """Update :attr:`v` / :attr:`a`: the IK configuration's velocity and acceleration (Pinocchio tangent
         space) by finite differences over one control period ``dt``; the upper body's are left at zero unless
         ``upper_body`` (then they come from the upper-body joints the caller wrote into :attr:`q`)."""
+        v = np.empty_like(self.v)
         for i in range(self.num_envs):
-            v = pin.difference(self.model, self._q_prev[i], self.q[i]) / dt
-            if not upper_body:
-                v[self._upper_v] = 0.0
-            self.a[i] = np.clip((v - self.v[i]) / dt, -max_acc, max_acc)
-            self.v[i] = v
+            v[i] = pin.difference(self.model, self._q_prev[i], self.q[i])
+        v /= dt
+        if not upper_body:
+            v[:, self._upper_v] = 0.0
+        self.a = np.clip((v - self.v) / dt, -max_acc, max_acc)
+        self.v = v
         self._q_prev[:] = self.q
 
     def feedforward(self, support: np.ndarray, envs: np.ndarray | None = None,
@@ -323,22 +348,25 @@ class LegIK:
         Returns:
             ``(len(envs), 12)`` feed-forward torques (Nm), :data:`names.LEG_JOINTS` order.
         """
-        envs = np.arange(self.num_envs) if envs is None else np.asarray(envs)
+        envs, rows = self._rows(envs)
         g = np.empty((len(envs), self.model.nv))
         grav = self.model.gravity.linear.copy()
+        if com_acc is not None:
+            shifted = np.repeat(grav[None], len(envs), axis=0)
+            shifted[:, :2] -= com_acc[envs, :2]
         try:
             for k, i in enumerate(envs):
                 if com_acc is not None:
-                    self.model.gravity.linear = grav - np.array([com_acc[i, 0], com_acc[i, 1], 0.0])
+                    self.model.gravity.linear = shifted[k]
                 if dynamic is not None and dynamic[i]:
-                    g[k] = pin.rnea(self.model, self.datas[i], self.q[i], self.v[i], self.a[i])
+                    g[k] = pin.rnea(self.model, self.data, self.q[i], self.v[i], self.a[i])
                 else:
-                    g[k] = pin.computeGeneralizedGravity(self.model, self.datas[i], self.q[i])
+                    g[k] = pin.computeGeneralizedGravity(self.model, self.data, self.q[i])
         finally:
             self.model.gravity.linear = grav
         cost = np.tile([1.0, 1.0, 1.0, moment_weight, moment_weight, moment_weight], 2)
-        share = np.repeat(np.clip(support[envs], 0.0, 1.0), 6, axis=1)          # (n, 12)
-        jc = self._jc[envs] * (share > 1e-3)[:, :, None]                          # (n, 12, 18)
+        share = np.repeat(np.clip(support[rows], 0.0, 1.0), 6, axis=1)          # (n, 12)
+        jc = self._jc[rows] * (share > 1e-3)[:, :, None]                          # (n, 12, 18)
         qinv = share / cost
         a = np.swapaxes(jc[:, :, :6], 1, 2)                                        # (n, 6, 12)
         normal = np.einsum("nrc,nc,nsc->nrs", a, qinv, a) + 1e-9 * np.eye(6)
