@@ -56,6 +56,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--state-dropout", type=float, default=0.0, help="gr00t_flow state_dropout (1: images and text only)")
     ap.add_argument("--keypoints", type=int, default=0, help="small backbone: spatial-softmax keypoint tokens per camera")
+    ap.add_argument("--vision-from", type=Path, help="start the image encoder from these weights (frame0_probe.py "
+                    "--save-vision) and keep it frozen")
     ap.add_argument("--init", type=Path, help="post-train from this checkpoint (e.g. the previous DAgger round's)")
     ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
     ap.add_argument("--ppt", type=Path, help="post-pre-train on this LeRobot dataset (retargeted triplets) first")
@@ -82,9 +84,15 @@ def main() -> None:
         test += demo[-n:]
     cfg = {"type": "gr00t_flow", "seed": args.seed, "backbone": {"type": "small", "keypoints": args.keypoints}, "state_dropout": args.state_dropout, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
-                                             "log_every": 100, "episodes": sorted(train)},
+                                             "log_every": 100, "episodes": sorted(train),
+                                             "freeze": ["backbone.vision"] if args.vision_from else []},
            "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100}}
     policy = get_registry().create("policy", cfg)
+    if args.vision_from is not None:
+        from safetensors.torch import load_file
+
+        policy.model = policy.build_model()
+        policy.model.backbone.vision.load_state_dict(load_file(str(args.vision_from)))
     out_dir = args.work / f"seed{args.seed}"
     from trajbooster.core.cli import progress_display
 
