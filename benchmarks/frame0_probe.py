@@ -20,13 +20,13 @@ import json
 import os
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _results import write_json  # noqa: E402
+from task_policy import split_episodes  # noqa: E402
 
 
 def first_frames(root: Path, size: int):
@@ -72,14 +72,7 @@ def main() -> None:
     torch.manual_seed(args.seed)
     t0 = time.perf_counter()
     x, y, tasks = first_frames(args.dataset, args.image)
-    by_task: dict[str, list[int]] = defaultdict(list)
-    for i, t in enumerate(tasks):
-        by_task[t].append(i)
-    train, test = [], []
-    for _, eps in sorted(by_task.items()):   # the same split as benchmarks/task_policy.py
-        n = max(1, int(round(len(eps) * args.heldout)))
-        train += eps[:-n]
-        test += eps[-n:]
+    train, test = split_episodes(dict(enumerate(tasks)), args.heldout)   # the policy's split
     policy = get_registry().create("policy", {"type": "gr00t_flow", "image_size": [args.image, args.image],
                                               "backbone": {"type": "small", "keypoints": args.keypoints}})
     vision = policy.build_model().backbone.vision        # exactly the policy's image encoder

@@ -25,6 +25,7 @@ import os
 import sys
 import time
 from collections import defaultdict
+from collections.abc import Mapping
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -41,8 +42,29 @@ def corrective_start(root: Path) -> int:
     for a plain demonstration dataset."""
     import json
 
-    side = root / "meta" / "trajbooster_dagger.json"
+    from trajbooster_g1.tasksuite.dagger import DAGGER_FILE
+
+    side = root / DAGGER_FILE
     return int(json.loads(side.read_text())["demo_episodes"]) if side.is_file() else 10 ** 9
+
+
+def split_episodes(task_of: Mapping[int, str], heldout: float, n_demo: int = 10 ** 9) -> tuple[list[int], list[int]]:
+    """Training and held-out episode indices: the last ``heldout`` share of each task's demonstrations (at least
+    one) is held out; episodes from ``n_demo`` on (a DAgger dataset's corrective ones) always train.
+
+    Args:
+        task_of: The task of each episode, by episode index.
+    """
+    by_task: dict[str, list[int]] = defaultdict(list)
+    for i, t in sorted(task_of.items()):
+        by_task[str(t)].append(int(i))
+    train, test = [], []
+    for _, eps in sorted(by_task.items()):
+        demo = [e for e in eps if e < n_demo]
+        n = max(1, int(round(len(demo) * heldout)))
+        train += demo[:-n] + [e for e in eps if e >= n_demo]
+        test += demo[-n:]
+    return train, test
 
 
 def main() -> None:
@@ -70,18 +92,10 @@ def main() -> None:
     from trajbooster.core.plugins import get_registry
 
     meta = LeRobotDatasetMetadata(args.dataset.name, root=args.dataset)
-    by_task: dict[str, list[int]] = defaultdict(list)
-    for i, t in zip(meta.episodes["episode_index"], meta.episodes["tasks"], strict=True):
-        by_task[str(t[0])].append(int(i))
+    task_of = {int(i): str(t[0]) for i, t in zip(meta.episodes["episode_index"], meta.episodes["tasks"], strict=True)}
     # a DAgger dataset (g1-task-dagger) holds the demonstrations first: only they are split; its corrective
     # episodes come from training layouts and always train
-    n_demo = corrective_start(args.dataset)
-    train, test = [], []
-    for _, eps in sorted(by_task.items()):
-        demo = [e for e in eps if e < n_demo]
-        n = max(1, int(round(len(demo) * args.heldout)))
-        train += demo[:-n] + [e for e in eps if e >= n_demo]
-        test += demo[-n:]
+    train, test = split_episodes(task_of, args.heldout, corrective_start(args.dataset))
     cfg = {"type": "gr00t_flow", "seed": args.seed, "backbone": {"type": "small", "keypoints": args.keypoints}, "state_dropout": args.state_dropout, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
                                              "log_every": 100, "episodes": sorted(train),

@@ -12,6 +12,14 @@ from trajbooster_g1.tasksuite.dataset import LAYOUTS_FILE
 from trajbooster_g1.tasksuite.layout import draw_layouts
 
 
+def frames_by_episode(root):
+    """A LeRobot v3 dataset's frame rows (parquet), one frame-ordered DataFrame per episode index."""
+    import pandas as pd
+
+    df = pd.concat([pd.read_parquet(f) for f in sorted((root / "data").rglob("*.parquet"))])
+    return {int(e): g.sort_values("frame_index") for e, g in df.groupby("episode_index")}
+
+
 @pytest.fixture(scope="module")
 def demos(tmp_path_factory):
     from trajbooster.core.cli import build_cli
@@ -62,7 +70,6 @@ def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
     succeeds, since the scene does not move). The rollout's observations are the recorded ones: the first
     exactly (a policy is first asked in the state every demonstration starts from; with a hold before the
     recorded frames the robot had squatted, 0.99 rad off), later ones within the servos' replay error."""
-    import pandas as pd
 
     from trajbooster_g1.tasksuite.config import G1TasksConfig
     from trajbooster_g1.tasksuite.layout import TaskLayout
@@ -74,8 +81,7 @@ def test_replaying_an_exported_demonstration_succeeds_in_the_rollout(demos):
     first = next(iter(side.values()))
     lay = TaskLayout(first["task"], first["seed"], first["surface"], first["hand"], tuple(first["obj"]),
                      tuple(first["goal"]))
-    df = pd.concat([pd.read_parquet(f) for f in sorted((out / "data").rglob("*.parquet"))])
-    rows = df[df.episode_index == 0].sort_values("frame_index")
+    rows = frames_by_episode(out)[0]
     actions = np.stack(rows["action"].to_numpy())
     states = np.stack(rows["observation.state"].to_numpy())
     info = json.loads((out / "meta" / "info.json").read_text())
@@ -106,7 +112,6 @@ def test_dagger_labels_the_policy_states_with_the_demonstration_actions(demos, t
     parquet files), the still actor's states stay at the start pose while the labels move, the replaying
     actor's states are the demonstration's, and the joined dataset loads in LeRobot with the demonstrations
     first. Labels shifted by one frame, or the corrective states taken from the demonstration, fail it."""
-    import pandas as pd
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from trajbooster_g1.tasksuite.dagger import DAGGER_FILE, make_dagger_dataset, read_demos
@@ -115,10 +120,6 @@ def test_dagger_labels_the_policy_states_with_the_demonstration_actions(demos, t
     demo_eps = read_demos(out)
     info = json.loads((out / "meta" / "info.json").read_text())
     names = info["features"]["action"]["names"]
-
-    def parquet(root):
-        df = pd.concat([pd.read_parquet(f) for f in sorted((root / "data").rglob("*.parquet"))])
-        return {int(e): g.sort_values("frame_index") for e, g in df.groupby("episode_index")}
 
     class Still:
         action_names = names
@@ -135,14 +136,14 @@ def test_dagger_labels_the_policy_states_with_the_demonstration_actions(demos, t
             return np.stack([d["action"][np.minimum(f + np.arange(16), len(d["action"]) - 1)]
                              for d in demo_eps[:len(obs["task"])]]).astype(np.float32)
 
-    demo_rows = parquet(out)
+    demo_rows = frames_by_episode(out)
     n_demo = len(demo_rows)
     for actor, name in ((Still(), "still"), (Replay(), "replay")):
         joined = tmp_path / name
         side = make_dagger_dataset(out, actor, joined, episodes=[0, 1])
         assert side["demo_episodes"] == n_demo and side["rolled_out"] == [0, 1]
         assert json.loads((joined / DAGGER_FILE).read_text())["demo_episodes"] == n_demo
-        rows = parquet(joined)
+        rows = frames_by_episode(joined)
         assert len(rows) == n_demo + 2
         for k in range(2):
             demo, corr = demo_rows[k], rows[n_demo + k]

@@ -63,7 +63,8 @@ def g1_task_dagger(demos: Path, checkpoint: Path, out: Path, policy_type: str, e
     policy = reg.create("policy", {"type": policy_type})
     policy.load(checkpoint)
     info = json.loads((demos / "meta" / "info.json").read_text())
-    episodes = [e for e in range(int(info["total_episodes"])) if e not in set(exclude)]
+    skip = set(exclude)
+    episodes = [e for e in range(int(info["total_episodes"])) if e not in skip]
     try:
         with progress_display():
             side = make_dagger_dataset(demos, PolicyActor(policy, seed), out, episodes, round_id=round_id,

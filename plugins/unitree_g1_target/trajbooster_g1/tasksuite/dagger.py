@@ -39,7 +39,8 @@ from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT, STATE_LAYOUT, Rollou
 
 DAGGER_FILE = "meta/trajbooster_dagger.json"
 """Sidecar of a DAgger dataset: ``demo_episodes`` (the corrective episodes start at this index), the
-demonstration dataset, the policy and the per-episode source layouts."""
+demonstration dataset, the round, the demonstration episodes rolled out, and per corrective episode its frames
+and whether the policy fell or succeeded (with totals)."""
 
 
 def read_demos(root: Path) -> list[dict[str, Any]]:
@@ -163,8 +164,7 @@ def make_dagger_dataset(demos_root: Path, actor: Any, out: Path, episodes: Seque
     manifest = [*json.loads((demos_root / "meta" / "trajbooster_episodes.json").read_text()),
                 *json.loads((corrective / "meta" / "trajbooster_episodes.json").read_text())]
     (out / "meta" / "trajbooster_episodes.json").write_text(json.dumps(manifest, indent=1))
-    n_demo = int(json.loads((demos_root / "meta" / "info.json").read_text())["total_episodes"])
-    side = {"demo_episodes": n_demo, "demonstrations": str(demos_root), "round": round_id,
+    side = {"demo_episodes": int(info["total_episodes"]), "demonstrations": str(demos_root), "round": round_id,
             "rolled_out": [d["index"] for d in demos], **summary}
     (out / DAGGER_FILE).write_text(json.dumps(side, indent=1))
     return side

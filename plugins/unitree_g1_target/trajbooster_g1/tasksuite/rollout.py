@@ -136,14 +136,14 @@ class Rollout:
                     images = np.stack([self._render(renderer, d) for d in sim.datas]) if query else None
                     for i in range(len(frames)):
                         frames[i].append(images[i] if query else self._render(renderer, sim.datas[i]))
+                    rows = state_vector(obs) if record or query else None
                     if record:
-                        rows = state_vector(obs)
                         for i in range(n):
                             states[i].append(rows[i])
                             if done[i] and stopped[i] < 0:
                                 stopped[i] = f
                     if query:
-                        ob = {"observation.state": state_vector(obs)[:, state_idx], "task": instructions,
+                        ob = {"observation.state": rows[:, state_idx], "task": instructions,
                               "frame_index": np.full(n, f, np.int64), f"observation.images.{self.camera_key}": images}
                         chunk = np.asarray(actor(ob), float)
                         if chunk.ndim != 3 or chunk.shape[0] != n or chunk.shape[2] != len(action_names):
