@@ -190,3 +190,29 @@ def test_a_policy_trained_without_the_state_ignores_it_after_loading(ppt_run, tm
     back.load(tmp_path / "ck")
     assert back.config.state_dropout == 1.0
     np.testing.assert_array_equal(back.predict(a, seed=2), back.predict(b, seed=2))
+
+
+def test_episode_clock_fills_the_last_state_slot_and_survives_loading(ppt_run, tmp_path):
+    """``clock_s``: the last padded state slot holds the episode time, -1 at frame 0 to +1 at ``clock_s`` seconds
+    and after; it survives save and load, predictions depend on ``frame_index``, and without one the error says
+    what is missing."""
+    pol, _, _ = ppt_run
+    timed = make_policy(clock_s=2.0)
+    timed.model, timed.spec = pol.model, pol.spec
+    fps = pol.spec.fps
+    frames = np.array([0, int(fps * 0.5), int(fps), int(fps * 2), int(fps * 7)])
+    state_n = timed.norm_state(torch.zeros(len(frames), pol.spec.state.dim))
+    got = timed.add_clock(state_n, torch.as_tensor(frames))[:, -1].numpy()
+    expected = [-1.0 + 2.0 * min(f / fps, 2.0) / 2.0 for f in frames]   # seconds / clock_s, clipped, to [-1, 1]
+    np.testing.assert_allclose(got, expected, atol=1e-6)
+    assert torch.equal(timed.add_clock(state_n, torch.as_tensor(frames))[:, :-1], state_n[:, :-1])
+    assert torch.equal(pol.add_clock(state_n, None), state_n)            # no clock: untouched
+    timed.save(tmp_path / "ck")
+    back = make_policy()
+    back.load(tmp_path / "ck")
+    assert back.config.clock_s == 2.0
+    obs = observation(seed=3)
+    early, late = dict(obs, frame_index=np.array([0, 0])), dict(obs, frame_index=np.array([int(fps * 2)] * 2))
+    assert not np.allclose(back.predict(early, seed=1), back.predict(late, seed=1))
+    with pytest.raises(ValueError, match="frame_index"):
+        back.predict(obs, seed=1)

@@ -90,6 +90,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         """
         problems = width_problems(spec.state.dim, spec.action.dim, varying=len(spec.action_slots)
                                   if spec.action.dim > MAX_ACTION_DIM else None)
+        if self.config.clock_s is not None and spec.state.dim >= MAX_STATE_DIM:
+            problems.append(f"clock_s needs a free state slot: the state has {spec.state.dim} of {MAX_STATE_DIM}")
         if problems:
             raise ValueError("; ".join(problems))
         self.spec = spec
@@ -110,6 +112,23 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         """Raw ``(B, S)`` -> normalised, padded ``(B, 64)``."""
         _, spec = self._require()
         return pad_last(spec.state.normalize(state), MAX_STATE_DIM, STATE_KEY)
+
+    def add_clock(self, state_n: torch.Tensor, frame_index: torch.Tensor | None) -> torch.Tensor:
+        """``state_n`` ``(B, 64)`` with the episode clock (``clock_s``) in its last slot; unchanged without one.
+
+        Raises:
+            ValueError: ``clock_s`` is set and no ``frame_index`` was given.
+        """
+        if self.config.clock_s is None:
+            return state_n
+        if frame_index is None:
+            raise ValueError("this gr00t_flow policy reads an episode clock (clock_s): the observation needs "
+                             "'frame_index' (frames since the episode's first)")
+        _, spec = self._require()
+        seconds = torch.as_tensor(frame_index, device=state_n.device).reshape(-1).to(state_n.dtype) / spec.fps
+        out = state_n.clone()
+        out[:, -1] = 2.0 * (seconds / self.config.clock_s).clamp(0.0, 1.0) - 1.0
+        return out
 
     def norm_action(self, action: torch.Tensor, is_pad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """Raw ``(B, H, A)`` and ``(B, H)`` pad flags -> padded normalised action and loss mask ``(B, H, 32)``."""
@@ -139,13 +158,15 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
 
     # inference -----------------------------------------------------------------------------------
     def predict_normalized(self, images: torch.Tensor, texts: list[str], state_raw: torch.Tensor,
-                           seed: int | None = None) -> torch.Tensor:
-        """``(B, H, A)`` normalised chunks from prepared tensors (used by predict and evaluate)."""
+                           seed: int | None = None, frame_index: torch.Tensor | None = None) -> torch.Tensor:
+        """``(B, H, A)`` normalised chunks from prepared tensors (used by predict and evaluate);
+        ``frame_index`` ``(B,)``: frames since each episode's start, for a policy with ``clock_s``."""
         model, spec = self._require()
         model.eval()
         state_n = self.norm_state(state_raw)
         if self.config.state_dropout >= 1.0:   # trained without the state: it never saw one
             state_n = torch.zeros_like(state_n)
+        state_n = self.add_clock(state_n, frame_index)
         out = model.sample(images, texts, state_n, self.embodiment(len(texts)), seed=seed)
         slots = spec.action_slots
         if len(slots) == spec.action.dim:
@@ -159,7 +180,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
 
         Args:
             observation: ``observation.state`` ``(B, S)``, ``observation.images.<camera>``
-                ``(B, H, W, 3)`` uint8 for every configured camera, ``task`` a list of B strings.
+                ``(B, H, W, 3)`` uint8 for every configured camera, ``task`` a list of B strings, and for a
+                policy with ``clock_s`` ``frame_index`` ``(B,)``.
             seed: Seeds the initial noise; the same seed and weights give the same chunk.
         """
         _, spec = self._require()
@@ -170,7 +192,11 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         if isinstance(tasks, str) or tasks is None or len(tasks) != state.shape[0]:
             raise ValueError(f"'task' must be a list of {state.shape[0]} instructions, got {tasks!r}")
         images = self.images_from_observation(observation, state.shape[0])
-        chunk = spec.action.unnormalize(self.predict_normalized(images, list(tasks), state, seed=seed))
+        frames = observation.get("frame_index")
+        if frames is not None:
+            frames = torch.as_tensor(np.asarray(frames), device=self.device)
+        chunk = spec.action.unnormalize(self.predict_normalized(images, list(tasks), state, seed=seed,
+                                                                frame_index=frames))
         return as_numpy(chunk)
 
     # persistence -----------------------------------------------------------------------------------
@@ -188,7 +214,7 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
             self.config = self.config.model_copy(update={k: getattr(cfg, k) for k in arch})
             self.model = self.build_model()
         self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps,
-                                                     "state_dropout": cfg.state_dropout})
+                                                     "state_dropout": cfg.state_dropout, "clock_s": cfg.clock_s})
         self.model.head.num_inference_timesteps = cfg.num_inference_steps
         checkpoint.load_into(self.model, Path(path))
         self.spec = DataSpec.from_json(meta["spec"])

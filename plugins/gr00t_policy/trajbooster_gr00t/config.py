@@ -81,6 +81,11 @@ class Gr00tFlowConfig(ComponentConfig):
                                  "zeros (mid-range once normalised), so the policy must read the image and the "
                                  "instruction; 1: the state is never used, in training or at inference. 0 by default, "
                                  "as GR00T trains")
+    clock_s: float | None = Field(None, gt=0, description="episode-clock input: seconds since the episode's first "
+                                  "frame (frame_index / fps), scaled so that 0 s is -1 and clock_s seconds (or later) "
+                                  "+1, written into the state's last padded slot and never dropped by state_dropout. "
+                                  "Helps where demonstrations are time-aligned (scripted ones); at inference the "
+                                  "observation must carry frame_index. None (default): no clock, as GR00T")
     seed: int = Field(0, description="seed of the initial weights, batch order and evaluation samples")
     threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
                          "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")

@@ -114,7 +114,9 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
                 images = torch.stack([r["images"] for r in chunk]).to(policy.device)
                 state = torch.stack([r["state"] for r in chunk]).to(policy.device)
                 texts = [r["task"] for r in chunk]
-                samples = [policy.predict_normalized(images, texts, state, seed=cfg.seed + s).double().cpu()
+                frames = torch.tensor([int(r["frame_index"]) for r in chunk])
+                samples = [policy.predict_normalized(images, texts, state, seed=cfg.seed + s,
+                                                     frame_index=frames).double().cpu()
                            for s in range(k)]
                 preds.append(samples[0])
                 means.append(torch.stack(samples).mean(dim=0))

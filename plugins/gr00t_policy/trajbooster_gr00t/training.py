@@ -160,6 +160,7 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
             for m in frozen:
                 m.eval()
             state_n = drop_state(policy.norm_state(batch["state"].to(acc.device)), policy.config.state_dropout)
+            state_n = policy.add_clock(state_n, batch["frame_index"])
             action_n, mask = policy.norm_action(batch["action"].to(acc.device), batch["action_is_pad"].to(acc.device))
             images = batch["images"].to(acc.device)
             with acc.autocast():
