@@ -29,8 +29,9 @@ from _results import write_json  # noqa: E402
 from task_policy import split_episodes  # noqa: E402
 
 
-def first_frames(root: Path, size: int):
-    """``(E, 3, size, size)`` first frames, ``(E, 3)`` carton start positions and task names, in episode order."""
+def first_frames(root: Path, size: int, goal: bool = False):
+    """``(E, 3, size, size)`` first frames, ``(E, 3)`` carton start positions (``(E, 5)`` with the goal's x, y
+    when ``goal``) and task names, in episode order."""
     import numpy as np
     import torch
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -46,7 +47,8 @@ def first_frames(root: Path, size: int):
     for e, rec in enumerate(manifest):
         item = ds[int(ds.meta.episodes["dataset_from_index"][e])]
         frames.append(to_policy(item["observation.images.ego_view"].float()))
-        pos.append(layouts[rec["episode_id"]]["obj"])
+        lay = layouts[rec["episode_id"]]
+        pos.append([*lay["obj"], *lay["goal"][:2]] if goal else lay["obj"])
         tasks.append(rec["task_id"])
     return torch.stack(frames), torch.tensor(np.asarray(pos), dtype=torch.float32), tasks
 
@@ -59,6 +61,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=1500)
     ap.add_argument("--heldout", type=float, default=0.1)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--goal", action="store_true", help="also regress the goal's x, y (the policy has to place)")
     ap.add_argument("--save-vision", type=Path, help="write the trained encoder's weights (safetensors) here, for "
                     "benchmarks/task_policy.py --vision-from")
     ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent / "results" / "frame0_probe.json")
@@ -71,13 +74,13 @@ def main() -> None:
 
     torch.manual_seed(args.seed)
     t0 = time.perf_counter()
-    x, y, tasks = first_frames(args.dataset, args.image)
+    x, y, tasks = first_frames(args.dataset, args.image, args.goal)
     train, test = split_episodes(dict(enumerate(tasks)), args.heldout)   # the policy's split
     policy = get_registry().create("policy", {"type": "gr00t_flow", "image_size": [args.image, args.image],
                                               "backbone": {"type": "small", "keypoints": args.keypoints}})
     vision = policy.build_model().backbone.vision        # exactly the policy's image encoder
     mean, std = y[train].mean(0), y[train].std(0)
-    head = nn.Linear(vision.proj.out_features, 3)
+    head = nn.Linear(vision.proj.out_features, y.shape[1])
     model = nn.ModuleDict({"vision": vision, "head": head})
     opt = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=1e-4)
 
@@ -101,7 +104,9 @@ def main() -> None:
            "train_episodes": len(train), "heldout_episodes": len(test),
            "heldout_mae_cm": (100 * err.mean(0)).tolist(), "train_mae_cm": (100 * fit.mean(0)).tolist(),
            "mean_baseline_mae_cm": (100 * base.mean(0)).tolist(), "seconds": time.perf_counter() - t0}
-    print(f"{'carton start, MAE cm':24} {'x':>6} {'y':>6} {'z':>6}")
+    cols = ["x", "y", "z", "goal x", "goal y"][: y.shape[1]]
+    res["columns"] = cols
+    print(f"{'carton start, MAE cm':24} " + " ".join(f"{c:>6}" for c in cols))
     for name, key in (("probe, held-out", "heldout_mae_cm"), ("probe, training", "train_mae_cm"),
                       ("training mean, held-out", "mean_baseline_mae_cm")):
         print(f"{name:24} " + " ".join(f"{v:6.2f}" for v in res[key]))
