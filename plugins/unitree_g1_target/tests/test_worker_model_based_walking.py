@@ -487,3 +487,47 @@ def test_pelvis_counter_rotates_against_a_swinging_arm():
     plain = _Walker(counter_rotation_gain=0.0)
     plain.run(1.5, np.array([[0.2, 0.0, 0.0, 0.74]]))
     assert np.array_equal(plain.worker.counter_rot, np.zeros((1, 3)))
+
+
+def test_batched_gaits_equal_one_gait_per_env():
+    """Rows of :class:`Gaits` are independent: 6 environments advanced together (random commands, capture steering,
+    re-anchoring at touchdowns) match six one-environment gaits exactly."""
+    from trajbooster_g1.workers.model_based.gait import Gaits
+    from trajbooster_g1.workers.model_based.walking import _anchor
+
+    rng = np.random.default_rng(3)
+    n, params = 6, GaitParams()
+    singles = [EnvGait.standing(params, FEET + rng.normal(0.0, 0.01, (2, 3))) for _ in range(n)]
+    batch = Gaits(n, params)
+    for i, g in enumerate(singles):
+        batch.stand(i, g.feet)
+    cmd = np.zeros((n, 3))
+    landed = 0
+    for t in range(600):
+        if t % 37 == 0:   # new commands for some envs, zero (stop) for some of them
+            ch = rng.random(n) < 0.5
+            cmd[ch] = rng.uniform(-1, 1, (ch.sum(), 3)) * [0.3, 0.15, 0.4] * (rng.random((ch.sum(), 1)) < 0.7)
+        off = rng.normal(0.0, 0.05, (n, 2))
+        swinging = np.flatnonzero(~np.isnan(batch.swing_left()))
+        assert [g.swing_phase() is not None for g in singles] == list(np.isin(np.arange(n), swinging))
+        batch.steer(swinging, off[swinging])
+        for i in swinging:
+            singles[i].steer(off[i])
+        batch.advance(cmd)
+        for i, g in enumerate(singles):
+            g.advance(cmd[i])
+            assert (g.touchdown is not None) == (batch.touchdown[i] >= 0)
+            if g.touchdown is not None:
+                landed += 1
+                rot, shift = _anchor(g.feet[g.touchdown], g.feet[g.touchdown] + rng.normal(0.0, 0.005, 3))
+                g.transform(rot, shift)
+                batch.transform(i, rot, shift)
+                g.replan(cmd[i])
+                batch.replan(i, cmd[i])
+            assert g.walking == batch.walking[i]
+            for a, b in ((g.feet, batch.feet), (g.support, batch.support), (g.lift, batch.lift),
+                         (g.center, batch.center), (g.offset, batch.offset)):
+                np.testing.assert_array_equal(a, b[i])
+            if g.walking:
+                np.testing.assert_array_equal(g.zmp_preview(), batch.zmp_previews(np.array([i]))[0])
+    assert landed > 20   # the envs did walk (and re-plan) many steps

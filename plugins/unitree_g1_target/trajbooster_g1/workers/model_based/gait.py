@@ -1,4 +1,4 @@
-"""Footstep and ZMP-reference planning of one environment (linear-inverted-pendulum walking).
+"""Footstep and ZMP-reference planning of N environments (linear-inverted-pendulum walking).
 
 A step is a double-support phase (the ZMP moves linearly from the old stance sole to the new one) followed by
 a single-support phase (ZMP on the stance sole, the other foot swings). Footsteps follow a walking centre
@@ -24,11 +24,11 @@ real landing away from the planned one; the plan (ZMP reference, walking centre)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from trajbooster_g1.workers.model_based.swing import SwingPath
+from trajbooster_g1.workers.model_based.swing import quintic_to_rest_batch
 
 _LEFT, _RIGHT = 0, 1
 
@@ -133,51 +133,103 @@ def _wrap(a: float) -> float:
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
-@dataclass
-class EnvGait:
-    """Gait state of one environment.
+def _wrap_all(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+class Gaits:
+    """Gait state of ``num_envs`` environments, advanced all at once.
+
+    Every environment's state is one row of the arrays below (no row reads another). The tick-by-tick motion
+    (phase clock, swing foot, support shares, capture-step steering) runs on whole arrays; only the rare events
+    of one environment (a step starting: its re-plan; a phase ending) run per environment, on its own row.
+
+    Args:
+        num_envs: Number of environments ``N``.
+        params: Gait parameters (shared).
 
     Attributes:
-        params: Gait parameters.
-        feet: ``(2, 3)`` planned ``(x, y, yaw)`` of each sole centre (world); the swing foot's moves.
-        lift: ``(2,)`` planned sole height above the floor (m).
-        support: ``(2,)`` share of each foot in carrying the robot.
-        walking: True while stepping (or settling after the last step).
-        offset: ``(2, 2)`` capture-step offset of each foot: its real (commanded) sole position minus the
+        feet: ``(N, 2, 3)`` planned ``(x, y, yaw)`` of each sole centre (world); the swing foot's moves.
+        center: ``(N, 3)`` walking centre ``(x, y, yaw)`` (world).
+        lift: ``(N, 2)`` planned sole height above the floor (m).
+        support: ``(N, 2)`` share of each foot in carrying the robot.
+        walking: ``(N,)`` True while stepping (or settling after the last step).
+        phases: Per environment, the plan's phases still ahead, the current one first.
+        tick: ``(N,)`` control periods done in the current phase.
+        touchdown: ``(N,)`` side whose swing just landed (the caller may re-anchor, see :meth:`transform`,
+            then calls :meth:`replan`), -1 for none.
+        offset: ``(N, 2, 2)`` capture-step offset of each foot: its real (commanded) sole position minus the
             planned one (world, m). The ZMP / CoM plan keeps the planned footsteps, so a foot placed by
             ``offset`` moves the real ZMP, not the planned one, and the DCM error to the plan shrinks.
     """
 
-    params: GaitParams
-    feet: np.ndarray
-    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    lift: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    support: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
-    walking: bool = False
-    phases: list[Phase] = field(default_factory=list)
-    tick: int = 0
-    _zmp: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    _zmp_pos: int = 0
-    _support0: np.ndarray = field(default_factory=lambda: np.full(2, 0.5))
-    touchdown: int | None = None
-    offset: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))
-    _adjust: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    _next_swing: int = 0
-    _swing: SwingPath | None = None
-    _moving: bool = False
+    def __init__(self, num_envs: int, params: GaitParams):
+        n = num_envs
+        self.params = params
+        self.feet = np.zeros((n, 2, 3))
+        self.center = np.zeros((n, 3))
+        self.lift = np.zeros((n, 2))
+        self.support = np.full((n, 2), 0.5)
+        self.walking = np.zeros(n, bool)
+        self.phases: list[list[Phase]] = [[] for _ in range(n)]
+        self.tick = np.zeros(n, np.int64)
+        self.touchdown = np.full(n, -1, np.int64)
+        self.offset = np.zeros((n, 2, 2))
+        self._adjust = np.zeros((n, 2))
+        self._support0 = np.full((n, 2), 0.5)
+        self._next_swing = np.zeros(n, np.int64)
+        self._moving = np.zeros(n, bool)
+        # ZMP reference of each plan, padded with its last value: (N, L, 2), its length and read position
+        self._zmp = np.zeros((n, 1, 2))
+        self._zmp_len = np.ones(n, np.int64)
+        self._zmp_pos = np.zeros(n, np.int64)
+        # the current phase of each environment (phases[i][0]) as arrays; swing -1: a double support
+        self._ph_ticks = np.ones(n, np.int64)
+        self._ph_swing = np.full(n, -1, np.int64)
+        self._ph_stance = np.full((n, 2), 0.5)
+        self._ph_start = np.zeros((n, 3))
+        self._ph_target = np.zeros((n, 3))
+        self._ph_stop = np.zeros(n, bool)
+        # horizontal swing-foot state (see swing.py): pose, velocity, acceleration, clock and motion window (s)
+        self._sw_pos = np.zeros((n, 3))
+        self._sw_vel = np.zeros((n, 3))
+        self._sw_acc = np.zeros((n, 3))
+        self._sw_time = np.zeros(n)
+        self._sw_begin = np.zeros(n)
+        self._sw_end = np.zeros(n)
 
-    @classmethod
-    def standing(cls, params: GaitParams, feet: np.ndarray) -> EnvGait:
-        """A standing gait with soles at ``feet`` ``(2, 3)`` = ``(x, y, yaw)``."""
-        g = cls(params, np.array(feet, dtype=float))
-        g.center = g._centre_of_feet()
-        return g
+    @property
+    def num_envs(self) -> int:
+        """Number of environments."""
+        return len(self.walking)
 
-    def _centre_of_feet(self) -> np.ndarray:
-        yaw = float(np.arctan2(np.sin(self.feet[:, 2]).sum(), np.cos(self.feet[:, 2]).sum()))
-        return np.array([*self.feet[:, :2].mean(axis=0), yaw])
+    def stand(self, env: int, feet: np.ndarray) -> None:
+        """Put environment ``env`` in a standing gait with soles at ``feet`` ``(2, 3)`` = ``(x, y, yaw)``."""
+        self.feet[env] = np.asarray(feet, dtype=float)
+        self.center[env] = self._centre_of_feet(env)
+        self.lift[env] = 0.0
+        self.support[env] = 0.5
+        self.walking[env] = False
+        self.phases[env] = []
+        self.tick[env] = 0
+        self.touchdown[env] = -1
+        self.offset[env] = 0.0
+        self._adjust[env] = 0.0
+        self._support0[env] = 0.5
+        self._next_swing[env] = 0
+        self._moving[env] = False
+        self._zmp[env] = 0.0
+        self._zmp_len[env] = 1
+        self._zmp_pos[env] = 0
+        self._ph_ticks[env], self._ph_swing[env], self._ph_stop[env] = 1, -1, False
+        self._sw_time[env] = 0.0
 
-    # planning ------------------------------------------------------------------------------------
+    def _centre_of_feet(self, env: int) -> np.ndarray:
+        feet = self.feet[env]
+        yaw = float(np.arctan2(np.sin(feet[:, 2]).sum(), np.cos(feet[:, 2]).sum()))
+        return np.array([*feet[:, :2].mean(axis=0), yaw])
+
+    # planning (one environment at a time: once per step) ------------------------------------------
     def _nominal(self, center: np.ndarray, side: int) -> np.ndarray:
         off = _rot2(center[2]) @ np.array([0.0, self.params.half_width if side == _LEFT else -self.params.half_width])
         return np.array([center[0] + off[0], center[1] + off[1], center[2]])
@@ -189,20 +241,21 @@ class EnvGait:
                 return False
         return True
 
-    def planned_feet(self) -> np.ndarray:
-        """``(2, 3)`` planned ``(x, y, yaw)`` of the soles: :attr:`feet` less the capture-step :attr:`offset`."""
-        feet = self.feet.copy()
-        feet[:, :2] -= self.offset
+    def planned_feet(self, env: int) -> np.ndarray:
+        """``(2, 3)`` planned ``(x, y, yaw)`` of env ``env``'s soles: :attr:`feet` less the capture-step
+        :attr:`offset`."""
+        feet = self.feet[env].copy()
+        feet[:, :2] -= self.offset[env]
         return feet
 
-    def _plan(self, command: np.ndarray, first_swing: int, first: bool, slow_start: bool = False,
+    def _plan(self, env: int, command: np.ndarray, first_swing: int, first: bool, slow_start: bool = False,
               zmp_from: np.ndarray | None = None) -> None:
-        """Rebuild the phases from the planned feet / centre (a step starts now); ``slow_start``: the first
-        double support takes ``first_double_support`` (also when not starting from standing); ``zmp_from``:
-        where the first double support takes the ZMP from (default: the centre of the feet when ``first``,
-        else the foot about to swing)."""
+        """Rebuild env ``env``'s phases from its planned feet / centre (a step starts now); ``slow_start``: the
+        first double support takes ``first_double_support`` (also when not starting from standing);
+        ``zmp_from``: where the first double support takes the ZMP from (default: the centre of the feet when
+        ``first``, else the foot about to swing)."""
         p = self.params
-        feet, center = self.planned_feet(), self.center.copy()
+        feet, center = self.planned_feet(env), self.center[env].copy()
         moving = _is_moving(command)
         t_step = p.step_period
         zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
@@ -229,144 +282,311 @@ class EnvGait:
             rot = _rot2(center[2] + command[2] * t_step)
             center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
             target = self._nominal(center, swing)
-            target[:2] = self._keep_width(target[:2], feet[stance], swing, center[2])   # no crossing
-            start = self.feet[swing].copy() if not phases[:-1] else feet[swing].copy()
+            target[:2] = _keep_width(target[:2], feet[stance], swing, center[2], p.min_width)   # no crossing
+            start = self.feet[env, swing].copy() if not phases[:-1] else feet[swing].copy()
             phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, start, target))
             feet[swing] = target
             zmp_prev = zmp_st
             total += ds + p.ticks(p.single_support)
             swing = stance
-        self.phases = phases
-        self.tick = 0
+        self.phases[env] = phases
+        self.tick[env] = 0
         tail = np.repeat(phases[-1].zmp1[None], p.horizon + 1, axis=0)
-        self._zmp = np.concatenate([_ramps(phases), tail])
-        self._zmp_pos = 0
+        zmp = np.concatenate([_ramps(phases), tail])
+        if len(zmp) > self._zmp.shape[1]:   # a longer plan than any before: widen every row's buffer
+            grown = np.zeros((self.num_envs, len(zmp), 2))
+            grown[:, :self._zmp.shape[1]] = self._zmp
+            grown[:, self._zmp.shape[1]:] = self._zmp[:, -1:]
+            self._zmp = grown
+        self._zmp[env, :len(zmp)] = zmp
+        self._zmp[env, len(zmp):] = zmp[-1]
+        self._zmp_len[env] = len(zmp)
+        self._zmp_pos[env] = 0
+        self._load(env)
 
-    def start(self, command: np.ndarray) -> None:
-        """Begin walking with ``command`` ``(vx, vy, vyaw)`` from standing."""
-        self.offset[:] = 0.0
-        self.center = self._centre_of_feet()
+    def _load(self, env: int) -> None:
+        """Copy env ``env``'s current phase (``phases[env][0]``) into the phase arrays."""
+        ph = self.phases[env][0]
+        self._ph_ticks[env] = ph.ticks
+        self._ph_stance[env] = ph.stance
+        self._ph_stop[env] = ph.stop
+        if ph.swing is None:
+            self._ph_swing[env] = -1
+        else:
+            self._ph_swing[env] = ph.swing
+            self._ph_start[env] = ph.start
+            self._ph_target[env] = ph.target
+
+    def start(self, env: int, command: np.ndarray) -> None:
+        """Begin walking env ``env`` with ``command`` ``(vx, vy, vyaw)`` from standing."""
+        self.offset[env] = 0.0
+        self.center[env] = self._centre_of_feet(env)
         # Swing first the foot on the side the robot moves / turns towards.
         lateral = command[1] if abs(command[1]) > 1e-6 else command[2]
-        self.walking = True
-        self._moving = True
-        self._plan(command, _RIGHT if lateral < 0 else _LEFT, first=True)
+        self.walking[env] = True
+        self._moving[env] = True
+        self._plan(env, command, _RIGHT if lateral < 0 else _LEFT, first=True)
 
-    # stepping ------------------------------------------------------------------------------------
+    def replan(self, env: int, command: np.ndarray) -> None:
+        """Plan env ``env``'s next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
+        self.touchdown[env] = -1
+        moving = _is_moving(command)
+        self._plan(env, command, int(self._next_swing[env]), first=False,
+                   slow_start=moving and not self._moving[env])
+        self._moving[env] = moving
+
+    # stepping (all environments at once) ----------------------------------------------------------
     def advance(self, command: np.ndarray) -> None:
-        """Move one control period along the plan (re-planning when a step starts)."""
-        if self.touchdown is not None:  # the caller did not re-plan after the last touchdown
-            self.replan(command)
-        moving = _is_moving(command)
-        if not self.walking or (moving and self.phases[0].stop):
-            if not moving:
-                return
-            if self.walking:   # the command is back while stopping: keep alternating, from the current ZMP
-                self._moving = True
-                self._plan(command, self._next_swing, first=False, slow_start=True,
-                           zmp_from=self._zmp[min(self._zmp_pos, len(self._zmp) - 1)])
+        """Move every environment one control period along its plan (re-planning where a step starts).
+
+        Args:
+            command: ``(N, 3)`` ``(vx, vy, vyaw)`` per environment.
+        """
+        for i in np.flatnonzero(self.touchdown >= 0):   # the caller did not re-plan after the last touchdown
+            self.replan(i, command[i])
+        moving = (np.abs(command) > 1e-6).any(axis=1)
+        idle = ~self.walking | (moving & self._ph_stop)
+        for i in np.flatnonzero(idle & moving):
+            if self.walking[i]:   # the command is back while stopping: keep alternating, from the current ZMP
+                self._moving[i] = True
+                pos = min(int(self._zmp_pos[i]), int(self._zmp_len[i]) - 1)
+                self._plan(i, command[i], int(self._next_swing[i]), first=False, slow_start=True,
+                           zmp_from=self._zmp[i, pos].copy())
             else:
-                self.start(command)
-        ph = self.phases[0]
-        if self.tick == 0:
-            self._support0 = self.support.copy()
-        self.tick += 1
-        self._zmp_pos += 1
-        a = self.tick / ph.ticks
-        if ph.swing is not None:
-            if self.tick == 1:
-                m, span = self.params.swing_margin, ph.ticks * self.params.dt
-                self._swing = SwingPath(ph.start, m * span, (1.0 - m) * span)
-            landing = self._landing(ph)
-            landing[2] = ph.start[2] + _wrap(landing[2] - ph.start[2])
-            self.feet[ph.swing] = self._swing.advance(self.params.dt, landing)
-            self.lift[ph.swing] = self.params.swing_height * np.sin(np.pi * a) ** 2
-            self.support = np.array(ph.stance, dtype=float)
-        else:  # double support: the weight moves onto the new stance foot (or both when stopping)
-            self.support = (1 - a) * self._support0 + a * np.array(ph.stance)
-        if self.tick < ph.ticks:
+                self.start(i, command[i])
+        act = np.flatnonzero(~idle | moving)
+        if not len(act):
             return
-        self.phases.pop(0)
-        self.tick = 0
-        if ph.swing is not None:
-            self.feet[ph.swing] = self._landing(ph)
-            self.offset[ph.swing] = self.feet[ph.swing, :2] - ph.target[:2]
-            self._adjust = np.zeros(2)
-            self.lift[ph.swing] = 0.0
-            self.center = self._next_centre(ph)
-            self.touchdown = ph.swing       # the caller may re-anchor (see transform), then calls replan
-            self._next_swing = 1 - ph.swing
-        elif not self.phases:
-            self.walking = False
-            self.support = np.full(2, 0.5)
+        first = act[self.tick[act] == 0]
+        self._support0[first] = self.support[first]
+        self.tick[act] += 1
+        self._zmp_pos[act] += 1
+        a = self.tick[act] / self._ph_ticks[act]
+        swinging = self._ph_swing[act] >= 0
+        s, a_s = act[swinging], a[swinging]
+        if len(s):
+            self._advance_swings(s, a_s)
+        d, a_d = act[~swinging], a[~swinging][:, None]
+        if len(d):   # double support: the weight moves onto the new stance foot (or both when stopping)
+            self.support[d] = (1 - a_d) * self._support0[d] + a_d * self._ph_stance[d]
+        for i in act[self.tick[act] >= self._ph_ticks[act]]:
+            self._end_phase(i)
 
-    def swing_phase(self) -> tuple[int, float] | None:
-        """``(side, remaining seconds)`` of the current swing, None outside a swing."""
-        if not self.walking or not self.phases or self.phases[0].swing is None:
+    def _advance_swings(self, s: np.ndarray, a: np.ndarray) -> None:
+        """Swing feet of envs ``s`` (phase fractions ``a``): horizontal min-jerk path, ``H sin^2`` lift."""
+        p = self.params
+        side = self._ph_swing[s]
+        new = s[self.tick[s] == 1]
+        if len(new):   # lift-off: the horizontal path starts at the phase's start pose
+            span = self._ph_ticks[new] * p.dt
+            self._sw_begin[new] = p.swing_margin * span
+            self._sw_end[new] = (1.0 - p.swing_margin) * span
+            self._sw_time[new] = 0.0
+            self._sw_pos[new] = self._ph_start[new]
+            self._sw_vel[new] = 0.0
+            self._sw_acc[new] = 0.0
+        landing = self._landing(s)
+        start_yaw = self._ph_start[s, 2]
+        landing[:, 2] = start_yaw + _wrap_all(landing[:, 2] - start_yaw)
+        t0 = np.maximum(self._sw_time[s], self._sw_begin[s])
+        self._sw_time[s] += p.dt
+        t1 = np.minimum(self._sw_time[s], self._sw_end[s])
+        move = t1 > t0
+        if move.any():
+            m = s[move]
+            self._sw_pos[m], self._sw_vel[m], self._sw_acc[m] = quintic_to_rest_batch(
+                self._sw_pos[m], self._sw_vel[m], self._sw_acc[m], landing[move], self._sw_end[m] - t0[move],
+                t1[move] - t0[move])
+        over = self._sw_time[s] >= self._sw_end[s]
+        if over.any():
+            o = s[over]
+            self._sw_pos[o] = landing[over]
+            self._sw_vel[o] = 0.0
+            self._sw_acc[o] = 0.0
+        self.feet[s, side] = self._sw_pos[s]
+        self.lift[s, side] = p.swing_height * np.sin(np.pi * a) ** 2
+        self.support[s] = self._ph_stance[s]
+
+    def _end_phase(self, env: int) -> None:
+        """Env ``env``'s current phase is over: a swing lands (:attr:`touchdown`), the last phase stands."""
+        ph = self.phases[env].pop(0)
+        self.tick[env] = 0
+        if ph.swing is not None:
+            self.feet[env, ph.swing] = self._landing(np.array([env]))[0]
+            self.offset[env, ph.swing] = self.feet[env, ph.swing, :2] - ph.target[:2]
+            self._adjust[env] = 0.0
+            self.lift[env, ph.swing] = 0.0
+            self.center[env] = self._next_centre(ph)
+            self.touchdown[env] = ph.swing
+            self._next_swing[env] = 1 - ph.swing
+        elif not self.phases[env]:
+            self.walking[env] = False
+            self.support[env] = 0.5
+        if self.phases[env]:
+            self._load(env)
+
+    def swing_left(self) -> np.ndarray:
+        """``(N,)`` seconds left in each environment's current swing, NaN outside a swing."""
+        swinging = self.walking & (self._ph_swing >= 0)
+        return np.where(swinging, (self._ph_ticks - self.tick) * self.params.dt, np.nan)
+
+    def swing_phase(self, env: int) -> tuple[int, float] | None:
+        """``(side, remaining seconds)`` of env ``env``'s current swing, None outside a swing."""
+        if not self.walking[env] or not self.phases[env] or self._ph_swing[env] < 0:
             return None
-        ph = self.phases[0]
-        return ph.swing, (ph.ticks - self.tick) * self.params.dt
+        return int(self._ph_swing[env]), float((self._ph_ticks[env] - self.tick[env]) * self.params.dt)
 
-    def steer(self, offset: np.ndarray) -> None:
-        """Move the landing of the current swing by ``offset`` ``(2,)`` (world, m) from its planned target
-        (capture-step adjustment): clipped to :attr:`GaitParams.max_adjust` in the heading frame, low-passed,
-        frozen late in the swing, and kept at least ``min_width`` beside the stance foot."""
-        if self.swing_phase() is None:
+    def steer(self, envs: np.ndarray, offset: np.ndarray) -> None:
+        """Move the landing of the current swing of ``envs`` by ``offset`` ``(k, 2)`` (world, m) from its planned
+        target (capture-step adjustment): clipped to :attr:`GaitParams.max_adjust` in the heading frame,
+        low-passed, frozen late in the swing, and kept at least ``min_width`` beside the stance foot. Envs not
+        in a swing are left alone."""
+        p = self.params
+        envs = np.asarray(envs, dtype=np.int64)
+        offset = np.asarray(offset, dtype=float)
+        keep = (self.walking[envs] & (self._ph_swing[envs] >= 0)
+                & (self.tick[envs] <= p.adjust_until * self._ph_ticks[envs]))
+        e, off = envs[keep], offset[keep]
+        if not len(e):
             return
-        ph, p = self.phases[0], self.params
-        if self.tick > p.adjust_until * ph.ticks:
-            return
-        # plain floats (2-vectors, once per env and control period: numpy's call overhead dominated)
-        c, s = math.cos(ph.target[2]), math.sin(ph.target[2])
-        ox, oy = float(offset[0]), float(offset[1])
-        local = [c * ox + s * oy, -s * ox + c * oy]                       # heading frame of the landing
-        for k in range(2):
-            local[k] -= min(max(local[k], -p.ankle_share[k]), p.ankle_share[k])   # the ankles take the rest
-            local[k] = min(max(local[k], -p.max_adjust[k]), p.max_adjust[k])
-        lx, ly = local
-        step = p.adjust_filter * (np.array([c * lx - s * ly, s * lx + c * ly]) - self._adjust)
+        yaw = self._ph_target[e, 2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        ox, oy = off[:, 0], off[:, 1]
+        local = np.stack([c * ox + s * oy, -s * ox + c * oy], axis=1)       # heading frame of the landing
+        share, limit = np.asarray(p.ankle_share), np.asarray(p.max_adjust)
+        local -= np.clip(local, -share, share)                                # the ankles take the rest
+        local = np.clip(local, -limit, limit)
+        lx, ly = local[:, 0], local[:, 1]
+        step = p.adjust_filter * (np.stack([c * lx - s * ly, s * lx + c * ly], axis=1) - self._adjust[e])
         if p.adjust_rate is not None:   # the re-aimed swing still accelerates ~ change / remaining time^2
-            step *= min(1.0, p.adjust_rate * p.dt / max(float(np.hypot(*step)), 1e-12))
-        self._adjust = self._adjust + step
+            norm = np.hypot(step[:, 0], step[:, 1])
+            step *= np.minimum(1.0, p.adjust_rate * p.dt / np.maximum(norm, 1e-12))[:, None]
+        self._adjust[e] = self._adjust[e] + step
 
-    def _landing(self, ph: Phase) -> np.ndarray:
-        """Real landing pose of swing ``ph``: the planned target moved by the adjustment, beside the stance."""
-        xy = self._keep_width(ph.target[:2] + self._adjust, self.feet[1 - ph.swing], ph.swing, ph.target[2])
-        return np.array([xy[0], xy[1], ph.target[2]])
+    def _landing(self, envs: np.ndarray) -> np.ndarray:
+        """``(k, 3)`` real landing poses of the current swings of ``envs``: the planned targets moved by the
+        adjustment, beside the stance feet."""
+        side = self._ph_swing[envs]
+        target = self._ph_target[envs]
+        stance = self.feet[envs, 1 - side]
+        out = np.empty((len(envs), 3))
+        out[:, :2] = _keep_width_all(target[:, :2] + self._adjust[envs], stance, side, target[:, 2],
+                                     self.params.min_width)
+        out[:, 2] = target[:, 2]
+        return out
 
-    def replan(self, command: np.ndarray) -> None:
-        """Plan the next steps after a touchdown (:attr:`touchdown` is the side that landed)."""
-        self.touchdown = None
-        moving = _is_moving(command)
-        self._plan(command, self._next_swing, first=False, slow_start=moving and not self._moving)
-        self._moving = moving
-
-    def _keep_width(self, xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float) -> np.ndarray:
-        """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
-        # plain floats: the 2-vector numpy version cost ~10 us per call, once per env and control period
-        c, s = math.cos(yaw), math.sin(yaw)
-        sx, sy = float(stance[0]), float(stance[1])
-        dx, dy = float(xy[0]) - sx, float(xy[1]) - sy
-        rx, ry = c * dx + s * dy, -s * dx + c * dy           # R(yaw)^T (xy - stance)
-        side = 1.0 if swing == _LEFT else -1.0
-        ry = side * max(side * ry, self.params.min_width)
-        return np.array([sx + (c * rx + -s * ry), sy + (s * rx + c * ry)])
-
-    def transform(self, rot: np.ndarray, shift: np.ndarray) -> None:
-        """Apply the planar rigid motion ``p -> rot p + shift`` (``rot`` ``(2, 2)``) to the feet and centre."""
+    def transform(self, env: int, rot: np.ndarray, shift: np.ndarray) -> None:
+        """Apply the planar rigid motion ``p -> rot p + shift`` (``rot`` ``(2, 2)``) to env ``env``'s feet and
+        centre."""
         dyaw = float(np.arctan2(rot[1, 0], rot[0, 0]))
-        for arr in (self.feet, self.center[None]):
+        for arr in (self.feet[env], self.center[env][None]):
             arr[:, :2] = arr[:, :2] @ rot.T + shift
             arr[:, 2] += dyaw
-        self.center = self.center.copy()
-        self.offset = self.offset @ rot.T
+        self.offset[env] = self.offset[env] @ rot.T
 
     def _next_centre(self, ph: Phase) -> np.ndarray:
         off = _rot2(ph.target[2]) @ np.array([0.0, self.params.half_width if ph.swing == _LEFT else
                                               -self.params.half_width])
         return np.array([ph.target[0] - off[0], ph.target[1] - off[1], ph.target[2]])
 
+    def zmp_preview(self, env: int) -> np.ndarray:
+        """``(horizon, 2)`` ZMP reference of env ``env`` for the next ``horizon`` control periods (world, m)."""
+        pos = int(self._zmp_pos[env])
+        return self._zmp[env, pos:min(pos + self.params.horizon, int(self._zmp_len[env]))].copy()
+
+    def zmp_previews(self, envs: np.ndarray) -> np.ndarray:
+        """``(k, horizon, 2)`` ZMP references of ``envs`` (each read within its own plan, which always holds
+        ``horizon`` values past its read position)."""
+        idx = self._zmp_pos[envs, None] + np.arange(self.params.horizon)
+        return self._zmp[np.asarray(envs)[:, None], idx]
+
+
+def _keep_width(xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float, min_width: float) -> np.ndarray:
+    """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
+    # plain floats: the 2-vector numpy version cost ~10 us per call (once per planned step)
+    c, s = math.cos(yaw), math.sin(yaw)
+    sx, sy = float(stance[0]), float(stance[1])
+    dx, dy = float(xy[0]) - sx, float(xy[1]) - sy
+    rx, ry = c * dx + s * dy, -s * dx + c * dy           # R(yaw)^T (xy - stance)
+    side = 1.0 if swing == _LEFT else -1.0
+    ry = side * max(side * ry, min_width)
+    return np.array([sx + (c * rx + -s * ry), sy + (s * rx + c * ry)])
+
+
+def _keep_width_all(xy: np.ndarray, stance: np.ndarray, swing: np.ndarray, yaw: np.ndarray,
+                    min_width: float) -> np.ndarray:
+    """:func:`_keep_width` of ``k`` landings: ``xy`` ``(k, 2)``, ``stance`` ``(k, >=2)``, ``swing`` / ``yaw``
+    ``(k,)``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    sx, sy = stance[:, 0], stance[:, 1]
+    dx, dy = xy[:, 0] - sx, xy[:, 1] - sy
+    rx, ry = c * dx + s * dy, -s * dx + c * dy
+    side = np.where(swing == _LEFT, 1.0, -1.0)
+    ry = side * np.maximum(side * ry, min_width)
+    return np.stack([sx + (c * rx + -s * ry), sy + (s * rx + c * ry)], axis=1)
+
+
+class EnvGait:
+    """The gait of one environment: a one-row :class:`Gaits` with the per-environment interface (tools, tests).
+
+    Attributes mirror one row of :class:`Gaits`: ``feet`` ``(2, 3)``, ``center`` ``(3,)``, ``lift`` /
+    ``support`` ``(2,)`` and ``offset`` ``(2, 2)`` are views of it; ``touchdown`` is the landed side or None.
+    """
+
+    def __init__(self, params: GaitParams, feet: np.ndarray):
+        self._g = Gaits(1, params)
+        self._g.stand(0, feet)
+
+    @classmethod
+    def standing(cls, params: GaitParams, feet: np.ndarray) -> EnvGait:
+        """A standing gait with soles at ``feet`` ``(2, 3)`` = ``(x, y, yaw)``."""
+        return cls(params, feet)
+
+    params = property(lambda self: self._g.params)
+    feet = property(lambda self: self._g.feet[0])
+    center = property(lambda self: self._g.center[0])
+    lift = property(lambda self: self._g.lift[0])
+    support = property(lambda self: self._g.support[0])
+    offset = property(lambda self: self._g.offset[0])
+    _adjust = property(lambda self: self._g._adjust[0])
+    phases = property(lambda self: self._g.phases[0])
+    walking = property(lambda self: bool(self._g.walking[0]))
+    tick = property(lambda self: int(self._g.tick[0]))
+
+    @property
+    def touchdown(self) -> int | None:
+        """Side whose swing just landed, None when none did."""
+        t = int(self._g.touchdown[0])
+        return None if t < 0 else t
+
+    def planned_feet(self) -> np.ndarray:
+        """``(2, 3)`` planned ``(x, y, yaw)`` of the soles (see :meth:`Gaits.planned_feet`)."""
+        return self._g.planned_feet(0)
+
+    def start(self, command: np.ndarray) -> None:
+        """Begin walking with ``command`` ``(vx, vy, vyaw)`` from standing."""
+        self._g.start(0, np.asarray(command, dtype=float))
+
+    def advance(self, command: np.ndarray) -> None:
+        """Move one control period along the plan."""
+        self._g.advance(np.asarray(command, dtype=float).reshape(1, 3))
+
+    def replan(self, command: np.ndarray) -> None:
+        """Plan the next steps after a touchdown."""
+        self._g.replan(0, np.asarray(command, dtype=float))
+
+    def swing_phase(self) -> tuple[int, float] | None:
+        """``(side, remaining seconds)`` of the current swing, None outside a swing."""
+        return self._g.swing_phase(0)
+
+    def steer(self, offset: np.ndarray) -> None:
+        """Capture-step adjustment of the current swing's landing (see :meth:`Gaits.steer`)."""
+        self._g.steer(np.zeros(1, np.int64), np.asarray(offset, dtype=float).reshape(1, 2))
+
+    def transform(self, rot: np.ndarray, shift: np.ndarray) -> None:
+        """Planar rigid motion of the feet and centre (see :meth:`Gaits.transform`)."""
+        self._g.transform(0, rot, shift)
+
     def zmp_preview(self) -> np.ndarray:
         """``(horizon, 2)`` ZMP reference for the next ``horizon`` control periods (world, m)."""
-        h = self.params.horizon
-        return self._zmp[self._zmp_pos:self._zmp_pos + h]
+        return self._g.zmp_preview(0)

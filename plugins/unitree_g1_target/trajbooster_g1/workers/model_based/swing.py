@@ -53,6 +53,34 @@ def quintic_to_rest(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarr
     return p, v, a
 
 
+def quintic_to_rest_batch(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarray, duration: np.ndarray,
+                          t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`quintic_to_rest` of ``k`` segments at once: states ``(k, d)``, ``duration`` and ``t`` ``(k,)`` (s).
+
+    The same weights as the scalar function, formed per row; each row only reads its own segment.
+    """
+    T = np.asarray(duration, dtype=float)
+    t = np.asarray(t, dtype=float)
+    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
+    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
+    cd3, cv3, ca3 = 10.0 / T3, -6.0 / T2, -1.5 / T
+    cd4, cv4, ca4 = -15.0 / T4, 8.0 / T3, 1.5 / T2
+    cd5, cv5, ca5 = 6.0 / T5, -3.0 / T4, -0.5 / T3
+    pd = cd3 * t3 + cd4 * t4 + cd5 * t5
+    pv = t + cv3 * t3 + cv4 * t4 + cv5 * t5
+    pa = 0.5 * t2 + ca3 * t3 + ca4 * t4 + ca5 * t5
+    vd = 3.0 * cd3 * t2 + 4.0 * cd4 * t3 + 5.0 * cd5 * t4
+    vv = 1.0 + 3.0 * cv3 * t2 + 4.0 * cv4 * t3 + 5.0 * cv5 * t4
+    va = t + 3.0 * ca3 * t2 + 4.0 * ca4 * t3 + 5.0 * ca5 * t4
+    ad = 6.0 * cd3 * t + 12.0 * cd4 * t2 + 20.0 * cd5 * t3
+    av = 6.0 * cv3 * t + 12.0 * cv4 * t2 + 20.0 * cv5 * t3
+    aa = 1.0 + 6.0 * ca3 * t + 12.0 * ca4 * t2 + 20.0 * ca5 * t3
+    weights = np.stack([1.0 - pd, pv, pa, pd, -vd, vv, va, vd, -ad, av, aa, ad], axis=-1).reshape(-1, 3, 4)
+    x = np.stack([p0, v0, a0, p1], axis=1)                       # (k, 4, d)
+    out = weights @ x                                             # (k, 3, d)
+    return out[:, 0], out[:, 1], out[:, 2]
+
+
 @dataclass
 class SwingPath:
     """Horizontal state of one swing: motion between ``begin`` and ``end`` (s after lift-off).

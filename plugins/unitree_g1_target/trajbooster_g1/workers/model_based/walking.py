@@ -1,16 +1,16 @@
 """Locomotion of the model-based worker: per-environment gaits and the ZMP preview CoM reference.
 
-Each environment has an :class:`~trajbooster_g1.workers.model_based.gait.EnvGait` (footsteps, swing foot,
-ZMP reference) and a linear-inverted-pendulum CoM state per horizontal axis driven by ZMP preview control
-(:mod:`~trajbooster_g1.workers.model_based.preview`). While standing the CoM state follows the stand
-controller's reference, so starting to walk continues from where the CoM is.
+Every environment has a gait, one row of :class:`~trajbooster_g1.workers.model_based.gait.Gaits` (footsteps,
+swing foot, ZMP reference; all rows advanced at once), and a linear-inverted-pendulum CoM state per horizontal
+axis driven by ZMP preview control (:mod:`~trajbooster_g1.workers.model_based.preview`). While standing the CoM
+state follows the stand controller's reference, so starting to walk continues from where the CoM is.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from trajbooster_g1.workers.model_based.gait import EnvGait, GaitParams
+from trajbooster_g1.workers.model_based.gait import GaitParams, Gaits
 from trajbooster_g1.workers.model_based.preview import GRAVITY, preview_gains, preview_step
 
 
@@ -22,22 +22,23 @@ class Locomotion:
         params: Gait parameters (shared).
 
     Attributes:
-        gaits: One :class:`EnvGait` per environment.
+        gaits: The gaits of all environments (:class:`Gaits`, one row each).
         lip: ``(N, 2, 3)`` CoM states ``[c, c', c'']`` of the x and y axes (world, m, m/s, m/s^2).
         walking: ``(N,)`` bool, environment is stepping.
     """
 
     def __init__(self, num_envs: int, params: GaitParams):
         self.params = params
-        self.gaits = [EnvGait.standing(params, np.array([[0, 0.1185, 0], [0, -0.1185, 0]]))
-                      for _ in range(num_envs)]
+        self.gaits = Gaits(num_envs, params)
+        for i in range(num_envs):
+            self.gaits.stand(i, np.array([[0, 0.1185, 0], [0, -0.1185, 0]]))
         self.lip = np.zeros((num_envs, 2, 3))
         self.walking = np.zeros(num_envs, bool)
         self.com_height = np.full(num_envs, 0.65)
 
     def reset_env(self, env: int, feet: np.ndarray, com_xy: np.ndarray) -> None:
         """Stand environment ``env`` with soles at ``feet`` ``(2, 3)`` = ``(x, y, yaw)`` and CoM at ``com_xy``."""
-        self.gaits[env] = EnvGait.standing(self.params, feet)
+        self.gaits.stand(env, feet)
         self.lip[env] = 0.0
         self.lip[env, :, 0] = com_xy
         self.walking[env] = False
@@ -72,44 +73,43 @@ class Locomotion:
         """
         h = self.params.horizon
         com_height = np.maximum(com_height, 0.1)   # a diverged (fallen) env must not break the others
-        zmp = np.zeros((len(self.gaits), 2, h))
+        g = self.gaits
         moved = []
         omega_all = np.sqrt(GRAVITY / np.maximum(self.com_height, 0.1))
-        capture = capture_gain > 0 and com_meas is not None
-        if capture:   # DCM error of every env at once (the loop below changes an env's lip only after its use)
-            w = omega_all[:, None]
-            dcm_err = (com_meas[:, 0] + com_meas[:, 1] / w) - (self.lip[:, :, 0] + self.lip[:, :, 1] / w)
-        for i, g in enumerate(self.gaits):
-            was = g.walking
-            swing = g.swing_phase()
-            if capture and swing is not None:
-                t_left = min(swing[1] + 0.5 * self.params.double_support, capture_horizon)
-                g.steer(capture_gain * dcm_err[i] * np.exp(omega_all[i] * t_left))
-            g.advance(command[i])
-            if g.touchdown is not None:
-                if measure_sole is not None:
-                    landed = g.touchdown
-                    rot, shift = _anchor(g.feet[landed], measure_sole(i, landed))
-                    g.transform(rot, shift)
-                    self.lip[i, :, 0] = rot @ self.lip[i, :, 0] + shift
-                    self.lip[i, :, 1:] = rot @ self.lip[i, :, 1:]
-                    moved.append((i, rot, shift))
-                g.replan(command[i])
-            if g.walking and not was:
-                self.lip[i] = 0.0
-                self.lip[i, :, 0] = com_ref[i]
-            self.walking[i] = g.walking
-            if g.walking:
-                zmp[i] = g.zmp_preview().T
+        was = g.walking.copy()
+        if capture_gain > 0 and com_meas is not None:   # DCM error of the swinging envs, before any lip changes
+            left = g.swing_left()
+            s = np.flatnonzero(~np.isnan(left))
+            if len(s):
+                w = omega_all[s, None]
+                dcm_err = (com_meas[s, 0] + com_meas[s, 1] / w) - (self.lip[s, :, 0] + self.lip[s, :, 1] / w)
+                t_left = np.minimum(left[s] + 0.5 * self.params.double_support, capture_horizon)
+                g.steer(s, capture_gain * dcm_err * np.exp(omega_all[s] * t_left)[:, None])
+        g.advance(command)
+        for i in np.flatnonzero(g.touchdown >= 0):
+            if measure_sole is not None:
+                landed = int(g.touchdown[i])
+                rot, shift = _anchor(g.feet[i, landed], measure_sole(i, landed))
+                g.transform(i, rot, shift)
+                self.lip[i, :, 0] = rot @ self.lip[i, :, 0] + shift
+                self.lip[i, :, 1:] = rot @ self.lip[i, :, 1:]
+                moved.append((i, rot, shift))
+            g.replan(i, command[i])
+        started = g.walking & ~was
+        if started.any():
+            self.lip[started] = 0.0
+            self.lip[started, :, 0] = com_ref[started]
+        self.walking[:] = g.walking
         self.com_height[:] = com_height
         idx = np.flatnonzero(self.walking)
         if not len(idx):
             return moved
+        zmp = np.swapaxes(g.zmp_previews(idx), 1, 2)     # (k, 2, h)
         bins = np.round(com_height[idx], 2)
         for zc in np.unique(bins):
             sel = idx[bins == zc]
             gains = preview_gains(float(zc), self.params.dt, h)
-            self.lip[sel] = preview_step(gains, self.lip[sel], zmp[sel])
+            self.lip[sel] = preview_step(gains, self.lip[sel], zmp[bins == zc])
         return moved
 
     def zmp(self) -> np.ndarray:
@@ -122,8 +122,7 @@ class Locomotion:
         In double support the shares put the planned ZMP (:meth:`zmp`) between the soles, so the feed-forward
         loads the feet the way the planned CoM motion needs (not ahead of it).
         """
-        feet = np.stack([g.feet for g in self.gaits])
-        support = np.stack([g.support for g in self.gaits])
+        feet, support = self.gaits.feet.copy(), self.gaits.support.copy()
         both = (support > 1e-3).all(axis=1) & self.walking
         if both.any():
             a, b = feet[both, 0, :2], feet[both, 1, :2]
@@ -131,7 +130,7 @@ class Locomotion:
             s = np.einsum("nk,nk->n", self.zmp()[both] - a, ab) / np.maximum(np.einsum("nk,nk->n", ab, ab), 1e-9)
             s = np.clip(s, 0.0, 1.0)
             support[both] = np.column_stack([1 - s, s])
-        return feet, np.stack([g.lift for g in self.gaits]), support
+        return feet, self.gaits.lift.copy(), support
 
 
 def _anchor(planned: np.ndarray, measured: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
