@@ -2,7 +2,8 @@
 
 Mapped episodes (``"target_workspace"``, 30 fps, generated G1 arm motions with squats) go in, target
 episodes come out, through the registered retarget model with the real ``model_based`` worker and the
-default (``planner``) manager, in the model's default number of parallel environments (32). Reported:
+default (``planner``) manager, in the model's default number of parallel environments (128; a run of fewer
+episodes retargets them in one smaller batch). Reported:
 source frames per CPU second of this single-threaded process (one core; CPU time, not wall time, because
 the machine is shared), the real-time factor (source seconds per CPU second, hold and blend included in the
 cost), the physics-only limit (the same number of environments and control steps with only ``mj_step``,
@@ -10,8 +11,10 @@ measured in the same run, batch by batch after each retargeted batch), and the p
 paper's 35 h / 1,960 episodes on all cores of this machine (episodes split across cores, one process each).
 
     python benchmarks/retarget_throughput.py                          # quick: 32 episodes x 10 s
-    python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (2 batches)
+    python benchmarks/retarget_throughput.py --episodes 64 --duration 30   # the committed JSON (one batch of 64)
     python benchmarks/retarget_throughput.py --episodes 64 --duration 30 --walking   # retarget_throughput_walking.json
+    python benchmarks/retarget_throughput.py --episodes 128 --duration 30 [--walking] \
+        --out results/retarget_throughput_128[_walking].json     # one full batch of the default 128
 
 ``--walking`` retargets mobile references (the base path moves, as in ``benchmarks/tracking.py --walking``)
 with the worker's walking mode (``walking=True``) and the same planner manager.
@@ -65,10 +68,10 @@ def episodes(n: int, duration: float, seed: int, mobile: bool = False) -> list[S
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=32, help="episodes (default: one batch of the default model)")
+    ap.add_argument("--episodes", type=int, default=32, help="episodes (default: 32, one batch)")
     ap.add_argument("--duration", type=float, default=10.0, help="source seconds per episode")
     ap.add_argument("--num-envs", type=int, default=None,
-                    help="parallel environments per process (default: the retarget model's default, 32)")
+                    help="parallel environments per process (default: the retarget model's default, 128)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--walking", action="store_true", help="mobile references, the worker's walking mode")
     ap.add_argument("--out", type=Path, default=None,

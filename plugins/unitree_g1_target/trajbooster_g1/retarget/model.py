@@ -36,11 +36,12 @@ class G1HierarchicalConfig(ComponentConfig):
     """Settings of the hierarchical G1 retarget model."""
 
     type: Literal["g1_hierarchical"] = "g1_hierarchical"
-    num_envs: int = Field(32, ge=1, description=(
-        "parallel environments = episodes per retarget() call; results do not depend on it. Measured "
-        "(benchmarks/retarget_throughput.py, 32 episodes x 60 s, one core): 16 -> 32 environments 37.0x -> 41.7x "
-        "real time (the per-step numpy and Python work is shared by the batch), 64 gave 43x but a slower physics "
-        "loop (cache)"))
+    num_envs: int = Field(128, ge=1, description=(
+        "parallel environments = episodes per retarget() call; results do not depend on it. The few hundred numpy "
+        "calls of a control step cost about the same for any batch, so larger batches share them: 32 / 64 / 128 "
+        "environments ran at 0.51 / 0.55 / 0.63 of the physics-only rate standing, 0.34 / 0.42 / 0.49 walking "
+        "(docs/experiments/retarget_profile.md, 2026-12-25). A batch runs until its longest episode ends and holds "
+        "its traces in memory (about 100 kB per control step at 128 environments)"))
     arm_ik: component("g1.arm_ik") = Field(
         default_factory=lambda: {"type": "dls", "iterations_per_step": 1, "waist": "all"}, validate_default=True,
         description="waist 'all' unless the worker holds waist joints (WorkerNeeds.held_joints): then the widest "
