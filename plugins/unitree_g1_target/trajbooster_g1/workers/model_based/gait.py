@@ -100,11 +100,6 @@ class Phase:
     stop: bool = False
 
 
-def _rot2(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
 def _is_moving(command: np.ndarray) -> bool:
     """Whether a ``(vx, vy, vyaw)`` command asks for any motion."""
     return abs(command[0]) > 1e-6 or abs(command[1]) > 1e-6 or abs(command[2]) > 1e-6
@@ -230,14 +225,15 @@ class Gaits:
         return np.array([*feet[:, :2].mean(axis=0), yaw])
 
     # planning (one environment at a time: once per step) ------------------------------------------
-    def _nominal(self, center: np.ndarray, side: int) -> np.ndarray:
-        off = _rot2(center[2]) @ np.array([0.0, self.params.half_width if side == _LEFT else -self.params.half_width])
-        return np.array([center[0] + off[0], center[1] + off[1], center[2]])
-
-    def _aligned(self, feet: np.ndarray, center: np.ndarray) -> bool:
-        for s in (_LEFT, _RIGHT):
-            d = feet[s] - self._nominal(center, s)
-            if np.hypot(d[0], d[1]) > 0.01 or abs(_wrap(d[2])) > 0.02:
+    # In plain floats: a plan is a few steps of 3-vector geometry, and numpy's per-call cost on such small
+    # arrays was most of a re-plan (which every environment makes at every touchdown).
+    def _aligned(self, feet: list[list[float]], cx: float, cy: float, cyaw: float) -> bool:
+        """Both soles within 1 cm / 0.02 rad of their nominal poses beside the centre ``(cx, cy, cyaw)``."""
+        c, s = math.cos(cyaw), math.sin(cyaw)
+        for side in (_LEFT, _RIGHT):
+            w = self.params.half_width if side == _LEFT else -self.params.half_width
+            dx, dy = feet[side][0] - (cx + -s * w), feet[side][1] - (cy + c * w)
+            if math.hypot(dx, dy) > 0.01 or abs(_wrap(feet[side][2] - cyaw)) > 0.02:
                 return False
         return True
 
@@ -255,39 +251,49 @@ class Gaits:
         ``zmp_from``: where the first double support takes the ZMP from (default: the centre of the feet when
         ``first``, else the foot about to swing)."""
         p = self.params
-        feet, center = self.planned_feet(env), self.center[env].copy()
-        moving = _is_moving(command)
+        single, double, first_double = p.ticks(p.single_support), p.ticks(p.double_support), \
+            p.ticks(p.first_double_support)
+        length = p.horizon + p.ticks(p.step_period)
+        feet = self.planned_feet(env).tolist()
+        cx, cy, cyaw = self.center[env].tolist()
+        vx, vy, vyaw = (float(v) for v in command[:3])
+        moving = abs(vx) > 1e-6 or abs(vy) > 1e-6 or abs(vyaw) > 1e-6
         t_step = p.step_period
-        zmp_prev = feet[:, :2].mean(axis=0) if first else feet[first_swing, :2].copy()
         if zmp_from is not None:
             zmp_prev = np.array(zmp_from, dtype=float)
+        elif first:
+            zmp_prev = np.array([(feet[0][0] + feet[1][0]) / 2, (feet[0][1] + feet[1][1]) / 2])
+        else:
+            zmp_prev = np.array(feet[first_swing][:2])
         swing = first_swing
         phases: list[Phase] = []
         total = 0
-        while total < p.horizon + p.ticks(p.step_period):
-            if not moving and self._aligned(feet, center):
-                mid = feet[:, :2].mean(axis=0)
+        while total < length:
+            if not moving and self._aligned(feet, cx, cy, cyaw):
+                mid = np.array([(feet[0][0] + feet[1][0]) / 2, (feet[0][1] + feet[1][1]) / 2])
                 phases.append(Phase(p.ticks(p.final_double_support), zmp_prev, mid, (0.5, 0.5), stop=True))
                 phases.append(Phase(p.ticks(p.settle), mid, mid, (0.5, 0.5), stop=True))
                 break
             stance = 1 - swing
-            zmp_st = feet[stance, :2].copy()
-            ds = p.ticks(p.first_double_support if (first or slow_start) and not phases else p.double_support)
+            zmp_st = np.array(feet[stance][:2])
+            ds = first_double if (first or slow_start) and not phases else double
             share = (1.0, 0.0) if stance == _LEFT else (0.0, 1.0)
             phases.append(Phase(ds, zmp_prev, zmp_st, share))
             # The centre moves along the heading it has at the end of the step. The commanded velocity is in
             # the pelvis heading frame, and the pelvis (mean of the two soles' yaws) turns ahead of the centre
             # path: with the mid-step heading, (vx, vy, vyaw) = (0.2, 0.1, 0.3) achieved vy 0.078 (measured,
             # g1_walking), with the end-of-step heading 0.097.
-            rot = _rot2(center[2] + command[2] * t_step)
-            center = np.array([*(center[:2] + rot @ (command[:2] * t_step)), center[2] + command[2] * t_step])
-            target = self._nominal(center, swing)
-            target[:2] = _keep_width(target[:2], feet[stance], swing, center[2], p.min_width)   # no crossing
-            start = self.feet[env, swing].copy() if not phases[:-1] else feet[swing].copy()
-            phases.append(Phase(p.ticks(p.single_support), zmp_st, zmp_st, share, swing, start, target))
-            feet[swing] = target
+            cyaw = cyaw + vyaw * t_step
+            c, s = math.cos(cyaw), math.sin(cyaw)
+            dx, dy = vx * t_step, vy * t_step
+            cx, cy = cx + (c * dx + -s * dy), cy + (s * dx + c * dy)
+            w = p.half_width if swing == _LEFT else -p.half_width
+            tx, ty = _keep_width((cx + -s * w, cy + c * w), feet[stance], swing, cyaw, p.min_width)   # no crossing
+            start = self.feet[env, swing].copy() if len(phases) == 1 else np.array(feet[swing])
+            phases.append(Phase(single, zmp_st, zmp_st, share, swing, start, np.array([tx, ty, cyaw])))
+            feet[swing] = [tx, ty, cyaw]
             zmp_prev = zmp_st
-            total += ds + p.ticks(p.single_support)
+            total += ds + single
             swing = stance
         self.phases[env] = phases
         self.tick[env] = 0
@@ -485,9 +491,9 @@ class Gaits:
         self.offset[env] = self.offset[env] @ rot.T
 
     def _next_centre(self, ph: Phase) -> np.ndarray:
-        off = _rot2(ph.target[2]) @ np.array([0.0, self.params.half_width if ph.swing == _LEFT else
-                                              -self.params.half_width])
-        return np.array([ph.target[0] - off[0], ph.target[1] - off[1], ph.target[2]])
+        x, y, yaw = ph.target.tolist()
+        w = self.params.half_width if ph.swing == _LEFT else -self.params.half_width
+        return np.array([x - -math.sin(yaw) * w, y - math.cos(yaw) * w, yaw])
 
     def zmp_preview(self, env: int) -> np.ndarray:
         """``(horizon, 2)`` ZMP reference of env ``env`` for the next ``horizon`` control periods (world, m)."""
@@ -501,16 +507,15 @@ class Gaits:
         return self._zmp[np.asarray(envs)[:, None], idx]
 
 
-def _keep_width(xy: np.ndarray, stance: np.ndarray, swing: int, yaw: float, min_width: float) -> np.ndarray:
-    """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot."""
-    # plain floats: the 2-vector numpy version cost ~10 us per call (once per planned step)
+def _keep_width(xy, stance, swing: int, yaw: float, min_width: float) -> tuple[float, float]:
+    """Move a swing landing ``xy`` so that it stays at least ``min_width`` beside the stance foot (plain floats)."""
     c, s = math.cos(yaw), math.sin(yaw)
     sx, sy = float(stance[0]), float(stance[1])
     dx, dy = float(xy[0]) - sx, float(xy[1]) - sy
     rx, ry = c * dx + s * dy, -s * dx + c * dy           # R(yaw)^T (xy - stance)
     side = 1.0 if swing == _LEFT else -1.0
     ry = side * max(side * ry, min_width)
-    return np.array([sx + (c * rx + -s * ry), sy + (s * rx + c * ry)])
+    return sx + (c * rx + -s * ry), sy + (s * rx + c * ry)
 
 
 def _keep_width_all(xy: np.ndarray, stance: np.ndarray, swing: np.ndarray, yaw: np.ndarray,
