@@ -17,7 +17,7 @@ Swing foot: height ``H sin^2(pi s)`` (zero vertical speed at lift-off and touch-
 and yaw on a minimum-jerk profile between the ``swing_margin`` ends of the swing, re-solved every period
 from the foot's current motion (:mod:`~trajbooster_g1.workers.model_based.swing`) so that a moving landing
 keeps the foot acceleration continuous. Landings keep ``min_width``
-beside the stance foot (no crossing on lateral steps). A capture step (:meth:`EnvGait.steer`) may move the
+beside the stance foot (no crossing on lateral steps). A capture step (:meth:`Gaits.steer`) may move the
 real landing away from the planned one; the plan (ZMP reference, walking centre) keeps the planned footsteps.
 """
 
