@@ -15,6 +15,27 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
+def _weights(T, t):
+    """The 12 weights, rows position / velocity / acceleration and columns ``(p0, v0, a0, p1)``, of the quintic
+    to rest of length ``T`` at time ``t``: plain floats for scalars, elementwise for arrays."""
+    # c_k = cd_k d + cv_k v0 + ca_k a0 with d = p1 - p0; p0 enters through p = p0 + ... and d
+    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
+    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
+    cd3, cv3, ca3 = 10.0 / T3, -6.0 / T2, -1.5 / T
+    cd4, cv4, ca4 = -15.0 / T4, 8.0 / T3, 1.5 / T2
+    cd5, cv5, ca5 = 6.0 / T5, -3.0 / T4, -0.5 / T3
+    pd = cd3 * t3 + cd4 * t4 + cd5 * t5
+    pv = t + cv3 * t3 + cv4 * t4 + cv5 * t5
+    pa = 0.5 * t2 + ca3 * t3 + ca4 * t4 + ca5 * t5
+    vd = 3.0 * cd3 * t2 + 4.0 * cd4 * t3 + 5.0 * cd5 * t4
+    vv = 1.0 + 3.0 * cv3 * t2 + 4.0 * cv4 * t3 + 5.0 * cv5 * t4
+    va = t + 3.0 * ca3 * t2 + 4.0 * ca4 * t3 + 5.0 * ca5 * t4
+    ad = 6.0 * cd3 * t + 12.0 * cd4 * t2 + 20.0 * cd5 * t3
+    av = 6.0 * cv3 * t + 12.0 * cv4 * t2 + 20.0 * cv5 * t3
+    aa = 1.0 + 6.0 * ca3 * t + 12.0 * ca4 * t2 + 20.0 * ca5 * t3
+    return 1.0 - pd, pv, pa, pd, -vd, vv, va, vd, -ad, av, aa, ad
+
+
 def quintic_to_rest(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarray, duration: float,
                     t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity, acceleration at ``t`` of the quintic from ``(p0, v0, a0)`` to ``p1`` at rest.
@@ -29,25 +50,7 @@ def quintic_to_rest(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np.ndarr
     # and applied in one small matrix product (the same quintic as the textbook coefficients
     # c3 = (20 d - 12 v0 T - 3 a0 T^2) / 2T^3, c4 = (-30 d + 16 v0 T + 3 a0 T^2) / 2T^4,
     # c5 = (12 d - 6 v0 T - a0 T^2) / 2T^5 with d = p1 - p0, at a fraction of the numpy calls).
-    T = float(duration)
-    t = float(t)
-    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
-    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
-    # c_k = cd_k d + cv_k v0 + ca_k a0
-    cd3, cv3, ca3 = 10.0 / T3, -6.0 / T2, -1.5 / T
-    cd4, cv4, ca4 = -15.0 / T4, 8.0 / T3, 1.5 / T2
-    cd5, cv5, ca5 = 6.0 / T5, -3.0 / T4, -0.5 / T3
-    # position, velocity, acceleration weights of d, v0 and a0 (p0 enters through p = p0 + ... and d)
-    pd = cd3 * t3 + cd4 * t4 + cd5 * t5
-    pv = t + cv3 * t3 + cv4 * t4 + cv5 * t5
-    pa = 0.5 * t2 + ca3 * t3 + ca4 * t4 + ca5 * t5
-    vd = 3.0 * cd3 * t2 + 4.0 * cd4 * t3 + 5.0 * cd5 * t4
-    vv = 1.0 + 3.0 * cv3 * t2 + 4.0 * cv4 * t3 + 5.0 * cv5 * t4
-    va = t + 3.0 * ca3 * t2 + 4.0 * ca4 * t3 + 5.0 * ca5 * t4
-    ad = 6.0 * cd3 * t + 12.0 * cd4 * t2 + 20.0 * cd5 * t3
-    av = 6.0 * cv3 * t + 12.0 * cv4 * t2 + 20.0 * cv5 * t3
-    aa = 1.0 + 6.0 * ca3 * t + 12.0 * ca4 * t2 + 20.0 * ca5 * t3
-    weights = np.array([[1.0 - pd, pv, pa, pd], [-vd, vv, va, vd], [-ad, av, aa, ad]])
+    weights = np.array(_weights(float(duration), float(t))).reshape(3, 4)
     x = np.array([p0, v0, a0, p1], dtype=float)
     p, v, a = (weights @ x.reshape(4, -1)).reshape((3,) + x.shape[1:])
     return p, v, a
@@ -59,23 +62,8 @@ def quintic_to_rest_batch(p0: np.ndarray, v0: np.ndarray, a0: np.ndarray, p1: np
 
     The same weights as the scalar function, formed per row; each row only reads its own segment.
     """
-    T = np.asarray(duration, dtype=float)
-    t = np.asarray(t, dtype=float)
-    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
-    T2, T3, T4, T5 = T * T, T ** 3, T ** 4, T ** 5
-    cd3, cv3, ca3 = 10.0 / T3, -6.0 / T2, -1.5 / T
-    cd4, cv4, ca4 = -15.0 / T4, 8.0 / T3, 1.5 / T2
-    cd5, cv5, ca5 = 6.0 / T5, -3.0 / T4, -0.5 / T3
-    pd = cd3 * t3 + cd4 * t4 + cd5 * t5
-    pv = t + cv3 * t3 + cv4 * t4 + cv5 * t5
-    pa = 0.5 * t2 + ca3 * t3 + ca4 * t4 + ca5 * t5
-    vd = 3.0 * cd3 * t2 + 4.0 * cd4 * t3 + 5.0 * cd5 * t4
-    vv = 1.0 + 3.0 * cv3 * t2 + 4.0 * cv4 * t3 + 5.0 * cv5 * t4
-    va = t + 3.0 * ca3 * t2 + 4.0 * ca4 * t3 + 5.0 * ca5 * t4
-    ad = 6.0 * cd3 * t + 12.0 * cd4 * t2 + 20.0 * cd5 * t3
-    av = 6.0 * cv3 * t + 12.0 * cv4 * t2 + 20.0 * cv5 * t3
-    aa = 1.0 + 6.0 * ca3 * t + 12.0 * ca4 * t2 + 20.0 * ca5 * t3
-    weights = np.stack([1.0 - pd, pv, pa, pd, -vd, vv, va, vd, -ad, av, aa, ad], axis=-1).reshape(-1, 3, 4)
+    weights = np.stack(_weights(np.asarray(duration, dtype=float), np.asarray(t, dtype=float)),
+                       axis=-1).reshape(-1, 3, 4)
     x = np.stack([p0, v0, a0, p1], axis=1)                       # (k, 4, d)
     out = weights @ x                                             # (k, 3, d)
     return out[:, 0], out[:, 1], out[:, 2]
