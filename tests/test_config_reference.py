@@ -17,14 +17,16 @@ from pydantic import Field
 from trajbooster.core import cli as cli_mod
 from trajbooster.core.config import ComponentConfig
 from trajbooster.core.config_reference import MAX_DOC_LINES, all_fields, attribute_docs, doc_lines, render
-from trajbooster.core.plugins import get_registry
+from trajbooster.core.plugins import get_registry, load_plugins
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = REPO / "docs" / "configuration.md"
 
 
 def test_committed_reference_is_current():
-    expected = render(get_registry())
+    # a fresh registry, as `trajbooster config-reference` builds in a new process: other tests add test-only
+    # components (e.g. a stand-still G1 worker) to the process-wide one
+    expected = render(load_plugins().registry)
     assert REFERENCE.read_text() == expected, (
         "docs/configuration.md is stale: run `trajbooster config-reference --output docs/configuration.md`")
 
