@@ -216,3 +216,27 @@ def test_episode_clock_fills_the_last_state_slot_and_survives_loading(ppt_run, t
     assert not np.allclose(back.predict(early, seed=1), back.predict(late, seed=1))
     with pytest.raises(ValueError, match="frame_index"):
         back.predict(obs, seed=1)
+
+
+def test_clock_bands_hold_sine_and_cosine_pairs_before_the_clock(ppt_run, tmp_path):
+    """``clock_bands``: the 2 x bands slots before the clock hold (sin, cos) of 2^k pi c per band k, c the clock;
+    the other slots are untouched, and the setting survives save and load."""
+    import math
+
+    pol, _, _ = ppt_run
+    banded = make_policy(clock_s=2.0, clock_bands=3)
+    banded.model, banded.spec = pol.model, pol.spec
+    fps = pol.spec.fps
+    frames = np.array([0, int(fps * 0.3), int(fps * 1.1), int(fps * 5)])
+    state_n = banded.norm_state(torch.zeros(len(frames), pol.spec.state.dim))
+    out = banded.add_clock(state_n, torch.as_tensor(frames)).numpy()
+    for row, f in zip(out, frames, strict=True):
+        c = -1.0 + min(f / fps, 2.0)                       # seconds / clock_s, clipped, to [-1, 1]
+        expected = [v for k in (1, 2, 4) for v in (math.sin(k * math.pi * c), math.cos(k * math.pi * c))]
+        np.testing.assert_allclose(row[-7:-1], expected, atol=1e-5)
+        assert row[-1] == pytest.approx(c, abs=1e-6)
+    np.testing.assert_array_equal(out[:, :-7], state_n[:, :-7].numpy())
+    banded.save(tmp_path / "ck")
+    back = make_policy()
+    back.load(tmp_path / "ck")
+    assert back.config.clock_bands == 3

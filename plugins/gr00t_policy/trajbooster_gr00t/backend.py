@@ -90,8 +90,10 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         """
         problems = width_problems(spec.state.dim, spec.action.dim, varying=len(spec.action_slots)
                                   if spec.action.dim > MAX_ACTION_DIM else None)
-        if self.config.clock_s is not None and spec.state.dim >= MAX_STATE_DIM:
-            problems.append(f"clock_s needs a free state slot: the state has {spec.state.dim} of {MAX_STATE_DIM}")
+        clock_slots = 1 + 2 * self.config.clock_bands if self.config.clock_s is not None else 0
+        if spec.state.dim + clock_slots > MAX_STATE_DIM:
+            problems.append(f"clock_s with {self.config.clock_bands} clock_bands needs {clock_slots} free state slots: "
+                            f"the state has {spec.state.dim} of {MAX_STATE_DIM}")
         if problems:
             raise ValueError("; ".join(problems))
         self.spec = spec
@@ -114,7 +116,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         return pad_last(spec.state.normalize(state), MAX_STATE_DIM, STATE_KEY)
 
     def add_clock(self, state_n: torch.Tensor, frame_index: torch.Tensor | None) -> torch.Tensor:
-        """``state_n`` ``(B, 64)`` with the episode clock (``clock_s``) in its last slot; unchanged without one.
+        """``state_n`` ``(B, 64)`` with the episode clock (``clock_s``) in its last slot and its ``clock_bands``
+        sine / cosine pairs before it; unchanged without a clock.
 
         Raises:
             ValueError: ``clock_s`` is set and no ``frame_index`` was given.
@@ -127,7 +130,12 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         _, spec = self._require()
         seconds = torch.as_tensor(frame_index, device=state_n.device).reshape(-1).to(state_n.dtype) / spec.fps
         out = state_n.clone()
-        out[:, -1] = 2.0 * (seconds / self.config.clock_s).clamp(0.0, 1.0) - 1.0
+        clock = 2.0 * (seconds / self.config.clock_s).clamp(0.0, 1.0) - 1.0
+        out[:, -1] = clock
+        bands = self.config.clock_bands
+        if bands:
+            phase = torch.pi * clock[:, None] * (2.0 ** torch.arange(bands, device=clock.device, dtype=clock.dtype))
+            out[:, -1 - 2 * bands:-1] = torch.stack([phase.sin(), phase.cos()], dim=-1).reshape(len(clock), 2 * bands)
         return out
 
     def norm_action(self, action: torch.Tensor, is_pad: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -214,7 +222,8 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
             self.config = self.config.model_copy(update={k: getattr(cfg, k) for k in arch})
             self.model = self.build_model()
         self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps,
-                                                     "state_dropout": cfg.state_dropout, "clock_s": cfg.clock_s})
+                                                     "state_dropout": cfg.state_dropout, "clock_s": cfg.clock_s,
+                                                     "clock_bands": cfg.clock_bands})
         self.model.head.num_inference_timesteps = cfg.num_inference_steps
         checkpoint.load_into(self.model, Path(path))
         self.spec = DataSpec.from_json(meta["spec"])

@@ -86,6 +86,10 @@ class Gr00tFlowConfig(ComponentConfig):
                                   "+1, written into the state's last padded slot and never dropped by state_dropout. "
                                   "Helps where demonstrations are time-aligned (scripted ones); at inference the "
                                   "observation must carry frame_index. None (default): no clock, as GR00T")
+    clock_bands: int = Field(0, ge=0, le=16, description="Fourier bands of the clock: sin and cos of 2^k pi c "
+                             "(c the clock in [-1, 1], k = 0 .. bands-1) in the 2 x bands state slots before it, "
+                             "so the head can resolve phase changes much shorter than clock_s (a grasp closing in "
+                             "0.3 s) that one scalar input is slow to learn. 0 (default): the scalar only")
     seed: int = Field(0, description="seed of the initial weights, batch order and evaluation samples")
     threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
                          "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")
