@@ -56,6 +56,7 @@ def main() -> None:
                     help="a gr00t_flow checkpoint to score (repeatable)")
     ap.add_argument("--blind", type=Path, help="LeRobot dataset whose mean action trajectory is the blind baseline")
     ap.add_argument("--no-scripted", action="store_true", help="leave out the scripted demonstrator")
+    ap.add_argument("--samples", type=int, default=1, help="execute the mean of this many sampled chunks per query")
     ap.add_argument("--video-per-task", type=int, default=8)
     ap.add_argument("--out", type=Path, default=RESULTS / "closed_loop.json")
     ap.add_argument("--merge", action="store_true",
@@ -75,7 +76,7 @@ def main() -> None:
         name, _, path = spec.partition("=")
         policy = reg.create("policy", {"type": "gr00t_flow"})
         policy.load(Path(path))
-        actors[name] = PolicyActor(policy, args.seed)
+        actors[name] = PolicyActor(policy, args.seed, samples=args.samples)
     if args.blind is not None:
         actors["blind"] = MeanTrajectoryActor.from_dataset(args.blind, horizon=16)
     t0 = time.perf_counter()

@@ -314,7 +314,7 @@ def closed_loop_cmd(ctx: click.Context, config: str, checkpoint: tuple[str, ...]
     for path in checkpoint:
         policy = registry.create("policy", cfg.policy)
         policy.load(Path(path))
-        actors[Path(path).name] = PolicyActor(policy, cfg.seed)
+        actors[Path(path).name] = PolicyActor(policy, cfg.seed, samples=cfg.training.closed_loop.samples)
     cl = cfg.training.closed_loop
     if blind is not None:
         mean = MeanTrajectoryActor.from_dataset(Path(blind), horizon=16)

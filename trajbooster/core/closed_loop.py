@@ -48,10 +48,16 @@ class PolicyActor:
             Off by default: with fresh noise, successive chunks of a sampling policy jump between modes; in
             the G1 task suite a post-trained policy then fell in 17 of 40 pick-and-place episodes, and in 3 of
             8 against 0 of 8 with the same noise (``docs/experiments/task_suite_policy.md``).
+        samples: Execute the mean of this many chunks, sampled with consecutive seeds. Averages out the
+            spread of an imprecise sampling policy (in the G1 task suite: 5 and 2 of 40 successes against 1
+            and 0 with one sample); it suits unimodal demonstrations, since the mean of two modes is neither.
     """
 
-    def __init__(self, policy: PolicyBackend, seed: int = 0, fresh_noise: bool = False):
+    def __init__(self, policy: PolicyBackend, seed: int = 0, fresh_noise: bool = False, samples: int = 1):
+        if samples < 1:
+            raise ValueError(f"samples must be >= 1, got {samples}")
         self.policy, self.seed, self.calls, self.fresh_noise = policy, int(seed), 0, bool(fresh_noise)
+        self.samples = int(samples)
 
     @property
     def state_names(self) -> tuple[str, ...] | None:
@@ -65,7 +71,10 @@ class PolicyActor:
 
     def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
         self.calls += 1
-        return self.policy.predict(observation, seed=self.seed + self.calls if self.fresh_noise else self.seed)
+        first = self.seed + (self.calls * self.samples if self.fresh_noise else 0)
+        if self.samples == 1:
+            return self.policy.predict(observation, seed=first)
+        return np.mean([self.policy.predict(observation, seed=first + k) for k in range(self.samples)], axis=0)
 
 
 class MeanTrajectoryActor:

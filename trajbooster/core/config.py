@@ -129,6 +129,8 @@ class ClosedLoopConfig(_Strict):
     seed: int = Field(0, description="layout seed: the same seed gives every policy the same unseen layouts")
     video_per_task: int = Field(4, ge=0, description="episodes per task shown in the video grid")
     tasks: list[str] | None = Field(None, description="only these tasks (default: all of the suite's)")
+    samples: int = Field(1, ge=1, description="execute the mean of this many sampled action chunks per query "
+                         "(1: one sample, as GR00T deploys; more averages out an imprecise policy's spread)")
 
 
 class TrainingConfig(_Strict):

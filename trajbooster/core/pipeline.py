@@ -352,7 +352,7 @@ class Pipeline:
             from trajbooster.core.closed_loop import PolicyActor, evaluate, format_table
 
             suite = self.registry.create("task_suite", self.cfg.task_suite)
-            res = evaluate(suite, {stage: PolicyActor(policy, self.cfg.seed)}, cl.episodes_per_cell, cl.seed,
+            res = evaluate(suite, {stage: PolicyActor(policy, self.cfg.seed, samples=cl.samples)}, cl.episodes_per_cell, cl.seed,
                            out_dir=self.paths.root / "closed_loop", video_per_task=cl.video_per_task, tasks=cl.tasks)
             log.info("closed-loop success:\n%s", format_table(res))
             self.policy_metrics["closed_loop"] = {"actors": res["actors"], "videos": res["videos"],

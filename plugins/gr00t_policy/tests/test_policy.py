@@ -164,6 +164,24 @@ def test_closed_loop_actor_keeps_its_noise_unless_asked(ppt_run):
     assert same.state_names == pol.spec.state_names and same.action_names[-4:] == ("vx", "vy", "vyaw", "height")
 
 
+def test_closed_loop_actor_executes_the_mean_of_its_samples(ppt_run):
+    """PolicyActor(samples=K): the chunk is the mean of K chunks sampled with seeds seed .. seed+K-1 (with
+    fresh noise the next query moves on by K seeds)."""
+    from trajbooster.core.closed_loop import PolicyActor
+
+    pol, _, _ = ppt_run
+    obs = observation()
+    mean3 = PolicyActor(pol, seed=4, samples=3)
+    expected = sum(pol.predict(obs, seed=s).astype(np.float64) for s in (4, 5, 6)) / 3.0
+    np.testing.assert_allclose(mean3(obs), expected, rtol=1e-6, atol=1e-6)
+    fresh = PolicyActor(pol, seed=4, samples=2, fresh_noise=True)
+    fresh(obs)
+    expected = (pol.predict(obs, seed=8).astype(np.float64) + pol.predict(obs, seed=9)) / 2.0
+    np.testing.assert_allclose(fresh(obs), expected, rtol=1e-6, atol=1e-6)
+    with pytest.raises(ValueError, match="samples"):
+        PolicyActor(pol, samples=0)
+
+
 def test_state_dropout_zeroes_whole_rows_at_its_rate():
     from trajbooster_gr00t.training import drop_state
 
