@@ -1,0 +1,204 @@
+"""A flow policy told the scene in its state: does the GR00T head act well when it knows where things are?
+
+The fourth round of issue #22 found that ridge regression of the demonstrations' actions on five layout numbers
+(carton x, y, z, goal x, y) succeeds in closed loop (87 % / 59 % at the true layout, 61 % / 31 % at the layout a
+first-frame image probe reads off the camera), while every ``gr00t_flow`` policy scored 0 %. Offline, the flow
+head given the image and the clock (``clock_s``) is less precise than the ridge on every action group. This study
+gives the flow head the ridge's inputs in low-dimensional form: a copy of the demonstrations whose
+``observation.state`` is the layout (five numbers, constant per episode) and the episode clock, so the head's
+state encoder sees the scene directly instead of finding it in image tokens.
+
+    python benchmarks/scene_policy.py derive runs/task_demos runs/task_demos_scene
+    python benchmarks/task_policy.py --dataset runs/task_demos_scene --clock 9 --keypoints 4 \
+        --vision-from runs/vision_probe_goal.safetensors --steps 6000 --work runs/tp_scene \
+        --out benchmarks/results/task_policy_scene.json
+    python benchmarks/scene_policy.py evaluate runs/tp_scene/seed0/checkpoint --episodes-per-cell 10
+
+``evaluate`` runs it in closed loop on the unseen layouts of ``closed_loop.py`` with the state filled two ways:
+``oracle`` (the true layout) and ``camera`` (the layout that ``layout_replay.py``'s first-frame probe reads off the
+head camera at frame 0, kept for the episode); the images and the clock are the policy's own. Writes
+``benchmarks/results/scene_policy.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np  # noqa: E402
+from _results import write_json  # noqa: E402
+from layout_replay import FEATURES, demonstrations, layout_features, train_probe  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+STATS = ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99")
+
+
+def _stats(x: np.ndarray) -> dict[str, list[float]]:
+    qs = {f"q{q:02d}": np.quantile(x, q / 100, axis=0) for q in (1, 10, 50, 90, 99)}
+    out = {"min": x.min(0), "max": x.max(0), "mean": x.mean(0), "std": x.std(0), **qs}
+    return {k: np.asarray(v, float).tolist() for k, v in out.items()}
+
+
+def derive(src: Path, dst: Path) -> None:
+    """Copy the LeRobot dataset ``src`` to ``dst`` with ``observation.state`` replaced by each episode's layout
+    features (:data:`FEATURES`, m); videos are linked, not copied."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    if dst.exists():
+        sys.exit(f"scene_policy: {dst} exists; remove it first")
+    layouts = json.loads((src / "meta" / "g1_task_layouts.json").read_text())["layouts"]
+    manifest = json.loads((src / "meta" / "trajbooster_episodes.json").read_text())
+    scene = np.array([[*layouts[r["episode_id"]]["obj"], *layouts[r["episode_id"]]["goal"][:2]] for r in manifest],
+                     np.float32)                                               # (E, 5), by episode index
+    dst.mkdir(parents=True)
+    (dst / "videos").symlink_to((src / "videos").resolve(), target_is_directory=True)
+    shutil.copytree(src / "meta", dst / "meta")
+    rows = []
+    for f in sorted((src / "data").rglob("*.parquet")):
+        t = pq.read_table(f)
+        ep = t.column("episode_index").to_numpy()
+        rows.append(scene[ep])
+        col = pa.FixedSizeListArray.from_arrays(pa.array(scene[ep].reshape(-1), pa.float32()), len(FEATURES))
+        t = t.set_column(t.schema.get_field_index("observation.state"), "observation.state", col)
+        out = dst / f.relative_to(src)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(t.replace_schema_metadata(None), out)
+    allrows = np.concatenate(rows)
+    info = json.loads((dst / "meta" / "info.json").read_text())
+    info["features"]["observation.state"].update(shape=[len(FEATURES)], names=list(FEATURES))
+    (dst / "meta" / "info.json").write_text(json.dumps(info, indent=4))
+    stats = json.loads((dst / "meta" / "stats.json").read_text())
+    stats["observation.state"] = {**_stats(allrows), "count": [len(allrows)]}
+    (dst / "meta" / "stats.json").write_text(json.dumps(stats, indent=4))
+    mod = json.loads((dst / "meta" / "modality.json").read_text())
+    mod["state"] = {"scene": {"start": 0, "end": len(FEATURES), "absolute": True, "dtype": "float32",
+                              "original_key": "observation.state"}}
+    (dst / "meta" / "modality.json").write_text(json.dumps(mod, indent=1))
+    for f in sorted((dst / "meta" / "episodes").rglob("*.parquet")):
+        t = pq.read_table(f)
+        ep = t.column("episode_index").to_numpy()
+        for k in STATS:
+            name = f"stats/observation.state/{k}"
+            vals = scene[ep] if k != "std" else np.zeros_like(scene[ep])
+            col = pa.array([list(map(float, v)) for v in vals], pa.list_(pa.float64()))
+            t = t.set_column(t.schema.get_field_index(name), name, col)
+        pq.write_table(t.replace_schema_metadata(None), f)
+    print(f"wrote {dst}: {len(allrows)} frames of {len(scene)} episodes, state = {', '.join(FEATURES)}")
+
+
+class SceneStateActor:
+    """A policy actor whose ``observation.state`` is a layout estimate made once, at the first query.
+
+    Args:
+        actor: The policy's actor (:class:`~trajbooster.core.closed_loop.PolicyActor`), for a ``gr00t_flow``
+            policy trained on a :func:`derive` dataset.
+        scene: ``observation -> (N, 5)`` layout features (m), called at the first query only.
+    """
+
+    state_names = None   # the rollout's full state is read and discarded
+
+    def __init__(self, actor, scene):
+        self.actor, self.scene, self.estimate = actor, scene, None
+
+    @property
+    def action_names(self):
+        return self.actor.action_names
+
+    def __call__(self, observation) -> np.ndarray:
+        if self.estimate is None:
+            self.estimate = np.asarray(self.scene(observation), np.float32)
+        return self.actor({**observation, "observation.state": self.estimate})
+
+
+def evaluate(args) -> None:
+    from trajbooster.core import progress
+    from trajbooster.core.cli import progress_display
+    from trajbooster.core.closed_loop import PolicyActor, summarize
+    from trajbooster.core.plugins import get_registry
+    from trajbooster_g1.tasksuite.rollout import Rollout
+
+    t0 = time.perf_counter()
+    reg = get_registry()
+    suite = reg.create("task_suite", {"type": "g1_tasks"})
+    c = suite.config
+    policy = reg.create("policy", {"type": "gr00t_flow"})
+    policy.load(args.checkpoint)
+    if args.euler_steps:
+        policy.config = policy.config.model_copy(update={"num_inference_steps": args.euler_steps})
+        policy.model.head.num_inference_timesteps = args.euler_steps
+    res: dict = {"settings": {**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+                              "command": " ".join(["python", "benchmarks/scene_policy.py", *sys.argv[1:]])},
+                 "actors": {}, "episodes": {}}
+    names = args.actors.split(",")
+    predict = None
+    if "camera" in names:
+        with progress_display():
+            demos = demonstrations(args.work, args.train_per_task, args.seed, c.image_size)
+        feats = np.stack([layout_features(lay) for lay in demos["layouts"]])
+        order = np.random.default_rng(args.seed).permutation(len(feats))
+        test, train = np.sort(order[: len(feats) // 10]), np.sort(order[len(feats) // 10:])
+        predict, mae = train_probe(demos["frame0"], feats, train, test, 64, args.probe_steps, args.seed)
+        res["probe_heldout_mae_cm"] = dict(zip(FEATURES, (100 * mae).round(2).tolist(), strict=True))
+        print("probe held-out MAE, cm:", res["probe_heldout_mae_cm"])
+    evaluation = {t: suite.layouts(t, args.episodes_per_cell * len(suite.buckets()), args.seed) for t in suite.tasks()}
+    roll = Rollout(suite.model, c.image_size, c.camera_key, c.execute, c.fps)
+    for name in names:
+        outcomes = []
+        with progress_display(), progress.task(f"closed loop: {name}",
+                                               total=sum(len(v) for v in evaluation.values())) as bar:
+            for task, layouts in evaluation.items():
+                for s in range(0, len(layouts), c.batch):
+                    part = layouts[s:s + c.batch]
+                    if name == "oracle":
+                        scene = (lambda p: lambda ob: np.stack([layout_features(lay) for lay in p]))(part)
+                    else:
+                        scene = lambda ob: predict(np.asarray(ob[f"observation.images.{c.camera_key}"]))  # noqa: E731
+                    outcomes += roll.run(SceneStateActor(PolicyActor(policy, samples=args.samples), scene), part, suite.duration(task))
+                    bar.advance(len(part))
+        res["actors"][name] = summarize(outcomes, suite.buckets())
+        res["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
+                                  "fell": o.fell, **dict(o.info)} for o in outcomes]
+        print(f"{name:8} " + "  ".join(f"{t}: {100 * v['all']['success_rate']:.0f}% ({v['all']['falls']} falls; "
+                                       + " ".join(f"{100 * v[b]['success_rate']:.0f}" for b in suite.buckets()) + ")"
+                                       for t, v in res["actors"][name].items()), flush=True)
+    res["settings"]["wall_s"] = time.perf_counter() - t0
+    write_json(res, args.out)
+    print(f"wrote {args.out}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    d = sub.add_parser("derive", help="copy a g1-make-task-demos dataset with the layout as its state")
+    d.add_argument("src", type=Path)
+    d.add_argument("dst", type=Path)
+    e = sub.add_parser("evaluate", help="closed loop with the state from the true layout or the camera probe")
+    e.add_argument("checkpoint", type=Path)
+    e.add_argument("--episodes-per-cell", type=int, default=10)
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--actors", default="oracle,camera")
+    e.add_argument("--samples", type=int, default=1, help="execute the mean of this many sampled chunks (seeds)")
+    e.add_argument("--euler-steps", type=int, default=0, help="denoising steps at inference (0: the checkpoint's)")
+    e.add_argument("--train-per-task", type=int, default=150, help="layout_replay.py's demonstrations (the probe's)")
+    e.add_argument("--probe-steps", type=int, default=1500)
+    e.add_argument("--work", type=Path, default=Path("runs/layout_replay"), help="layout_replay.py's cache")
+    e.add_argument("--out", type=Path, default=RESULTS / "scene_policy.json")
+    args = ap.parse_args()
+    if args.cmd == "derive":
+        derive(args.src, args.dst)
+    else:
+        evaluate(args)
+
+
+if __name__ == "__main__":
+    main()
