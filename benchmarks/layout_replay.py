@@ -186,6 +186,44 @@ def train_probe(frame0: np.ndarray, feats: np.ndarray, train: np.ndarray, test: 
     return predict, mae
 
 
+def probe_split(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(test, train)`` sorted indices of ``n`` demonstrations: a seeded random tenth is held out for the probe."""
+    order = np.random.default_rng(seed).permutation(n)
+    return np.sort(order[: n // 10]), np.sort(order[n // 10:])
+
+
+def score_actors(suite, names, make_actor, episodes_per_cell: int, seed: int, res: dict) -> None:
+    """Run each named actor on the suite's unseen layouts (``episodes_per_cell`` per task and height bucket, seeded
+    as ``closed_loop.py``) and store its summary and episodes under ``res["actors"]`` and ``res["episodes"]``.
+
+    Args:
+        make_actor: ``(name, layouts) -> actor`` for one batch of layouts.
+    """
+    from trajbooster.core import progress
+    from trajbooster.core.cli import progress_display
+    from trajbooster.core.closed_loop import summarize
+    from trajbooster_g1.tasksuite.rollout import Rollout
+
+    c = suite.config
+    evaluation = {t: suite.layouts(t, episodes_per_cell * len(suite.buckets()), seed) for t in suite.tasks()}
+    roll = Rollout(suite.model, c.image_size, c.camera_key, c.execute, c.fps)
+    for name in names:
+        outcomes = []
+        with progress_display(), progress.task(f"closed loop: {name}",
+                                               total=sum(len(v) for v in evaluation.values())) as bar:
+            for task, layouts in evaluation.items():
+                for s in range(0, len(layouts), c.batch):
+                    part = layouts[s:s + c.batch]
+                    outcomes += roll.run(make_actor(name, part), part, suite.duration(task))
+                    bar.advance(len(part))
+        res["actors"][name] = summarize(outcomes, suite.buckets())
+        res["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
+                                  "fell": o.fell, **dict(o.info)} for o in outcomes]
+        print(f"{name:8} " + "  ".join(f"{t}: {100 * v['all']['success_rate']:.0f}% ({v['all']['falls']} falls; "
+                                       + " ".join(f"{100 * v[b]['success_rate']:.0f}" for b in suite.buckets()) + ")"
+                                       for t, v in res["actors"][name].items()), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--train-per-task", type=int, default=150, help="training layouts demonstrated per task")
@@ -199,9 +237,8 @@ def main() -> None:
     args = ap.parse_args()
 
     from trajbooster.core.cli import progress_display
-    from trajbooster.core.closed_loop import summarize
     from trajbooster.core.plugins import get_registry
-    from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT, Rollout
+    from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT
 
     t0 = time.perf_counter()
     suite = get_registry().create("task_suite", {"type": "g1_tasks"})
@@ -211,9 +248,7 @@ def main() -> None:
     lays, acts = demos["layouts"], demos["actions"]
     models = LayoutModels(lays, acts)
     feats = np.stack([layout_features(lay) for lay in lays])
-    rng = np.random.default_rng(args.seed)
-    order = rng.permutation(len(lays))
-    test, train = np.sort(order[: len(lays) // 10]), np.sort(order[len(lays) // 10:])
+    test, train = probe_split(len(lays), args.seed)
     res: dict = {"settings": {**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                               "command": " ".join(["python", "benchmarks/layout_replay.py", *sys.argv[1:]])},
                  "demonstrations": {"tried": demos["tried"], "kept": len(lays)}, "actors": {}, "episodes": {}}
@@ -240,25 +275,8 @@ def main() -> None:
             return [models.ridge(tasks[text], 0 if f[1] > 0 else 1, f) for text, f in zip(ob["task"], est, strict=True)]
         return from_camera
 
-    evaluation = {t: suite.layouts(t, args.episodes_per_cell * len(suite.buckets()), args.seed) for t in suite.tasks()}
-    roll = Rollout(suite.model, c.image_size, c.camera_key, c.execute, c.fps)
-    from trajbooster.core import progress
-
-    for name in names:
-        outcomes = []
-        with progress_display(), progress.task(f"closed loop: {name}",
-                                               total=sum(len(v) for v in evaluation.values())) as bar:
-            for task, layouts in evaluation.items():
-                for s in range(0, len(layouts), c.batch):
-                    part = layouts[s:s + c.batch]
-                    outcomes += roll.run(ReplayActor(planner(name, part), ACTION_LAYOUT.names), part, suite.duration(task))
-                    bar.advance(len(part))
-        res["actors"][name] = summarize(outcomes, suite.buckets())
-        res["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
-                                  "fell": o.fell, **dict(o.info)} for o in outcomes]
-        print(f"{name:8} " + "  ".join(f"{t}: {100 * v['all']['success_rate']:.0f}% ({v['all']['falls']} falls; "
-                                       + " ".join(f"{100 * v[b]['success_rate']:.0f}" for b in suite.buckets()) + ")"
-                                       for t, v in res["actors"][name].items()), flush=True)
+    score_actors(suite, names, lambda name, part: ReplayActor(planner(name, part), ACTION_LAYOUT.names),
+                 args.episodes_per_cell, args.seed, res)
     res["settings"]["wall_s"] = time.perf_counter() - t0
     write_json(res, args.out)
     print(f"wrote {args.out}")

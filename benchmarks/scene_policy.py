@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from _results import write_json  # noqa: E402
-from layout_replay import FEATURES, demonstrations, layout_features, train_probe  # noqa: E402
+from layout_replay import FEATURES, demonstrations, layout_features, probe_split, score_actors, train_probe  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 STATS = ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99")
@@ -121,11 +121,9 @@ class SceneStateActor:
 
 
 def evaluate(args) -> None:
-    from trajbooster.core import progress
     from trajbooster.core.cli import progress_display
-    from trajbooster.core.closed_loop import PolicyActor, summarize
+    from trajbooster.core.closed_loop import PolicyActor
     from trajbooster.core.plugins import get_registry
-    from trajbooster_g1.tasksuite.rollout import Rollout
 
     t0 = time.perf_counter()
     reg = get_registry()
@@ -145,32 +143,19 @@ def evaluate(args) -> None:
         with progress_display():
             demos = demonstrations(args.work, args.train_per_task, args.seed, c.image_size)
         feats = np.stack([layout_features(lay) for lay in demos["layouts"]])
-        order = np.random.default_rng(args.seed).permutation(len(feats))
-        test, train = np.sort(order[: len(feats) // 10]), np.sort(order[len(feats) // 10:])
+        test, train = probe_split(len(feats), args.seed)
         predict, mae = train_probe(demos["frame0"], feats, train, test, 64, args.probe_steps, args.seed)
         res["probe_heldout_mae_cm"] = dict(zip(FEATURES, (100 * mae).round(2).tolist(), strict=True))
         print("probe held-out MAE, cm:", res["probe_heldout_mae_cm"])
-    evaluation = {t: suite.layouts(t, args.episodes_per_cell * len(suite.buckets()), args.seed) for t in suite.tasks()}
-    roll = Rollout(suite.model, c.image_size, c.camera_key, c.execute, c.fps)
-    for name in names:
-        outcomes = []
-        with progress_display(), progress.task(f"closed loop: {name}",
-                                               total=sum(len(v) for v in evaluation.values())) as bar:
-            for task, layouts in evaluation.items():
-                for s in range(0, len(layouts), c.batch):
-                    part = layouts[s:s + c.batch]
-                    if name == "oracle":
-                        scene = (lambda p: lambda ob: np.stack([layout_features(lay) for lay in p]))(part)
-                    else:
-                        scene = lambda ob: predict(np.asarray(ob[f"observation.images.{c.camera_key}"]))  # noqa: E731
-                    outcomes += roll.run(SceneStateActor(PolicyActor(policy, samples=args.samples), scene), part, suite.duration(task))
-                    bar.advance(len(part))
-        res["actors"][name] = summarize(outcomes, suite.buckets())
-        res["episodes"][name] = [{"task": o.task, "layout": o.layout_id, "bucket": o.bucket, "success": o.success,
-                                  "fell": o.fell, **dict(o.info)} for o in outcomes]
-        print(f"{name:8} " + "  ".join(f"{t}: {100 * v['all']['success_rate']:.0f}% ({v['all']['falls']} falls; "
-                                       + " ".join(f"{100 * v[b]['success_rate']:.0f}" for b in suite.buckets()) + ")"
-                                       for t, v in res["actors"][name].items()), flush=True)
+
+    def make_actor(name: str, part):
+        if name == "oracle":
+            scene = lambda ob: np.stack([layout_features(lay) for lay in part])  # noqa: E731
+        else:
+            scene = lambda ob: predict(np.asarray(ob[f"observation.images.{c.camera_key}"]))  # noqa: E731
+        return SceneStateActor(PolicyActor(policy, samples=args.samples), scene)
+
+    score_actors(suite, names, make_actor, args.episodes_per_cell, args.seed, res)
     res["settings"]["wall_s"] = time.perf_counter() - t0
     write_json(res, args.out)
     print(f"wrote {args.out}")
