@@ -96,3 +96,23 @@ def test_video_breaking_mid_episode_drops_only_that_episode(tmp_path):
     ds = load(root)
     assert ds.num_episodes == 2 and ds.num_frames == 40
     np.testing.assert_allclose(ds[25]["action"].numpy(), synthetic_target_episode(2, num_frames=20).action[5], rtol=1e-6)
+
+
+def test_observation_extras_become_features_and_a_bad_one_is_reported(tmp_path):
+    """``observation_extras``: a (T, D) extra is written frame by frame, a (D,) one repeated; an episode whose
+    extra has the wrong width is left out with its id and field named, and the others are written."""
+    import dataclasses
+
+    eps = [synthetic_target_episode(i, num_frames=10) for i in range(3)]
+    per_frame = np.arange(20, dtype=np.float32).reshape(10, 2)
+    eps[0] = dataclasses.replace(eps[0], extras={"scene": per_frame})
+    eps[1] = dataclasses.replace(eps[1], extras={"scene": np.array([0.25, -1.5])})
+    eps[2] = dataclasses.replace(eps[2], extras={"scene": np.zeros(3)})
+    cfg = CFG.model_copy(update={"observation_extras": {"scene": ["obj_x", "goal_x"]}})
+    errors = []
+    root = write_lerobot_dataset(eps, tmp_path / "ds", cfg, on_error=errors.append)
+    assert len(errors) == 1 and errors[0].episode == "synthetic_2" and errors[0].field == "extras.scene"
+    ds = load(root)
+    assert ds.meta.features["observation.scene"]["names"] == ["obj_x", "goal_x"]
+    assert ds[7]["observation.scene"].tolist() == [14.0, 15.0]
+    assert ds[13]["observation.scene"].tolist() == [0.25, -1.5]

@@ -101,6 +101,10 @@ class ExportConfig(_Strict):
     shard_size: int = Field(8, ge=1, description="episodes per atomically written shard")
     min_valid_fraction: float = Field(
         1.0, ge=0.0, le=1.0, description="episodes with fewer valid frames are not exported")
+    observation_extras: dict[str, list[str]] = Field(
+        default_factory=dict, description="episode extras written as further observation features: extras key -> "
+        "channel names; each episode's extras[key] ((T, D) or (D,), the latter repeated over the episode, e.g. "
+        "a task suite's object and goal positions) becomes observation.<key>. Empty by default")
 
     def video_aliases(self) -> dict[str, str]:
         """``gr00t_video_keys`` with its default resolved."""

@@ -41,7 +41,8 @@ def image_key(suffix: str) -> str:
 
 
 def lerobot_features(state_layout: Layout, action_layout: Layout, cameras: Sequence[str],
-                     image_hw: tuple[int, int], use_videos: bool) -> dict[str, dict[str, Any]]:
+                     image_hw: tuple[int, int], use_videos: bool,
+                     extras: Mapping[str, Sequence[str]] | None = None) -> dict[str, dict[str, Any]]:
     """LeRobot ``features`` dict for the triplets.
 
     Args:
@@ -50,6 +51,7 @@ def lerobot_features(state_layout: Layout, action_layout: Layout, cameras: Seque
         cameras: Feature suffixes (``observation.images.<suffix>``).
         image_hw: Stored frame size.
         use_videos: Store cameras as video (else PNG images inline).
+        extras: Further float features ``observation.<key>`` and their channel names.
     """
     h, w = image_hw
     feats: dict[str, dict[str, Any]] = {
@@ -59,7 +61,34 @@ def lerobot_features(state_layout: Layout, action_layout: Layout, cameras: Seque
     for suffix in cameras:
         feats[image_key(suffix)] = {"dtype": "video" if use_videos else "image", "shape": (h, w, 3),
                                     "names": ["height", "width", "channels"]}
+    for key, names in (extras or {}).items():
+        feats[f"observation.{key}"] = {"dtype": "float32", "shape": (len(names),), "names": list(names)}
     return feats
+
+
+def episode_extras(ep: TargetEpisode, extras: Mapping[str, Sequence[str]]) -> dict[str, np.ndarray]:
+    """``{observation.<key>: (T, D) float32}`` of ``ep.extras`` for the configured ``observation_extras``; a
+    ``(D,)`` extra is repeated over the episode.
+
+    Raises:
+        EpisodeError: an extra is missing, has the wrong width or length, or holds non-finite values.
+    """
+    out = {}
+    for key, names in extras.items():
+        field_ = f"extras.{key}"
+        if key not in ep.extras:
+            raise EpisodeError(f"export.observation_extras names {key!r}, which the episode does not carry "
+                               f"(it has {sorted(ep.extras)})", episode=ep.episode_id, field=field_)
+        x = np.asarray(ep.extras[key], dtype=np.float32)
+        if x.ndim == 1:
+            x = np.broadcast_to(x, (ep.num_frames, x.shape[0]))
+        if x.shape != (ep.num_frames, len(names)):
+            raise EpisodeError(f"shape {x.shape}, expected ({ep.num_frames}, {len(names)}) for channels {list(names)}",
+                               episode=ep.episode_id, field=field_)
+        if not np.isfinite(x).all():
+            raise EpisodeError("non-finite values", episode=ep.episode_id, field=field_)
+        out[f"observation.{key}"] = x
+    return out
 
 
 def modality_json(state_layout: Layout, action_layout: Layout, cameras: Sequence[str],
@@ -279,7 +308,8 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
                 on_error(exc)
                 continue
             layouts = (ep.state_layout, ep.action_layout)
-            features = lerobot_features(ep.state_layout, ep.action_layout, list(cams.values()), hw, config.use_videos)
+            features = lerobot_features(ep.state_layout, ep.action_layout, list(cams.values()), hw, config.use_videos,
+                                        config.observation_extras)
             dataset = LeRobotDataset.create(
                 repo_id=config.repo_id, fps=int(round(ep.fps)), features=features, root=partial,
                 robot_type=config.robot_type, use_videos=config.use_videos, vcodec=config.vcodec)
@@ -291,11 +321,13 @@ def write_lerobot_dataset(episodes: Iterable[TargetEpisode], root: Path, config:
             on_error(exc)
             continue
         try:
+            extra = episode_extras(ep, config.observation_extras)
             for i in range(ep.num_frames):
                 frame: dict[str, Any] = {
                     "observation.state": np.asarray(ep.state[i], dtype=np.float32),
                     "action": np.asarray(ep.action[i], dtype=np.float32),
                     "task": ep.instruction,
+                    **{k: v[i] for k, v in extra.items()},
                 }
                 for suffix, it in frames.items():
                     frame[image_key(suffix)] = next(it)
