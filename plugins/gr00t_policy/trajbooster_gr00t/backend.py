@@ -50,6 +50,7 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         self.spec: DataSpec | None = None
         self.model: FlowPolicyModel | None = None
         self.device = resolve_device(config.device)
+        self._scene_memory: torch.Tensor | None = None   # (B, D) read-out per batch row, from its frame 0
 
     # construction ------------------------------------------------------------------------------
     @property
@@ -91,14 +92,17 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         problems = width_problems(spec.state.dim, spec.action.dim, varying=len(spec.action_slots)
                                   if spec.action.dim > MAX_ACTION_DIM else None)
         clock_slots = 1 + 2 * self.config.clock_bands if self.config.clock_s is not None else 0
-        if spec.state.dim + clock_slots > MAX_STATE_DIM:
-            problems.append(f"clock_s with {self.config.clock_bands} clock_bands needs {clock_slots} free state slots: "
-                            f"the state has {spec.state.dim} of {MAX_STATE_DIM}")
+        scene_slots = spec.scene.dim if spec.scene is not None else 0
+        if self.scene_start(spec) + scene_slots + clock_slots > MAX_STATE_DIM:
+            problems.append(f"{scene_slots} scene and {clock_slots} clock slots (clock_s with {self.config.clock_bands} "
+                            f"clock_bands) do not fit beside the state's {spec.state.dim} of {MAX_STATE_DIM}")
         if problems:
             raise ValueError("; ".join(problems))
         self.spec = spec
         if self.model is None:
             self.model = self.build_model()
+        self.model.set_scene_head(scene_slots, self.config.seed + 1)
+        self._scene_memory = None
 
     def _require(self) -> tuple[FlowPolicyModel, DataSpec]:
         if self.model is None or self.spec is None:
@@ -114,6 +118,69 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         """Raw ``(B, S)`` -> normalised, padded ``(B, 64)``."""
         _, spec = self._require()
         return pad_last(spec.state.normalize(state), MAX_STATE_DIM, STATE_KEY)
+
+    def scene_start(self, spec: DataSpec) -> int:
+        """First state slot of the scene: after the state, or 0 with ``state_dropout`` 1 (the state is never
+        read, so its slots are free)."""
+        return 0 if self.config.state_dropout >= 1.0 else spec.state.dim
+
+    def norm_scene(self, scene: torch.Tensor) -> torch.Tensor:
+        """Raw ``(B, D)`` scene -> normalised ``[-1, 1]``."""
+        _, spec = self._require()
+        return spec.scene.normalize(scene)
+
+    def add_scene(self, state_n: torch.Tensor, scene_n: torch.Tensor | None) -> torch.Tensor:
+        """``state_n`` ``(B, 64)`` with the normalised scene ``(B, D)`` from :meth:`scene_start` on; unchanged for
+        a policy without a scene.
+
+        Raises:
+            ValueError: the policy reads a scene and none was given.
+        """
+        _, spec = self._require()
+        if spec.scene is None:
+            return state_n
+        if scene_n is None:
+            raise ValueError(f"this gr00t_flow policy reads a scene ({spec.scene_key}): give its estimate")
+        out = state_n.clone()
+        start = self.scene_start(spec)
+        out[:, start:start + spec.scene.dim] = scene_n.clamp(-1.0, 1.0).to(out.dtype)
+        return out
+
+    def scene_from_observation(self, observation: Mapping[str, Any], images: torch.Tensor, texts: list[str],
+                               frames: torch.Tensor | None) -> torch.Tensor | None:
+        """Normalised ``(B, D)`` scene for :meth:`predict`: ``observation[scene_key]`` when the caller gives it
+        (e.g. the true layout), else the read-out of each row's first frame, made when the row's
+        ``frame_index`` is 0 and remembered for its later queries. None for a policy without a scene.
+
+        Raises:
+            ValueError: a row's first query is not at frame_index 0 (its first frame was never seen).
+        """
+        model, spec = self._require()
+        if spec.scene is None:
+            return None
+        if spec.scene_key in observation:
+            given = torch.as_tensor(np.asarray(observation[spec.scene_key], np.float32), device=self.device)
+            if given.shape != (len(texts), spec.scene.dim):
+                raise ValueError(f"{spec.scene_key} must be (B={len(texts)}, {spec.scene.dim}), got {tuple(given.shape)}")
+            return self.norm_scene(given)
+        if frames is None:
+            raise ValueError(f"this gr00t_flow policy reads the scene ({spec.scene_key}) off each episode's first "
+                             "frame: the observation needs 'frame_index' (or the scene itself)")
+        fresh = frames.reshape(-1) == 0
+        memory = self._scene_memory
+        if memory is None or len(memory) != len(texts):
+            if not bool(fresh.all()):
+                raise ValueError(f"this gr00t_flow policy reads the scene ({spec.scene_key}) at frame_index 0; rows "
+                                 f"{torch.nonzero(~fresh).flatten().tolist()} start at a later frame")
+            memory = torch.zeros((len(texts), spec.scene.dim), device=self.device)
+        if bool(fresh.any()):
+            model.eval()
+            with torch.no_grad():
+                memory = memory.clone()
+                memory[fresh] = model.read_scene(images[fresh], [t for t, f in zip(texts, fresh.tolist(), strict=True)
+                                                                 if f])
+        self._scene_memory = memory
+        return memory
 
     def add_clock(self, state_n: torch.Tensor, frame_index: torch.Tensor | None) -> torch.Tensor:
         """``state_n`` ``(B, 64)`` with the episode clock (``clock_s``) in its last slot and its ``clock_bands``
@@ -166,15 +233,17 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
 
     # inference -----------------------------------------------------------------------------------
     def predict_normalized(self, images: torch.Tensor, texts: list[str], state_raw: torch.Tensor,
-                           seed: int | None = None, frame_index: torch.Tensor | None = None) -> torch.Tensor:
+                           seed: int | None = None, frame_index: torch.Tensor | None = None,
+                           scene_n: torch.Tensor | None = None) -> torch.Tensor:
         """``(B, H, A)`` normalised chunks from prepared tensors (used by predict and evaluate);
-        ``frame_index`` ``(B,)``: frames since each episode's start, for a policy with ``clock_s``."""
+        ``frame_index`` ``(B,)``: frames since each episode's start, for a policy with ``clock_s``;
+        ``scene_n`` ``(B, D)``: the normalised scene, for a policy with ``scene_key``."""
         model, spec = self._require()
         model.eval()
         state_n = self.norm_state(state_raw)
         if self.config.state_dropout >= 1.0:   # trained without the state: it never saw one
             state_n = torch.zeros_like(state_n)
-        state_n = self.add_clock(state_n, frame_index)
+        state_n = self.add_clock(self.add_scene(state_n, scene_n), frame_index)
         out = model.sample(images, texts, state_n, self.embodiment(len(texts)), seed=seed)
         slots = spec.action_slots
         if len(slots) == spec.action.dim:
@@ -189,7 +258,9 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         Args:
             observation: ``observation.state`` ``(B, S)``, ``observation.images.<camera>``
                 ``(B, H, W, 3)`` uint8 for every configured camera, ``task`` a list of B strings, and for a
-                policy with ``clock_s`` ``frame_index`` ``(B,)``.
+                policy with ``clock_s`` or ``scene_key`` ``frame_index`` ``(B,)``. A policy with ``scene_key``
+                reads the scene off each row's first query (``frame_index`` 0) and keeps it, unless the
+                observation gives it (``scene_key``, raw ``(B, D)``).
             seed: Seeds the initial noise; the same seed and weights give the same chunk.
         """
         _, spec = self._require()
@@ -203,8 +274,9 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
         frames = observation.get("frame_index")
         if frames is not None:
             frames = torch.as_tensor(np.asarray(frames), device=self.device)
+        scene_n = self.scene_from_observation(observation, images, list(tasks), frames)
         chunk = spec.action.unnormalize(self.predict_normalized(images, list(tasks), state, seed=seed,
-                                                                frame_index=frames))
+                                                                frame_index=frames, scene_n=scene_n))
         return as_numpy(chunk)
 
     # persistence -----------------------------------------------------------------------------------
@@ -223,10 +295,12 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
             self.model = self.build_model()
         self.config = self.config.model_copy(update={"num_inference_steps": cfg.num_inference_steps,
                                                      "state_dropout": cfg.state_dropout, "clock_s": cfg.clock_s,
-                                                     "clock_bands": cfg.clock_bands})
+                                                     "clock_bands": cfg.clock_bands, "scene_key": cfg.scene_key})
         self.model.head.num_inference_timesteps = cfg.num_inference_steps
+        spec = DataSpec.from_json(meta["spec"])
+        self.model.set_scene_head(spec.scene.dim if spec.scene is not None else 0, self.config.seed + 1)
         checkpoint.load_into(self.model, Path(path))
-        self.spec = DataSpec.from_json(meta["spec"])
+        self.spec, self._scene_memory = spec, None
 
     # training / evaluation ---------------------------------------------------------------------------
     def train(self, dataset_root: Path, *, stage: str, output_dir: Path, init_from: Path | None = None) -> TrainReport:

@@ -10,10 +10,10 @@ from trajbooster.core.config import ComponentConfig, component
 from trajbooster_gr00t.presets import MAX_EMBODIMENTS, NEW_EMBODIMENT_ID, PRESETS
 
 FREEZABLE = ("backbone", "backbone.vision", "backbone.text", "vl_self_attention", "dit", "projector",
-             "future_tokens")
+             "future_tokens", "scene_head")
 """Parts that a stage can freeze: the whole backbone or its image/text encoders, the VL self-attention
-(with its LayerNorm), the DiT, the projector (state/action encoders, decoder, position embedding) and the
-future tokens."""
+(with its LayerNorm), the DiT, the projector (state/action encoders, decoder, position embedding), the
+future tokens and the scene read-out (``scene_key``)."""
 
 
 class StageConfig(BaseModel):
@@ -90,6 +90,16 @@ class Gr00tFlowConfig(ComponentConfig):
                              "(c the clock in [-1, 1], k = 0 .. bands-1) in the 2 x bands state slots before it, "
                              "so the head can resolve phase changes much shorter than clock_s (a grasp closing in "
                              "0.3 s) that one scalar input is slow to learn. 0 (default): the scalar only")
+    scene_key: str | None = Field(None, description="episode-level scene feature to read off the first frame, e.g. "
+                                  "'observation.scene' (object and goal positions, constant over each episode): a "
+                                  "read-out head on the backbone's tokens learns it from the training episodes' first "
+                                  "frames, and its estimate, made once at frame_index 0 and kept for the episode, "
+                                  "fills the state slots after the state (from slot 0 with state_dropout 1; the true value while training). None "
+                                  "(default): no scene, as GR00T")
+    scene_loss_weight: float = Field(1.0, gt=0, description="weight of the read-out's loss (mean squared error of "
+                                     "the normalised scene) beside the flow-matching loss")
+    scene_batch: int = Field(16, ge=1, description="first frames drawn per training step for the read-out (from "
+                             "the training episodes, augmented like the other images)")
     seed: int = Field(0, description="seed of the initial weights, batch order and evaluation samples")
     threads: int = Field(0, ge=0, description="torch intra-op threads while training and evaluating (0: the cores this "
                          "process may use, from OMP_NUM_THREADS or the CPU affinity mask)")

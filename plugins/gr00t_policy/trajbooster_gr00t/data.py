@@ -40,6 +40,9 @@ class DataSpec:
         state: Min-max statistics of the state.
         action: Min-max statistics of the action.
         fps: Frame rate of the dataset (Hz); chunk steps are ``1 / fps`` apart.
+        scene_key: Episode-level scene feature the policy reads off the first frame (``scene_key``), or None.
+        scene_names: Its channel names.
+        scene: Its min-max statistics (None without a scene).
     """
 
     state_names: tuple[str, ...]
@@ -48,6 +51,9 @@ class DataSpec:
     state: MinMax
     action: MinMax
     fps: float
+    scene_key: str | None = None
+    scene_names: tuple[str, ...] = ()
+    scene: MinMax | None = None
 
     @property
     def action_slots(self) -> np.ndarray:
@@ -60,16 +66,21 @@ class DataSpec:
 
     def to_json(self) -> dict[str, Any]:
         """JSON form (stored in checkpoints)."""
-        return {"state_names": list(self.state_names), "action_names": list(self.action_names),
-                "action_groups": {k: list(v) for k, v in self.action_groups.items()},
-                "state": self.state.to_json(), "action": self.action.to_json(), "fps": self.fps}
+        out = {"state_names": list(self.state_names), "action_names": list(self.action_names),
+               "action_groups": {k: list(v) for k, v in self.action_groups.items()},
+               "state": self.state.to_json(), "action": self.action.to_json(), "fps": self.fps}
+        if self.scene is not None:
+            out.update(scene_key=self.scene_key, scene_names=list(self.scene_names), scene=self.scene.to_json())
+        return out
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> DataSpec:
         """Inverse of :meth:`to_json`."""
+        scene = MinMax.from_json(data["scene"]) if data.get("scene") is not None else None
         return cls(tuple(data["state_names"]), tuple(data["action_names"]),
                    {k: (int(v[0]), int(v[1])) for k, v in data["action_groups"].items()},
-                   MinMax.from_json(data["state"]), MinMax.from_json(data["action"]), float(data["fps"]))
+                   MinMax.from_json(data["state"]), MinMax.from_json(data["action"]), float(data["fps"]),
+                   data.get("scene_key"), tuple(data.get("scene_names", ())), scene)
 
 
 def _read_json(path: Path, root: Path) -> dict[str, Any]:
@@ -103,8 +114,9 @@ def _groups(modality: dict[str, Any] | None, dim: int, path: Path) -> dict[str, 
     return groups
 
 
-def read_spec(root: Path, cameras: Sequence[str]) -> DataSpec:
-    """Names, groups and statistics of the dataset at ``root``; checks the cameras exist.
+def read_spec(root: Path, cameras: Sequence[str], scene_key: str | None = None) -> DataSpec:
+    """Names, groups and statistics of the dataset at ``root``; checks the cameras (and the scene feature
+    ``scene_key``, when given) exist.
 
     Raises:
         EpisodeError: the folder, a metadata file or a feature is missing or malformed; the message
@@ -116,7 +128,7 @@ def read_spec(root: Path, cameras: Sequence[str]) -> DataSpec:
     info_path = root / "meta" / "info.json"
     info = _read_json(info_path, root)
     feats = info.get("features", {})
-    for key in (STATE_KEY, ACTION_KEY, *(image_key(c) for c in cameras)):
+    for key in (STATE_KEY, ACTION_KEY, *(image_key(c) for c in cameras), *([scene_key] if scene_key else [])):
         if key not in feats:
             raise EpisodeError(f"feature {key!r} is missing; the dataset has {sorted(feats)}",
                                file=str(info_path), field=key)
@@ -125,6 +137,7 @@ def read_spec(root: Path, cameras: Sequence[str]) -> DataSpec:
     try:
         state_mm = MinMax.from_stats(stats.get(STATE_KEY, {}), STATE_KEY)
         action_mm = MinMax.from_stats(stats.get(ACTION_KEY, {}), ACTION_KEY)
+        scene_mm = MinMax.from_stats(stats.get(scene_key, {}), scene_key) if scene_key else None
     except ValueError as exc:
         raise EpisodeError(str(exc), file=str(stats_path), field=str(exc).split("'")[1]) from None
     mod_path = root / "meta" / "modality.json"
@@ -133,7 +146,13 @@ def read_spec(root: Path, cameras: Sequence[str]) -> DataSpec:
         state_names=_names(feats[STATE_KEY], "state", state_mm.dim),
         action_names=_names(feats[ACTION_KEY], "action", action_mm.dim),
         action_groups=_groups(modality, action_mm.dim, mod_path),
-        state=state_mm, action=action_mm, fps=float(info["fps"]))
+        state=state_mm, action=action_mm, fps=float(info["fps"]), scene_key=scene_key,
+        scene_names=_names(feats[scene_key], "scene", scene_mm.dim) if scene_mm is not None else (), scene=scene_mm)
+
+
+def has_feature(root: Path, key: str) -> bool:
+    """Whether the dataset at ``root`` has feature ``key`` (``meta/info.json``)."""
+    return key in _read_json(Path(root) / "meta" / "info.json", Path(root)).get("features", {})
 
 
 def open_lerobot(root: Path, horizon: int, fps: float, episodes: Sequence[int] | None = None):
@@ -164,10 +183,12 @@ class ChunkDataset(torch.utils.data.Dataset):
         transform: Image preprocessing (random for training).
         cache: Keep decoded samples in memory (uint8 frames) so later epochs skip video decoding; for
             datasets that fit in RAM. Each DataLoader worker holds its own cache.
+        scene_key: Also give this episode-level feature, as ``scene`` (raw).
     """
 
-    def __init__(self, lerobot_ds, cameras: Sequence[str], transform: ImageTransform, cache: bool = False):
-        self.ds, self.cameras, self.transform = lerobot_ds, tuple(cameras), transform
+    def __init__(self, lerobot_ds, cameras: Sequence[str], transform: ImageTransform, cache: bool = False,
+                 scene_key: str | None = None):
+        self.ds, self.cameras, self.transform, self.scene_key = lerobot_ds, tuple(cameras), transform, scene_key
         self._cache: dict[int, dict[str, Any]] | None = {} if cache else None
 
     def __len__(self) -> int:
@@ -191,9 +212,12 @@ class ChunkDataset(torch.utils.data.Dataset):
             if not torch.isfinite(item[key]).all():
                 raise EpisodeError(f"non-finite values at frame {int(item['frame_index'])}", field=key, **where)
         images = torch.stack([self.transform(_unit(item[image_key(c)])) for c in self.cameras])
-        return {"images": images, "task": item["task"], "state": item[STATE_KEY].float(),
-                "action": item[ACTION_KEY].float(), "action_is_pad": item["action_is_pad"],
-                "episode_index": item["episode_index"], "frame_index": item["frame_index"]}
+        out = {"images": images, "task": item["task"], "state": item[STATE_KEY].float(),
+               "action": item[ACTION_KEY].float(), "action_is_pad": item["action_is_pad"],
+               "episode_index": item["episode_index"], "frame_index": item["frame_index"]}
+        if self.scene_key is not None:
+            out["scene"] = item[self.scene_key].float()
+        return out
 
 
 def _unit(img: torch.Tensor) -> torch.Tensor:
@@ -209,6 +233,9 @@ def check_dims(spec: DataSpec, other: DataSpec, where: str) -> None:
         if a != b:
             raise EpisodeError(f"{what} channels {list(b)} differ from the policy's {list(a)}", file=where,
                                field=what)
+    if spec.scene_names and other.scene_names and spec.scene_names != other.scene_names:   # (PPT data has none)
+        raise EpisodeError(f"scene channels {list(other.scene_names)} ({other.scene_key}) differ from the policy's "
+                           f"{list(spec.scene_names)} ({spec.scene_key})", file=where, field=str(other.scene_key))
     if not np.array_equal(spec.action_slots, other.action_slots):
         names = lambda sp: [sp.action_names[i] for i in sp.action_slots]  # noqa: E731
         raise EpisodeError(f"the head predicts action columns {names(spec)}, but in this data the varying ones are "

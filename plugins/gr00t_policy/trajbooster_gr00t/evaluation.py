@@ -17,6 +17,8 @@
   physical units, rad) and aligned with the recorded one by dynamic time warping (``dtaidistance``, exact
   DTW, of which FastDTW is an approximation); reported as the accumulated Euclidean distance along the
   warping path divided by the path length, averaged over episodes.
+* ``scene_mae/<name>``, for a policy with ``scene_key``: the read-out's absolute error (physical units) on each
+  held-out episode's first frame; the actions are predicted from that estimate, as at deployment.
 """
 
 from __future__ import annotations
@@ -83,7 +85,7 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
     computed from ``train_episodes`` (default: every other episode of the dataset)."""
     model, spec = policy._require()
     cfg = policy.config
-    data_spec = read_spec(root, cfg.cameras)
+    data_spec = read_spec(root, cfg.cameras, spec.scene_key)
     check_dims(spec, data_spec, str(root))
     total = num_episodes(root)
     eps = list(episodes) if episodes is not None else list(range(total))
@@ -91,7 +93,7 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
     horizon = cfg.action_horizon
     bars = Bars(spec, read_frames(root, train_eps, data_spec.fps), horizon) if train_eps else None
     ds = ChunkDataset(open_lerobot(root, horizon, data_spec.fps, eps), cfg.cameras,
-                      ImageTransform(cfg.image_size, train=False))
+                      ImageTransform(cfg.image_size, train=False), scene_key=spec.scene_key)
     items = defaultdict(list)
     recorded: dict[tuple[int, int], np.ndarray] = {}  # every frame's own action, for the repeat-previous bar
     with progress.task("gr00t evaluate: reading", total=len(ds)) as bar:
@@ -104,19 +106,21 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
             bar.advance(1)
     k = max(1, cfg.eval_samples)
     scores = {name: _Score(spec.action.dim) for name in ("policy", "policy_mean_of_k", *BARS)}
-    count, dtws = 0.0, []
+    count, dtws, scene_err = 0.0, [], []
     jcols = joint_columns(spec.action_groups, spec.action.dim)
     with progress.task("gr00t evaluate: predicting", total=len(items)) as bar:
         for ep, rows in sorted(items.items()):
             preds, means = [], []
+            scene_n = _episode_scene(policy, rows, scene_err) if spec.scene is not None else None
             for b in range(0, len(rows), 64):
                 chunk = rows[b:b + 64]
                 images = torch.stack([r["images"] for r in chunk]).to(policy.device)
                 state = torch.stack([r["state"] for r in chunk]).to(policy.device)
                 texts = [r["task"] for r in chunk]
                 frames = torch.tensor([int(r["frame_index"]) for r in chunk])
+                scene = scene_n.expand(len(chunk), -1) if scene_n is not None else None
                 samples = [policy.predict_normalized(images, texts, state, seed=cfg.seed + s,
-                                                     frame_index=frames).double().cpu()
+                                                     frame_index=frames, scene_n=scene).double().cpu()
                            for s in range(k)]
                 preds.append(samples[0])
                 means.append(torch.stack(samples).mean(dim=0))
@@ -160,12 +164,33 @@ def evaluate(policy: Gr00tFlowPolicy, root: Path, episodes: Sequence[int] | None
             out[f"mse/{name}"] = scores["policy"].mse(cols, count)
         out[f"mae_physical/{name}"] = float(scores["policy"].abs[s:e].sum() / (count * (e - s)))
     out["dtw"] = float(np.mean(dtws))
+    if scene_err:
+        err = np.mean(scene_err, axis=0)
+        out.update({f"scene_mae/{name}": float(v) for name, v in zip(spec.scene_names, err, strict=True)})
     out["num_episodes"] = float(len(items))
     out["num_steps"] = float(count)
     out["scored_action_dims"] = float(scored.size)
     out["constant_action_dims"] = float(constant.sum())
     out["bar_episodes"] = float(len(train_eps))
     return out
+
+
+def _episode_scene(policy: Gr00tFlowPolicy, rows: list[dict], errors: list[np.ndarray]) -> torch.Tensor:
+    """The read-out of an episode's first frame ``(1, D)``, normalised, as at deployment; appends its absolute
+    error in physical units to ``errors``.
+
+    Raises:
+        ValueError: the episode's first frame is not among the evaluated rows.
+    """
+    model, spec = policy._require()
+    first = next((r for r in rows if int(r["frame_index"]) == 0), None)
+    if first is None:
+        raise ValueError(f"episode {int(rows[0]['episode_index'])} has no frame 0 to read its scene from")
+    model.eval()
+    with torch.no_grad():
+        est = model.read_scene(first["images"][None].to(policy.device), [first["task"]])
+    errors.append((spec.scene.unnormalize(est.double().cpu()) - first["scene"].double()).abs()[0].numpy())
+    return est
 
 
 def _episode_dtw(spec, pred, raw, pad, frames, horizon, jcols) -> float:

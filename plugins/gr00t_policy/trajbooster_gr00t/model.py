@@ -68,6 +68,27 @@ def _batch(data: dict[str, torch.Tensor]):
     return BatchFeature(data=data)
 
 
+class SceneReadout(nn.Module):
+    """Scene estimate from VL tokens: ``queries`` learned queries attend over the tokens (one head), and a
+    linear map of what they gather gives the ``dim`` outputs.
+
+    Attention pooling rather than the mean token: a mean keeps what the tokens hold but loses which image cell
+    held it, and where an object is, is what a scene is. Written here because torch has attention but no
+    pooling-by-attention module.
+    """
+
+    def __init__(self, width: int, dim: int, queries: int = 4):
+        super().__init__()
+        self.queries = nn.Parameter(torch.randn(queries, width) * width ** -0.5)
+        self.attend = nn.MultiheadAttention(width, num_heads=1, batch_first=True)
+        self.out = nn.Linear(queries * width, dim)
+
+    def forward(self, tokens: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        q = self.queries[None].expand(tokens.shape[0], -1, -1)
+        pooled, _ = self.attend(q, tokens, tokens, key_padding_mask=~mask, need_weights=False)
+        return self.out(pooled.flatten(1))
+
+
 class FlowPolicyModel(nn.Module):
     """Backbone + flow-matching action head.
 
@@ -83,6 +104,25 @@ class FlowPolicyModel(nn.Module):
         self.backbone = backbone
         self.head = build_head(preset, action_horizon, num_inference_steps)
         self.action_horizon = action_horizon
+        self.scene_head: SceneReadout | None = None
+
+    def set_scene_head(self, dim: int, seed: int) -> None:
+        """Give the model a scene read-out of ``dim`` outputs (seeded with ``seed``), keep the one it has if it
+        is that wide, or remove it (``dim`` 0)."""
+        if dim == 0:
+            self.scene_head = None
+        elif self.scene_head is None or self.scene_head.out.out_features != dim:
+            with torch.random.fork_rng(devices=[]):
+                torch.manual_seed(seed)
+                device = next(self.head.parameters()).device
+                self.scene_head = SceneReadout(self.head.config.backbone_embedding_dim, dim).to(device)
+
+    def read_scene(self, images: torch.Tensor, texts: list[str]) -> torch.Tensor:
+        """``(B, D)`` normalised scene estimate from first frames (see :class:`SceneReadout`)."""
+        if self.scene_head is None:
+            raise RuntimeError("this model has no scene read-out (scene_key)")
+        tokens, mask = self.backbone(images, texts)
+        return self.scene_head(tokens, mask)
 
     def parts(self) -> dict[str, list[nn.Module]]:
         """Freezable parts by name (see :data:`trajbooster_gr00t.config.FREEZABLE`)."""
@@ -98,6 +138,7 @@ class FlowPolicyModel(nn.Module):
             "dit": [h.model],
             "projector": projector,
             "future_tokens": [h.future_tokens],
+            "scene_head": [self.scene_head] if self.scene_head is not None else [],
         }
 
     def freeze(self, names: tuple[str, ...]) -> list[nn.Module]:
@@ -114,8 +155,9 @@ class FlowPolicyModel(nn.Module):
         return _batch({"backbone_features": tokens, "backbone_attention_mask": mask})
 
     def forward(self, images: torch.Tensor, texts: list[str], state: torch.Tensor, action: torch.Tensor,
-                action_mask: torch.Tensor, embodiment_id: torch.Tensor) -> torch.Tensor:
-        """Flow-matching loss (scalar).
+                action_mask: torch.Tensor, embodiment_id: torch.Tensor,
+                scene: tuple[torch.Tensor, list[str], torch.Tensor] | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """Flow-matching loss and the scene read-out's loss (scalars; the second 0 without ``scene``).
 
         Args:
             images: ``(B, K, 3, H, W)`` float in ``[0, 1]``.
@@ -124,11 +166,18 @@ class FlowPolicyModel(nn.Module):
             action: ``(B, horizon, 32)`` normalised, zero-padded action chunk.
             action_mask: ``(B, horizon, 32)`` 1 for real dimensions of real (non-padded) steps.
             embodiment_id: ``(B,)`` long.
+            scene: First frames ``(F, K, 3, H, W)``, their instructions and normalised scene ``(F, D)``: the
+                read-out's mean squared error on them is the second loss (inside ``forward``, so that
+                distributed training synchronises its gradients too).
         """
         vl = self._encode(images, texts)
         inputs = _batch({"state": state[:, None, :MAX_STATE_DIM], "action": action[..., :MAX_ACTION_DIM],
                          "action_mask": action_mask, "embodiment_id": embodiment_id})
-        return self.head(vl, inputs)["loss"]
+        flow = self.head(vl, inputs)["loss"]
+        if scene is None:
+            return flow, flow.new_zeros(())
+        first, first_texts, target = scene
+        return flow, ((self.read_scene(first, first_texts) - target) ** 2).mean()
 
     @torch.inference_mode()
     def sample(self, images: torch.Tensor, texts: list[str], state: torch.Tensor, embodiment_id: torch.Tensor,

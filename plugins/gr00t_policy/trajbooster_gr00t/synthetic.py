@@ -20,8 +20,14 @@ TASKS = ("pick up the cube", "place the cube on the shelf", "pass the water bott
 """Instructions of the synthetic tasks; each has its own motion rate and base velocity."""
 
 
+SCENE_NAMES = ("bar_x", "bar_x_sq")
+"""Channels of the synthetic scene (``synthetic_triplets(scene=True)``): where the bar starts, as a fraction of the
+image width, and its square."""
+
+
 def synthetic_triplets(num_episodes: int, seed: int = 0, tasks: Sequence[int] = (0, 1), num_frames: int = 40,
-                       image_hw: tuple[int, int] = (32, 48), fps: float = 30.0) -> list[TargetEpisode]:
+                       image_hw: tuple[int, int] = (32, 48), fps: float = 30.0,
+                       scene: bool = False) -> list[TargetEpisode]:
     """Target episodes whose action chunks are determined by the observation and the instruction.
 
     Each episode follows a phase ``phi(t) = phi0 + w_k t`` with a task-specific rate ``w_k``; the state
@@ -37,6 +43,8 @@ def synthetic_triplets(num_episodes: int, seed: int = 0, tasks: Sequence[int] = 
         num_frames: Frames per episode.
         image_hw: Camera frame size.
         fps: Frame rate (Hz).
+        scene: Also give each episode ``extras["scene"]`` (:data:`SCENE_NAMES`): the bar's start position, which
+            its first frame shows.
     """
     from trajbooster.core.video import ArrayVideo
 
@@ -61,15 +69,18 @@ def synthetic_triplets(num_episodes: int, seed: int = 0, tasks: Sequence[int] = 
         cols = ((0.5 + 0.45 * np.sin(phi[:-1])) * (w - 4)).astype(int)
         for f, c in enumerate(cols):
             frames[f, :, c:c + 4] = 255
+        bar_x = (cols[0] + 2) / w
+        extras = {**ep.extras, "scene": np.array([bar_x, bar_x ** 2], np.float32)} if scene else ep.extras
         out.append(dataclasses.replace(
             ep, state=state.astype(np.float32), action=action.astype(np.float32), instruction=TASKS[task],
             task_id=f"task_{task}", episode_id=f"syn_{seed}_{i}",
-            cameras={"head": ArrayVideo(frames, f"syn_{seed}_{i}_head")}))
+            cameras={"head": ArrayVideo(frames, f"syn_{seed}_{i}_head")}, extras=extras))
     return out
 
 
 def write_dataset(episodes: Sequence[TargetEpisode], root: Path, camera: str = "ego_view", source_camera: str = "head",
-                  use_videos: bool = True, repo_id: str = "trajbooster/synthetic") -> Path:
+                  use_videos: bool = True, repo_id: str = "trajbooster/synthetic",
+                  extras: dict[str, list[str]] | None = None) -> Path:
     """Write episodes as a LeRobot v3 dataset at ``root`` with the core exporter (frames kept at their size).
 
     Args:
@@ -79,10 +90,11 @@ def write_dataset(episodes: Sequence[TargetEpisode], root: Path, camera: str = "
         source_camera: Key of the camera in :attr:`TargetEpisode.cameras`.
         use_videos: Encode the camera as video (else PNG frames inside the parquet files).
         repo_id: Repo id stored in the metadata.
+        extras: ``export.observation_extras``: episode extras written as ``observation.<key>`` features.
     """
     from trajbooster.core.config import ExportConfig
     from trajbooster.core.exporter import write_lerobot_dataset
 
     cfg = ExportConfig(repo_id=repo_id, cameras={source_camera: camera}, use_videos=use_videos, image_size=None,
-                       robot_type="synthetic", gr00t_video_keys={})
+                       robot_type="synthetic", gr00t_video_keys={}, observation_extras=extras or {})
     return write_lerobot_dataset(list(episodes), Path(root), cfg)

@@ -51,6 +51,7 @@ class TrainSamples(torch.utils.data.Dataset):
         augment: Random crop and colour jitter (else the centre crop).
         cache: Keep decoded frames in memory (see the module docstring).
         cache_mb: Memory budget of the frame cache (MiB).
+        scene_key: Episode-level feature to give as ``scene`` (raw), for a policy with ``scene_key``.
 
     Attributes:
         frame_size: ``(h, w)`` frames are kept at.
@@ -59,11 +60,12 @@ class TrainSamples(torch.utils.data.Dataset):
     """
 
     def __init__(self, lerobot_ds, cameras: Sequence[str], image_size: tuple[int, int], augment: bool = True,
-                 cache: bool = True, cache_mb: float = 2048.0):
+                 cache: bool = True, cache_mb: float = 2048.0, scene_key: str | None = None):
         self.ds, self.cameras, self.image_size, self.augment = lerobot_ds, tuple(cameras), tuple(image_size), augment
         self.root = str(lerobot_ds.root)
         hf = lerobot_ds.hf_dataset.with_format("numpy")  # whole columns at once (row-wise access: ~1000x slower)
-        cols = {k: torch.from_numpy(np.asarray(hf[k][:])) for k in (STATE_KEY, ACTION_KEY)}
+        cols = {k: torch.from_numpy(np.asarray(hf[k][:])) for k in (STATE_KEY, ACTION_KEY, *([scene_key] if scene_key
+                                                                                             else []))}
         ints = {k: torch.from_numpy(np.asarray(hf[k][:])).long() for k in ("index", "episode_index", "frame_index",
                                                                            "task_index")}
         self.timestamp = torch.from_numpy(np.asarray(hf["timestamp"][:])).double()
@@ -82,6 +84,11 @@ class TrainSamples(torch.utils.data.Dataset):
         self.tasks = {int(t): lerobot_ds.meta.tasks.iloc[int(t)].name for t in self.task_index.unique()}
         good = torch.isfinite(self.state).all(1) & torch.isfinite(self.action).flatten(1).all(1)
         self._warn_rows(~good, "non-finite values", f"{STATE_KEY} / {ACTION_KEY}")
+        self.scene = cols[scene_key].float().reshape(len(self.state), -1) if scene_key else None
+        if self.scene is not None:
+            bad = good & ~torch.isfinite(self.scene).all(1)
+            self._warn_rows(bad, "non-finite values", scene_key)
+            good &= ~bad
 
         src = self._source_size()
         self.frame_size = stored_size(src, self.image_size)
@@ -93,6 +100,8 @@ class TrainSamples(torch.utils.data.Dataset):
         self.rows = torch.nonzero(good).flatten()
         if len(self.rows) == 0:
             raise EpisodeError("no usable training frames (every row was left out; see the warnings)", file=self.root)
+        # positions (into self.rows) of the episodes' first frames, which the scene read-out learns from
+        self.first_rows = torch.nonzero(self.frame_index[self.rows] == 0).flatten()
         self.cached_rows = int((self._slot[self.rows] >= 0).sum())
         self.cache_bytes = 0 if self._frames is None else self._frames.numel()
         log.info("training rows: %d (%d with cached frames, %.1f MiB at %dx%d)", len(self.rows), self.cached_rows,
@@ -188,9 +197,12 @@ class TrainSamples(torch.utils.data.Dataset):
         gen = torch.Generator().manual_seed(int(seed))
         images = augment_batch(self.frames(rows), self.image_size, gen, self.augment) if self.cameras else \
             torch.zeros((len(rows), 0, 3, *self.image_size))
-        return {"images": images, "task": [self.tasks[int(t)] for t in self.task_index[rows]],
-                "state": self.state[rows], "action": self.action[rows], "action_is_pad": self.action_is_pad[rows],
-                "episode_index": self.episode_index[rows], "frame_index": self.frame_index[rows]}
+        out = {"images": images, "task": [self.tasks[int(t)] for t in self.task_index[rows]],
+               "state": self.state[rows], "action": self.action[rows], "action_is_pad": self.action_is_pad[rows],
+               "episode_index": self.episode_index[rows], "frame_index": self.frame_index[rows]}
+        if self.scene is not None:
+            out["scene"] = self.scene[rows]
+        return out
 
 
 def first(batch: Any) -> Any:

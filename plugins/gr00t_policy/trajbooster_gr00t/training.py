@@ -15,16 +15,18 @@ import logging
 import math
 import shutil
 import time
+from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import torch
 
 from trajbooster.core import progress
+from trajbooster.core.errors import EpisodeError
 from trajbooster.core.types import TrainReport
 from trajbooster_gr00t import checkpoint
 from trajbooster_gr00t.config import StageConfig
-from trajbooster_gr00t.data import DataSpec, check_dims, open_lerobot, read_spec
+from trajbooster_gr00t.data import DataSpec, check_dims, has_feature, open_lerobot, read_spec
 from trajbooster_gr00t.plots import plot_loss
 from trajbooster_gr00t.threads import torch_threads
 from trajbooster_gr00t.train_data import ShuffledBatches, TrainSamples, first
@@ -102,7 +104,12 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
         raise ValueError(f"unknown stage {stage!r}; stages: {', '.join(STAGES)}")
     cfg: StageConfig = getattr(policy.config, stage)
     pc = policy.config
-    spec: DataSpec = read_spec(dataset_root, pc.cameras)
+    scene_key = pc.scene_key
+    if scene_key and stage == "ppt" and not has_feature(dataset_root, scene_key):
+        # retargeted triplets rarely carry scene labels: PPT then trains without them (the scene slots stay 0)
+        log.warning("%s has no %r: the ppt stage trains without the scene read-out", dataset_root, scene_key)
+        scene_key = None
+    spec: DataSpec = read_spec(dataset_root, pc.cameras, scene_key)
     last = output_dir / "last"
     resume = (last / checkpoint.TRAIN_STATE).is_file()
     if resume:
@@ -140,7 +147,11 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
     acc = Accelerator(cpu=policy.device.type == "cpu", mixed_precision=pc.mixed_precision)
     lr_ds = open_lerobot(dataset_root, pc.action_horizon, spec.fps, cfg.episodes)
     t_data = time.perf_counter()
-    ds = TrainSamples(lr_ds, pc.cameras, pc.image_size, augment=cfg.augment, cache=cfg.cache, cache_mb=cfg.cache_mb)
+    ds = TrainSamples(lr_ds, pc.cameras, pc.image_size, augment=cfg.augment, cache=cfg.cache, cache_mb=cfg.cache_mb,
+                      scene_key=scene_key)
+    if scene_key and len(ds.first_rows) == 0:
+        raise EpisodeError(f"scene_key {scene_key!r}: no training episode has its first frame (frame_index 0), "
+                           "which the read-out learns from", file=str(dataset_root))
     data_s = time.perf_counter() - t_data
     loader = _loader(ds, cfg, pc.seed + acc.process_index)
     model, opt, sched = acc.prepare(model, opt, sched)
@@ -150,6 +161,7 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
     if not resume or not csv_path.exists():
         csv_path.write_text("step,loss,lr\n")
     start_step, window, last_loss = step, [], float("nan")
+    scene_window: deque[float] = deque(maxlen=cfg.log_every)   # the read-out's recent losses
     t0, c0, seen = time.perf_counter(), time.process_time(), 0
     batches = _batches(loader, step)
     with progress.task(f"gr00t {stage}", total=cfg.steps) as bar:
@@ -160,11 +172,17 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
             for m in frozen:
                 m.eval()
             state_n = drop_state(policy.norm_state(batch["state"].to(acc.device)), policy.config.state_dropout)
+            scene = None
+            if scene_key:   # teacher forcing: the true scene in the state, the read-out learning it on first frames
+                state_n = policy.add_scene(state_n, policy.norm_scene(batch["scene"].to(acc.device)))
+                scene = _first_frames(ds, pc.scene_batch, pc.seed, step, policy, acc.device)
             state_n = policy.add_clock(state_n, batch["frame_index"])
             action_n, mask = policy.norm_action(batch["action"].to(acc.device), batch["action_is_pad"].to(acc.device))
             images = batch["images"].to(acc.device)
             with acc.autocast():
-                loss = model(images, list(batch["task"]), state_n, action_n, mask, policy.embodiment(len(batch["task"])))
+                flow_loss, scene_loss = model(images, list(batch["task"]), state_n, action_n, mask,
+                                              policy.embodiment(len(batch["task"])), scene=scene)
+                loss = flow_loss + pc.scene_loss_weight * scene_loss if scene_key else flow_loss
             opt.zero_grad(set_to_none=True)
             acc.backward(loss)
             if cfg.grad_clip is not None:
@@ -173,7 +191,9 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
             sched.step()
             step += 1
             seen += len(batch["task"]) * acc.num_processes
-            window.append(float(loss.detach()))
+            window.append(float(flow_loss.detach()))
+            if scene_key:
+                scene_window.append(float(scene_loss.detach()))
             bar.advance(1, loss=round(window[-1], 4))
             if step % cfg.log_every == 0 or step == cfg.steps:
                 last_loss = sum(window) / len(window)
@@ -201,8 +221,19 @@ def _run_stage(policy: Gr00tFlowPolicy, dataset_root: Path, stage: str, output_d
     metrics = {"samples_per_s": seen / elapsed if ran else 0.0, "seconds": elapsed, "total_steps": float(step),
                "cpu_seconds": cpu, "threads": float(torch.get_num_threads()), "data_setup_seconds": data_s, "cached_frames": float(ds.cached_rows), "training_frames": float(len(ds)),
                "cache_mib": ds.cache_bytes / 2**20}
+    if scene_window:
+        metrics["scene_loss"] = sum(scene_window) / len(scene_window)
     return TrainReport(checkpoint=str(final), steps=ran, final_loss=last_loss, metrics=metrics,
                        artifacts={"loss_csv": str(csv_path), "loss_png": str(png_path), "resume_state": str(last)})
+
+
+def _first_frames(ds: TrainSamples, n: int, seed: int, step: int, policy: Gr00tFlowPolicy, device):
+    """``n`` augmented first frames, their instructions and normalised scene, drawn from ``(seed, step)`` alone
+    (so a resumed run draws the same ones)."""
+    gen = torch.Generator().manual_seed((seed * 1_000_003 + step) & 0x7FFFFFFF)
+    picks = ds.first_rows[torch.randint(len(ds.first_rows), (n,), generator=gen)]
+    b = ds.__getitems__((picks.tolist(), int(torch.randint(0, 2**31 - 1, (1,), generator=gen))))
+    return b["images"].to(device), list(b["task"]), policy.norm_scene(b["scene"].to(device))
 
 
 def _last_logged(csv_path: Path) -> float:
