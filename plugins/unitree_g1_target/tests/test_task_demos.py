@@ -57,6 +57,20 @@ def test_exports_the_successful_demonstrations_with_the_waist(demos):
     assert np.ptp(act[:, names.index("waist_yaw_joint")]) > 0.02
 
 
+def test_every_frame_carries_its_episode_s_scene(demos):
+    """``observation.scene``: the sidecar layout's object start and goal x, y, the same on every frame."""
+    out, _ = demos
+    info = json.loads((out / "meta" / "info.json").read_text())
+    assert info["features"]["observation.scene"]["names"] == ["obj_x", "obj_y", "obj_z", "goal_x", "goal_y"]
+    layouts = json.loads((out / LAYOUTS_FILE).read_text())["layouts"]
+    ids = [r["episode_id"] for r in json.loads((out / "meta" / "trajbooster_episodes.json").read_text())]
+    for ep, rows in frames_by_episode(out).items():
+        lay = layouts[ids[ep]]
+        scene = np.stack(rows["observation.scene"].to_numpy())
+        np.testing.assert_allclose(scene, np.tile([*lay["obj"], lay["goal"][0], lay["goal"][1]], (len(rows), 1)),
+                                   atol=1e-6)
+
+
 def test_progress_lines_when_not_a_terminal(demos):
     _, output = demos
     assert "demonstrating in physics" in output and "rendering head camera" in output

@@ -2,7 +2,9 @@
 
 Each training layout (seed stream ``"train"``, never an evaluation layout) is executed in physics by
 :mod:`.demonstrator`; only the episodes judged successful from the physics state are rendered (head camera)
-and written as a LeRobot v3 dataset with the retargeted triplets' state and action layouts. The summary
+and written as a LeRobot v3 dataset with the retargeted triplets' state and action layouts, plus each episode's
+layout as ``observation.scene`` (:data:`~trajbooster_g1.tasksuite.layout.SCENE_NAMES`, constant over the episode),
+for policies that learn to read the scene off the first frame (``gr00t_flow``'s ``scene_key``). The summary
 records the script's own success rate per task and height bucket, and why each left-out episode failed.
 """
 
@@ -24,7 +26,7 @@ from trajbooster.core.exporter import write_lerobot_dataset
 from trajbooster.core.video import ArrayVideo
 from trajbooster_g1.demos.scene import HEAD_CAMERA
 from trajbooster_g1.tasksuite.demonstrator import DemoResult, demonstrate, make_model, render_frames
-from trajbooster_g1.tasksuite.layout import TASKS, draw_layouts
+from trajbooster_g1.tasksuite.layout import SCENE_NAMES, TASKS, draw_layouts
 from trajbooster_g1.tasksuite.scene import task_model
 
 LAYOUTS_FILE = "meta/g1_task_layouts.json"
@@ -97,11 +99,13 @@ def make_task_demos(out: Path, episodes_per_task: int, seed: int = 0, tasks: Seq
         with progress.task("rendering head camera and writing episodes", total=len(kept)) as bar:
             for r in kept:
                 frames = render_frames(r, renderer, HEAD_CAMERA, np.asarray(r.episode.timestamps))
-                yield dataclasses.replace(r.episode, cameras={"head": ArrayVideo(frames, f"{r.episode.episode_id}/head")})
+                yield dataclasses.replace(r.episode, cameras={"head": ArrayVideo(frames, f"{r.episode.episode_id}/head")},
+                                          extras={**r.episode.extras, "scene": r.layout.scene})
                 bar.advance(1)
 
     cfg = ExportConfig(repo_id="trajbooster/g1_task_demos", cameras={"head": "ego_view"},
-                       image_size=(image_size, image_size), robot_type="unitree_g1")
+                       image_size=(image_size, image_size), robot_type="unitree_g1",
+                       observation_extras={"scene": list(SCENE_NAMES)})
     try:
         write_lerobot_dataset(rendered(), Path(out), cfg)
     finally:

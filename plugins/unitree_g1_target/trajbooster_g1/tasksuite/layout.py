@@ -42,6 +42,9 @@ JITTER_X = 0.05
 """Half range of the uniform forward jitter of object and goal (m)."""
 TASKS = {"pick_place": "Put the carton on the blue disc", "handover": "Hand the carton over to the other hand"}
 """Task name -> language instruction."""
+SCENE_NAMES = ("obj_x", "obj_y", "obj_z", "goal_x", "goal_y")
+"""Channels of a layout's scene vector (:attr:`TaskLayout.scene`, m, robot frame): the object's start centre and the
+goal's x, y (the goal sits on the same support)."""
 
 
 @dataclass(frozen=True)
@@ -73,6 +76,11 @@ class TaskLayout:
     def bucket(self) -> str:
         """Height bucket label, e.g. ``"0.35-0.55"``."""
         return bucket_of(self.surface)
+
+    @property
+    def scene(self) -> np.ndarray:
+        """``(5,)`` :data:`SCENE_NAMES` (m): what a policy must read off the camera to act."""
+        return np.array([*self.obj, self.goal[0], self.goal[1]], float)
 
     def to_dict(self) -> dict:
         """JSON form."""
