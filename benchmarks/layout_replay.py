@@ -38,14 +38,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import numpy as np  # noqa: E402
 from _results import write_json  # noqa: E402
 
+from trajbooster_g1.tasksuite.layout import SCENE_NAMES  # noqa: E402
+
 RESULTS = Path(__file__).resolve().parent / "results"
-FEATURES = ("obj_x", "obj_y", "obj_z", "goal_x", "goal_y")
+FEATURES = SCENE_NAMES
 """What the ridge model and the probe read of a layout (m); the goal sits on the same support as the carton."""
 
 
 def layout_features(lay) -> np.ndarray:
     """``(5,)`` carton start x, y, z and goal x, y of a layout (m)."""
-    return np.array([*lay.obj, lay.goal[0], lay.goal[1]], float)
+    return lay.scene
 
 
 def demonstrations(work: Path, per_task: int, seed: int, image_size: int) -> dict:

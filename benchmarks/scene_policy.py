@@ -48,14 +48,17 @@ def _stats(x: np.ndarray) -> dict[str, list[float]]:
     return {k: np.asarray(v, float).tolist() for k, v in out.items()}
 
 
-def derive(src: Path, dst: Path) -> None:
+def derive(src: Path, dst: Path, as_column: bool = False) -> None:
     """Copy the LeRobot dataset ``src`` to ``dst`` with ``observation.state`` replaced by each episode's layout
-    features (:data:`FEATURES`, m); videos are linked, not copied."""
+    features (:data:`FEATURES`, m), or with ``as_column`` the state kept and the layout added as
+    ``observation.scene`` (what ``trajbooster g1-make-task-demos`` now writes, for ``gr00t_flow``'s
+    ``scene_key``); videos are linked, not copied."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     if dst.exists():
         sys.exit(f"scene_policy: {dst} exists; remove it first")
+    key = "observation.scene" if as_column else "observation.state"
     layouts = json.loads((src / "meta" / "g1_task_layouts.json").read_text())["layouts"]
     manifest = json.loads((src / "meta" / "trajbooster_episodes.json").read_text())
     scene = np.array([[*layouts[r["episode_id"]]["obj"], *layouts[r["episode_id"]]["goal"][:2]] for r in manifest],
@@ -69,31 +72,35 @@ def derive(src: Path, dst: Path) -> None:
         ep = t.column("episode_index").to_numpy()
         rows.append(scene[ep])
         col = pa.FixedSizeListArray.from_arrays(pa.array(scene[ep].reshape(-1), pa.float32()), len(FEATURES))
-        t = t.set_column(t.schema.get_field_index("observation.state"), "observation.state", col)
+        t = t.append_column(key, col) if as_column else t.set_column(t.schema.get_field_index(key), key, col)
         out = dst / f.relative_to(src)
         out.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(t.replace_schema_metadata(None), out)
     allrows = np.concatenate(rows)
     info = json.loads((dst / "meta" / "info.json").read_text())
-    info["features"]["observation.state"].update(shape=[len(FEATURES)], names=list(FEATURES))
+    info["features"][key] = {"dtype": "float32", "shape": [len(FEATURES)], "names": list(FEATURES)}
     (dst / "meta" / "info.json").write_text(json.dumps(info, indent=4))
     stats = json.loads((dst / "meta" / "stats.json").read_text())
-    stats["observation.state"] = {**_stats(allrows), "count": [len(allrows)]}
+    stats[key] = {**_stats(allrows), "count": [len(allrows)]}
     (dst / "meta" / "stats.json").write_text(json.dumps(stats, indent=4))
-    mod = json.loads((dst / "meta" / "modality.json").read_text())
-    mod["state"] = {"scene": {"start": 0, "end": len(FEATURES), "absolute": True, "dtype": "float32",
-                              "original_key": "observation.state"}}
-    (dst / "meta" / "modality.json").write_text(json.dumps(mod, indent=1))
+    if not as_column:
+        mod = json.loads((dst / "meta" / "modality.json").read_text())
+        mod["state"] = {"scene": {"start": 0, "end": len(FEATURES), "absolute": True, "dtype": "float32",
+                                  "original_key": "observation.state"}}
+        (dst / "meta" / "modality.json").write_text(json.dumps(mod, indent=1))
     for f in sorted((dst / "meta" / "episodes").rglob("*.parquet")):
         t = pq.read_table(f)
         ep = t.column("episode_index").to_numpy()
         for k in STATS:
-            name = f"stats/observation.state/{k}"
+            name = f"stats/{key}/{k}"
             vals = scene[ep] if k != "std" else np.zeros_like(scene[ep])
             col = pa.array([list(map(float, v)) for v in vals], pa.list_(pa.float64()))
-            t = t.set_column(t.schema.get_field_index(name), name, col)
+            t = t.append_column(name, col) if as_column else t.set_column(t.schema.get_field_index(name), name, col)
+        if as_column:
+            t = t.append_column(f"stats/{key}/count", pa.array([[int(n)] for n in
+                                                                t.column("length").to_numpy()], pa.list_(pa.int64())))
         pq.write_table(t.replace_schema_metadata(None), f)
-    print(f"wrote {dst}: {len(allrows)} frames of {len(scene)} episodes, state = {', '.join(FEATURES)}")
+    print(f"wrote {dst}: {len(allrows)} frames of {len(scene)} episodes, {key} = {', '.join(FEATURES)}")
 
 
 class SceneStateActor:
@@ -167,6 +174,7 @@ def main() -> None:
     d = sub.add_parser("derive", help="copy a g1-make-task-demos dataset with the layout as its state")
     d.add_argument("src", type=Path)
     d.add_argument("dst", type=Path)
+    d.add_argument("--as-column", action="store_true", help="keep the state; add the layout as observation.scene")
     e = sub.add_parser("evaluate", help="closed loop with the state from the true layout or the camera probe")
     e.add_argument("checkpoint", type=Path)
     e.add_argument("--episodes-per-cell", type=int, default=10)
@@ -180,7 +188,7 @@ def main() -> None:
     e.add_argument("--out", type=Path, default=RESULTS / "scene_policy.json")
     args = ap.parse_args()
     if args.cmd == "derive":
-        derive(args.src, args.dst)
+        derive(args.src, args.dst, args.as_column)
     else:
         evaluate(args)
 

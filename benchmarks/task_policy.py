@@ -83,6 +83,8 @@ def main() -> None:
     ap.add_argument("--clock", type=float, default=None, help="gr00t_flow clock_s: the episode clock as an input "
                     "(seconds that map to +1; the G1 demonstrations are 7.8-9 s long)")
     ap.add_argument("--clock-bands", type=int, default=0, help="gr00t_flow clock_bands: Fourier bands of the clock")
+    ap.add_argument("--scene-key", help="gr00t_flow scene_key: read this episode-level feature off the first frame "
+                    "(e.g. observation.scene, from scene_policy.py derive --as-column)")
     ap.add_argument("--init", type=Path, help="post-train from this checkpoint (e.g. the previous DAgger round's)")
     ap.add_argument("--work", type=Path, default=Path("runs/task_policy"))
     ap.add_argument("--ppt", type=Path, help="post-pre-train on this LeRobot dataset (retargeted triplets) first")
@@ -100,7 +102,7 @@ def main() -> None:
     # episodes come from training layouts and always train
     train, test = split_episodes(task_of, args.heldout, corrective_start(args.dataset))
     cfg = {"type": "gr00t_flow", "seed": args.seed, "backbone": {"type": "small", "keypoints": args.keypoints}, "state_dropout": args.state_dropout,
-           "clock_s": args.clock, "clock_bands": args.clock_bands, "image_size": list(args.image), "eval_stride": 4,
+           "clock_s": args.clock, "clock_bands": args.clock_bands, "scene_key": args.scene_key, "image_size": list(args.image), "eval_stride": 4,
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
                                              "log_every": 100, "episodes": sorted(train),
                                              "freeze": ["backbone.vision"] if args.vision_from else []},
