@@ -297,10 +297,10 @@ class Gr00tFlowPolicy(Gr00tFlowChecks):
                                                      "state_dropout": cfg.state_dropout, "clock_s": cfg.clock_s,
                                                      "clock_bands": cfg.clock_bands, "scene_key": cfg.scene_key})
         self.model.head.num_inference_timesteps = cfg.num_inference_steps
-        spec = DataSpec.from_json(meta["spec"])
-        self.model.set_scene_head(spec.scene.dim if spec.scene is not None else 0, self.config.seed + 1)
-        checkpoint.load_into(self.model, Path(path))
-        self.spec, self._scene_memory = spec, None
+        scene = meta["spec"].get("scene") if isinstance(meta["spec"], dict) else None
+        self.model.set_scene_head(len(scene["min"]) if scene else 0, self.config.seed + 1)
+        checkpoint.load_into(self.model, Path(path))   # before the spec: a broken weights file is the first error
+        self.spec, self._scene_memory = DataSpec.from_json(meta["spec"]), None
 
     # training / evaluation ---------------------------------------------------------------------------
     def train(self, dataset_root: Path, *, stage: str, output_dir: Path, init_from: Path | None = None) -> TrainReport:
