@@ -106,7 +106,9 @@ def main() -> None:
            "eval_samples": 4, "post_train": {"steps": args.steps, "batch_size": args.batch, "lr": args.lr,
                                              "log_every": 100, "episodes": sorted(train),
                                              "freeze": ["backbone.vision"] if args.vision_from else []},
-           "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100}}
+           # a --vision-from encoder stays frozen in PPT too: PPT images are another scene's
+           "ppt": {"steps": args.ppt_steps, "batch_size": args.batch, "lr": args.lr, "log_every": 100,
+                   "freeze": ["backbone.vision"] if args.vision_from else []}}
     policy = get_registry().create("policy", cfg)
     if args.vision_from is not None:
         from safetensors.torch import load_file

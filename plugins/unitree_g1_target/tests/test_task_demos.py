@@ -165,6 +165,9 @@ def test_dagger_labels_the_policy_states_with_the_demonstration_actions(demos, t
             s_demo, s_corr = np.stack(demo["observation.state"].to_numpy()), np.stack(corr["observation.state"].to_numpy())
             t = len(a_corr)
             assert t > 100
+            # the corrective episode keeps its layout's scene, so the joined dataset has one feature set
+            np.testing.assert_allclose(np.stack(corr["observation.scene"].to_numpy()),
+                                       np.stack(demo["observation.scene"].to_numpy())[:1].repeat(t, 0), atol=1e-6)
             np.testing.assert_array_equal(a_corr, a_demo[:t])
             # the demonstrations themselves are copied unchanged
             np.testing.assert_array_equal(np.stack(rows[k]["action"].to_numpy()), a_demo)

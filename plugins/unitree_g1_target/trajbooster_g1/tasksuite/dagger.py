@@ -34,7 +34,7 @@ from trajbooster.core.exporter import write_lerobot_dataset
 from trajbooster.core.types import TargetEpisode
 from trajbooster.core.video import ArrayVideo
 from trajbooster_g1.tasksuite.dataset import LAYOUTS_FILE
-from trajbooster_g1.tasksuite.layout import TaskLayout
+from trajbooster_g1.tasksuite.layout import SCENE_NAMES, TaskLayout
 from trajbooster_g1.tasksuite.rollout import ACTION_LAYOUT, STATE_LAYOUT, Rollout
 
 DAGGER_FILE = "meta/trajbooster_dagger.json"
@@ -91,7 +91,8 @@ def corrective_episode(demo: dict[str, Any], frames: np.ndarray, states: np.ndar
         action=act[:t], state_layout=STATE_LAYOUT, action_layout=ACTION_LAYOUT, ee_target_pos=nan,
         ee_target_quat=np.full((t, 2, 4), np.nan), ee_pos=nan, ee_quat=np.full((t, 2, 4), np.nan),
         pos_err=np.zeros((t, 2)), rot_err=np.zeros((t, 2)), valid=np.ones(t, bool),
-        cameras={"head": ArrayVideo(np.ascontiguousarray(frames[:t]), f"{eid}/head")})
+        cameras={"head": ArrayVideo(np.ascontiguousarray(frames[:t]), f"{eid}/head")},
+        extras={"scene": demo["layout"].scene})
 
 
 def collect(actor: Any, demos: Sequence[dict[str, Any]], suite: Any, summary: dict[str, Any],
@@ -152,8 +153,11 @@ def make_dagger_dataset(demos_root: Path, actor: Any, out: Path, episodes: Seque
     info = json.loads((demos_root / "meta" / "info.json").read_text())
     size = tuple(info["features"]["observation.images.ego_view"]["shape"][:2])
     corrective = out.with_name(out.name + ".corrective")
+    # the corrective episodes carry the scene column when the demonstrations do (older datasets lack it), so that
+    # the two datasets have the same features and aggregate
+    extras = {"scene": list(SCENE_NAMES)} if "observation.scene" in info["features"] else {}
     cfg = ExportConfig(repo_id="trajbooster/g1_task_corrective", cameras={"head": "ego_view"}, image_size=size,
-                       robot_type=info.get("robot_type") or "unitree_g1")
+                       robot_type=info.get("robot_type") or "unitree_g1", observation_extras=extras)
     write_lerobot_dataset(collect(actor, demos, suite, summary, round_id), corrective, cfg)
     if out.exists():
         shutil.rmtree(out)
