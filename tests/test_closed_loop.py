@@ -97,7 +97,17 @@ def test_evaluate_runs_every_actor_on_the_same_layouts(tmp_path):
         seen.append(1)
         return np.full((1, 2, 1), 0.5, np.float32)
 
-    res = evaluate(suite, {"oracle": "oracle", "centre": centre}, episodes_per_cell=5, seed=3, out_dir=tmp_path)
+    from trajbooster.core.closed_loop import PolicyActor
+
+    class Centre:   # a policy backend that always predicts the centre
+        def predict(self, observation, seed=None):
+            return centre(observation)
+
+    res = evaluate(suite, {"oracle": "oracle", "centre": PolicyActor(Centre(), seed=2, samples=1)}, episodes_per_cell=5,
+                   seed=3, out_dir=tmp_path, notes={"centre": {"checkpoint": "ck/centre"}})
+    assert res["settings"]["actors"] == {"oracle": {"kind": "reference"},
+                                         "centre": {"kind": "policy", "seed": 2, "samples": 1, "fresh_noise": False,
+                                                    "checkpoint": "ck/centre"}}
     assert res["actors"]["oracle"]["reach"]["all"]["success_rate"] == 1.0
     # the centre actor reaches only goals within 5 cm of 0.5: count them from the layouts themselves
     lays = suite.layouts("reach", 10, 3)

@@ -311,10 +311,12 @@ def closed_loop_cmd(ctx: click.Context, config: str, checkpoint: tuple[str, ...]
     _setup_logging(ctx.obj["verbose"])
     suite = registry.create("task_suite", cfg.task_suite)
     actors: dict[str, Any] = {name: name for name in reference}
+    notes: dict[str, dict[str, Any]] = {}
     for path in checkpoint:
         policy = registry.create("policy", cfg.policy)
         policy.load(Path(path))
         actors[Path(path).name] = PolicyActor(policy, cfg.seed, samples=cfg.training.closed_loop.samples)
+        notes[Path(path).name] = {"checkpoint": str(path)}
     cl = cfg.training.closed_loop
     if blind is not None:
         mean = MeanTrajectoryActor.from_dataset(Path(blind), horizon=16)
@@ -330,7 +332,8 @@ def closed_loop_cmd(ctx: click.Context, config: str, checkpoint: tuple[str, ...]
     out_dir = Path(out) if out else Path(cfg.output_dir) / "closed_loop"
     with progress_display():
         res = evaluate(suite, actors, episodes or max(cl.episodes_per_cell, 1), cl.seed, out_dir=out_dir,
-                       video_per_task=cl.video_per_task, tasks=cl.tasks)
+                       video_per_task=cl.video_per_task, tasks=cl.tasks,
+                       notes={**notes, **({"blind": {"dataset": str(blind)}} if blind is not None else {})})
     click.echo(format_table(res))
     click.echo(f"results: {out_dir / 'closed_loop.json'}")
 

@@ -69,6 +69,10 @@ class PolicyActor:
         """The policy's action channel names, if it exposes them."""
         return getattr(self.policy, "action_names", None)
 
+    def describe(self) -> dict[str, Any]:
+        """How it acts, for the result file: the sampling settings."""
+        return {"kind": "policy", "seed": self.seed, "samples": self.samples, "fresh_noise": self.fresh_noise}
+
     def __call__(self, observation: Mapping[str, Any]) -> np.ndarray:
         self.calls += 1
         first = self.seed + (self.calls * self.samples if self.fresh_noise else 0)
@@ -201,7 +205,8 @@ def video_grid(clips: Sequence[np.ndarray], columns: int = 4, labels: Sequence[s
 
 def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int, seed: int = 0,
              out_dir: Path | None = None, video_per_task: int = 0, fps: float = 30.0,
-             tasks: Sequence[str] | None = None, chunk: int = 8) -> dict[str, Any]:
+             tasks: Sequence[str] | None = None, chunk: int = 8,
+             notes: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, Any]:
     """Run every actor on the same unseen layouts of every task and summarise.
 
     Args:
@@ -214,6 +219,8 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
         fps: Frame rate of the grid video (Hz).
         tasks: Only these tasks (default: all of the suite's).
         chunk: Layouts per ``suite.rollout`` call: progress advances after each (8, the G1 suite's batch).
+        notes: Name -> further facts about an actor for ``settings.actors`` (e.g. its checkpoint); what an
+            actor's own ``describe()`` says (a :class:`PolicyActor`'s sampling) is recorded beside them.
 
     Returns:
         ``{"settings": ..., "actors": {name: {task: {bucket: cell}}}, "videos": {name: path}}``.
@@ -222,7 +229,11 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
     buckets = suite.buckets()
     layouts = {t: suite.layouts(t, episodes_per_cell * len(buckets), seed) for t in names}
     result: dict[str, Any] = {"settings": {"episodes_per_cell": episodes_per_cell, "seed": seed, "tasks": names,
-                                           "buckets": list(buckets), "suite": suite.config.type},
+                                           "buckets": list(buckets), "suite": suite.config.type,
+                                           "actors": {n: {**(a.describe() if hasattr(a, "describe") else
+                                                             {"kind": "reference" if isinstance(a, str) else "actor"}),
+                                                          **dict((notes or {}).get(n, {}))}
+                                                      for n, a in actors.items()}},
                               "actors": {}, "episodes": {}, "videos": {}}
     for name, actor in actors.items():
         outcomes: list[TaskOutcome] = []

@@ -353,7 +353,8 @@ class Pipeline:
 
             suite = self.registry.create("task_suite", self.cfg.task_suite)
             res = evaluate(suite, {stage: PolicyActor(policy, self.cfg.seed, samples=cl.samples)}, cl.episodes_per_cell, cl.seed,
-                           out_dir=self.paths.root / "closed_loop", video_per_task=cl.video_per_task, tasks=cl.tasks)
+                           out_dir=self.paths.root / "closed_loop", video_per_task=cl.video_per_task, tasks=cl.tasks,
+                           notes={stage: {"checkpoint": self.policy_metrics[stage]["checkpoint"]}})
             log.info("closed-loop success:\n%s", format_table(res))
             self.policy_metrics["closed_loop"] = {"actors": res["actors"], "videos": res["videos"],
                                                   "settings": res["settings"]}
