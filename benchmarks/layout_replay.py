@@ -41,13 +41,6 @@ from _results import write_json  # noqa: E402
 from trajbooster_g1.tasksuite.layout import SCENE_NAMES  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
-FEATURES = SCENE_NAMES
-"""What the ridge model and the probe read of a layout (m); the goal sits on the same support as the carton."""
-
-
-def layout_features(lay) -> np.ndarray:
-    """``(5,)`` carton start x, y, z and goal x, y of a layout (m)."""
-    return lay.scene
 
 
 def demonstrations(work: Path, per_task: int, seed: int, image_size: int) -> dict:
@@ -106,7 +99,7 @@ class LayoutModels:
             idx = [i for i, lay in enumerate(layouts) if (lay.task, lay.hand) == key]
             length = max(len(actions[i]) for i in idx)
             y = np.stack([pad_to(actions[i], length) for i in idx])           # (n, T, A)
-            f = np.stack([layout_features(layouts[i]) for i in idx])          # (n, 5)
+            f = np.stack([layouts[i].scene for i in idx])          # (n, 5)
             mu, sd = f.mean(0), f.std(0) + 1e-9
             x = np.c_[np.ones(len(idx)), (f - mu) / sd]
             reg = ridge * np.eye(x.shape[1])
@@ -249,7 +242,7 @@ def main() -> None:
         demos = demonstrations(args.work, args.train_per_task, args.seed, c.image_size)
     lays, acts = demos["layouts"], demos["actions"]
     models = LayoutModels(lays, acts)
-    feats = np.stack([layout_features(lay) for lay in lays])
+    feats = np.stack([lay.scene for lay in lays])
     test, train = probe_split(len(lays), args.seed)
     res: dict = {"settings": {**{k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
                               "command": " ".join(["python", "benchmarks/layout_replay.py", *sys.argv[1:]])},
@@ -259,9 +252,9 @@ def main() -> None:
     if "probe" in names:
         tp = time.perf_counter()
         predict, mae = train_probe(demos["frame0"], feats, train, test, args.image, args.probe_steps, args.seed)
-        res["probe"] = {"heldout_mae_cm": dict(zip(FEATURES, (100 * mae).round(2).tolist(), strict=True)),
+        res["probe"] = {"heldout_mae_cm": dict(zip(SCENE_NAMES, (100 * mae).round(2).tolist(), strict=True)),
                         "heldout_episodes": len(test), "train_episodes": len(train),
-                        "mean_baseline_mae_cm": dict(zip(FEATURES, (100 * np.abs(feats[test] - feats[train].mean(0))
+                        "mean_baseline_mae_cm": dict(zip(SCENE_NAMES, (100 * np.abs(feats[test] - feats[train].mean(0))
                                                                     .mean(0)).round(2).tolist(), strict=True)),
                         "seconds": time.perf_counter() - tp}
         print("probe held-out MAE, cm:", res["probe"]["heldout_mae_cm"])
@@ -269,7 +262,7 @@ def main() -> None:
     def planner(name: str, part):
         if name in ("nearest", "ridge"):   # oracles: given the true layouts
             fit = getattr(models, name)
-            return lambda ob: [fit(lay.task, lay.hand, layout_features(lay)) for lay in part]
+            return lambda ob: [fit(lay.task, lay.hand, lay.scene) for lay in part]
         tasks = {lay.instruction: lay.task for lay in part}
 
         def from_camera(ob):

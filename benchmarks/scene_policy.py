@@ -36,7 +36,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np  # noqa: E402
 from _results import write_json  # noqa: E402
-from layout_replay import FEATURES, demonstrations, layout_features, probe_split, score_actors, train_probe  # noqa: E402
+from layout_replay import demonstrations, probe_split, score_actors, train_probe  # noqa: E402
+
+from trajbooster_g1.tasksuite.layout import SCENE_NAMES, TaskLayout  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 STATS = ("min", "max", "mean", "std", "q01", "q10", "q50", "q90", "q99")
@@ -50,7 +52,7 @@ def _stats(x: np.ndarray) -> dict[str, list[float]]:
 
 def derive(src: Path, dst: Path, as_column: bool = False) -> None:
     """Copy the LeRobot dataset ``src`` to ``dst`` with ``observation.state`` replaced by each episode's layout
-    features (:data:`FEATURES`, m), or with ``as_column`` the state kept and the layout added as
+    features (:data:`SCENE_NAMES`, m), or with ``as_column`` the state kept and the layout added as
     ``observation.scene`` (what ``trajbooster g1-make-task-demos`` now writes, for ``gr00t_flow``'s
     ``scene_key``); videos are linked, not copied."""
     import pyarrow as pa
@@ -61,8 +63,7 @@ def derive(src: Path, dst: Path, as_column: bool = False) -> None:
     key = "observation.scene" if as_column else "observation.state"
     layouts = json.loads((src / "meta" / "g1_task_layouts.json").read_text())["layouts"]
     manifest = json.loads((src / "meta" / "trajbooster_episodes.json").read_text())
-    scene = np.array([[*layouts[r["episode_id"]]["obj"], *layouts[r["episode_id"]]["goal"][:2]] for r in manifest],
-                     np.float32)                                               # (E, 5), by episode index
+    scene = np.array([TaskLayout(**layouts[r["episode_id"]]).scene for r in manifest], np.float32)  # (E, 5) by index
     dst.mkdir(parents=True)
     (dst / "videos").symlink_to((src / "videos").resolve(), target_is_directory=True)
     shutil.copytree(src / "meta", dst / "meta")
@@ -71,21 +72,21 @@ def derive(src: Path, dst: Path, as_column: bool = False) -> None:
         t = pq.read_table(f)
         ep = t.column("episode_index").to_numpy()
         rows.append(scene[ep])
-        col = pa.FixedSizeListArray.from_arrays(pa.array(scene[ep].reshape(-1), pa.float32()), len(FEATURES))
+        col = pa.FixedSizeListArray.from_arrays(pa.array(scene[ep].reshape(-1), pa.float32()), len(SCENE_NAMES))
         t = t.append_column(key, col) if as_column else t.set_column(t.schema.get_field_index(key), key, col)
         out = dst / f.relative_to(src)
         out.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(t.replace_schema_metadata(None), out)
     allrows = np.concatenate(rows)
     info = json.loads((dst / "meta" / "info.json").read_text())
-    info["features"][key] = {"dtype": "float32", "shape": [len(FEATURES)], "names": list(FEATURES)}
+    info["features"][key] = {"dtype": "float32", "shape": [len(SCENE_NAMES)], "names": list(SCENE_NAMES)}
     (dst / "meta" / "info.json").write_text(json.dumps(info, indent=4))
     stats = json.loads((dst / "meta" / "stats.json").read_text())
     stats[key] = {**_stats(allrows), "count": [len(allrows)]}
     (dst / "meta" / "stats.json").write_text(json.dumps(stats, indent=4))
     if not as_column:
         mod = json.loads((dst / "meta" / "modality.json").read_text())
-        mod["state"] = {"scene": {"start": 0, "end": len(FEATURES), "absolute": True, "dtype": "float32",
+        mod["state"] = {"scene": {"start": 0, "end": len(SCENE_NAMES), "absolute": True, "dtype": "float32",
                                   "original_key": "observation.state"}}
         (dst / "meta" / "modality.json").write_text(json.dumps(mod, indent=1))
     for f in sorted((dst / "meta" / "episodes").rglob("*.parquet")):
@@ -100,7 +101,7 @@ def derive(src: Path, dst: Path, as_column: bool = False) -> None:
             t = t.append_column(f"stats/{key}/count", pa.array([[int(n)] for n in
                                                                 t.column("length").to_numpy()], pa.list_(pa.int64())))
         pq.write_table(t.replace_schema_metadata(None), f)
-    print(f"wrote {dst}: {len(allrows)} frames of {len(scene)} episodes, {key} = {', '.join(FEATURES)}")
+    print(f"wrote {dst}: {len(allrows)} frames of {len(scene)} episodes, {key} = {', '.join(SCENE_NAMES)}")
 
 
 class SceneStateActor:
@@ -149,15 +150,15 @@ def evaluate(args) -> None:
     if "camera" in names:
         with progress_display():
             demos = demonstrations(args.work, args.train_per_task, args.seed, c.image_size)
-        feats = np.stack([layout_features(lay) for lay in demos["layouts"]])
+        feats = np.stack([lay.scene for lay in demos["layouts"]])
         test, train = probe_split(len(feats), args.seed)
         predict, mae = train_probe(demos["frame0"], feats, train, test, 64, args.probe_steps, args.seed)
-        res["probe_heldout_mae_cm"] = dict(zip(FEATURES, (100 * mae).round(2).tolist(), strict=True))
+        res["probe_heldout_mae_cm"] = dict(zip(SCENE_NAMES, (100 * mae).round(2).tolist(), strict=True))
         print("probe held-out MAE, cm:", res["probe_heldout_mae_cm"])
 
     def make_actor(name: str, part):
         if name == "oracle":
-            scene = lambda ob: np.stack([layout_features(lay) for lay in part])  # noqa: E731
+            scene = lambda ob: np.stack([lay.scene for lay in part])  # noqa: E731
         else:
             scene = lambda ob: predict(np.asarray(ob[f"observation.images.{c.camera_key}"]))  # noqa: E731
         return SceneStateActor(PolicyActor(policy, samples=args.samples), scene)

@@ -203,6 +203,14 @@ def video_grid(clips: Sequence[np.ndarray], columns: int = 4, labels: Sequence[s
     return grid
 
 
+def describe(actor: Any) -> dict[str, Any]:
+    """What a result file says of an actor: its own ``describe()`` (a :class:`PolicyActor`'s sampling), else
+    whether it is a suite's reference actor (given by name) or another callable."""
+    if hasattr(actor, "describe"):
+        return dict(actor.describe())
+    return {"kind": "reference" if isinstance(actor, str) else "actor"}
+
+
 def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int, seed: int = 0,
              out_dir: Path | None = None, video_per_task: int = 0, fps: float = 30.0,
              tasks: Sequence[str] | None = None, chunk: int = 8,
@@ -230,9 +238,7 @@ def evaluate(suite: TaskSuite, actors: Mapping[str, Any], episodes_per_cell: int
     layouts = {t: suite.layouts(t, episodes_per_cell * len(buckets), seed) for t in names}
     result: dict[str, Any] = {"settings": {"episodes_per_cell": episodes_per_cell, "seed": seed, "tasks": names,
                                            "buckets": list(buckets), "suite": suite.config.type,
-                                           "actors": {n: {**(a.describe() if hasattr(a, "describe") else
-                                                             {"kind": "reference" if isinstance(a, str) else "actor"}),
-                                                          **dict((notes or {}).get(n, {}))}
+                                           "actors": {n: {**describe(a), **dict((notes or {}).get(n, {}))}
                                                       for n, a in actors.items()}},
                               "actors": {}, "episodes": {}, "videos": {}}
     for name, actor in actors.items():

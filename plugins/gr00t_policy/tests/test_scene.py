@@ -8,6 +8,7 @@ import pytest
 import torch
 from conftest import make_policy
 
+from trajbooster.core.errors import EpisodeError
 from trajbooster_gr00t.synthetic import SCENE_NAMES, synthetic_triplets, write_dataset
 
 SCENE = "observation.scene"
@@ -117,6 +118,7 @@ def test_predict_reads_the_scene_at_frame_zero_and_keeps_it(scene_run, tmp_path)
     with pytest.raises(ValueError, match="frame_index 0"):
         late.predict(_obs(later, 5))
 
+
 def test_ppt_without_scene_labels_then_post_train_with_them(triplet_dataset, scene_dataset, tmp_path, caplog):
     """Retargeted triplets carry no scene: PPT trains without the read-out, post-training adds it."""
     pol = make_policy(scene_key=SCENE)
@@ -125,5 +127,5 @@ def test_ppt_without_scene_labels_then_post_train_with_them(triplet_dataset, sce
     assert "without the scene read-out" in caplog.text and pol.model.scene_head is None
     post = pol.train(scene_dataset, stage="post_train", output_dir=tmp_path / "post", init_from=ppt.checkpoint)
     assert post.steps == 3 and pol.model.scene_head is not None and pol.spec.scene_names == SCENE_NAMES
-    with pytest.raises(Exception, match="observation.scene"):
+    with pytest.raises(EpisodeError, match="observation.scene"):
         make_policy(scene_key=SCENE).train(triplet_dataset, stage="post_train", output_dir=tmp_path / "bad")

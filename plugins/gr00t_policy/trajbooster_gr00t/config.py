@@ -94,8 +94,8 @@ class Gr00tFlowConfig(ComponentConfig):
                                   "'observation.scene' (object and goal positions, constant over each episode): a "
                                   "read-out head on the backbone's tokens learns it from the training episodes' first "
                                   "frames, and its estimate, made once at frame_index 0 and kept for the episode, "
-                                  "fills the state slots after the state (from slot 0 with state_dropout 1; the true value while training). None "
-                                  "(default): no scene, as GR00T")
+                                  "fills the state slots after the state (from slot 0 with state_dropout 1; the true "
+                                  "value while training). None (default): no scene, as GR00T")
     scene_loss_weight: float = Field(1.0, gt=0, description="weight of the read-out's loss (mean squared error of "
                                      "the normalised scene) beside the flow-matching loss")
     scene_batch: int = Field(16, ge=1, description="first frames drawn per training step for the read-out (from "
